@@ -1,0 +1,29 @@
+cmake_minimum_required(VERSION 3.25)
+project(nrmc VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo)
+endif()
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+
+option(NRMC_BUILD_TESTS "Build unit and integration tests" ON)
+option(NRMC_BUILD_BENCHMARKS "Build Google Benchmark programs" ON)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+# Debian's split OpenCV packages ship no CMake config; cmake/FindNrmcOpenCV.cmake
+# makes imported targets nrmc::opencv_<module> for the modules we use.
+find_package(NrmcOpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+
+add_compile_options(-Wall -Wextra -Wpedantic)
+
+add_subdirectory(components/core)
+
+if(NRMC_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  add_subdirectory(tests)
+endif()

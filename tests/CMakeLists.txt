@@ -1,0 +1,10 @@
+include(GoogleTest)
+# One test executable per *_test.cc under tests/core (mirrors components/core).
+file(GLOB NRMC_CORE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*_test.cc)
+foreach(test_source IN LISTS NRMC_CORE_TESTS)
+  get_filename_component(test_name ${test_source} NAME_WE)
+  add_executable(${test_name} ${test_source})
+  target_link_libraries(${test_name} PRIVATE nrmc_core nrmc::opencv_calib3d GTest::gtest_main)
+  gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endforeach()
+
