@@ -1,0 +1,237 @@
+// Stable feature ids from frame to frame (see feature_tracker.h).
+//
+// Per frame: predict every feature (position + velocity), collect the
+// (feature, detection) pairs inside each feature's gate through a uniform grid
+// over the detections, sort them by distance and accept pairs greedily while
+// both ends are free. Valid features match first; invalid (long lost) ones
+// then try the leftovers. Velocity is the displacement since the last
+// measurement divided by the frames it took, so it survives coasting.
+#include "core/feature_tracker.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <sstream>
+#include <string>
+#include <tuple>
+#include <unordered_map>
+
+namespace nrmc {
+namespace {
+
+// Formats a point for an error message.
+std::string Str(const Eigen::Vector2d& p) {
+  std::ostringstream out;
+  out << "(" << p.x() << ", " << p.y() << ")";
+  return out.str();
+}
+
+// Buckets points by grid cell so a gate query visits only nearby points.
+class PointGrid {
+ public:
+  PointGrid(const std::vector<Eigen::Vector2d>& points, double cell_px)
+      : points_(points), cell_px_(cell_px) {
+    for (int i = 0; i < static_cast<int>(points.size()); ++i) {
+      cells_[Key(Cell(points[i].x()), Cell(points[i].y()))].push_back(i);
+    }
+  }
+
+  // Calls fn(index, squared distance) for every point within `radius` of p.
+  template <typename Fn>
+  void ForEachNear(const Eigen::Vector2d& p, double radius, Fn fn) const {
+    const int64_t u0 = Cell(p.x() - radius), u1 = Cell(p.x() + radius);
+    const int64_t v0 = Cell(p.y() - radius), v1 = Cell(p.y() + radius);
+    // A huge gate would visit more empty cells than there are points.
+    if ((u1 - u0 + 1) * (v1 - v0 + 1) > static_cast<int64_t>(points_.size())) {
+      for (int i = 0; i < static_cast<int>(points_.size()); ++i) Visit(p, radius, i, fn);
+      return;
+    }
+    for (int64_t v = v0; v <= v1; ++v) {
+      for (int64_t u = u0; u <= u1; ++u) {
+        const auto it = cells_.find(Key(u, v));
+        if (it == cells_.end()) continue;
+        for (int i : it->second) Visit(p, radius, i, fn);
+      }
+    }
+  }
+
+ private:
+  // Cell index of a coordinate, clamped so far-off values cannot overflow.
+  int64_t Cell(double x) const {
+    return static_cast<int64_t>(std::floor(std::clamp(x / cell_px_, -1e9, 1e9)));
+  }
+  static uint64_t Key(int64_t u, int64_t v) {
+    return (static_cast<uint64_t>(u) << 32) ^ static_cast<uint64_t>(v & 0xffffffff);
+  }
+  template <typename Fn>
+  void Visit(const Eigen::Vector2d& p, double radius, int i, Fn& fn) const {
+    const double d2 = (points_[i] - p).squaredNorm();
+    if (d2 <= radius * radius) fn(i, d2);
+  }
+
+  const std::vector<Eigen::Vector2d>& points_;
+  double cell_px_;
+  std::unordered_map<uint64_t, std::vector<int>> cells_;
+};
+
+// A possible assignment of feature `track` to detection `det`.
+struct Candidate {
+  double d2;
+  int track;
+  int det;
+};
+
+// Greedy closest-pairs-first assignment of the eligible tracks to unused
+// points. Fills (*match)[track] and marks taken points in *used.
+void GreedyMatch(const std::vector<Eigen::Vector2d>& predicted, const std::vector<double>& gate,
+                 const std::vector<char>& eligible, const PointGrid& grid, std::vector<char>* used,
+                 std::vector<int>* match) {
+  std::vector<Candidate> candidates;
+  for (int t = 0; t < static_cast<int>(predicted.size()); ++t) {
+    if (!eligible[t]) continue;
+    grid.ForEachNear(predicted[t], gate[t], [&](int det, double d2) {
+      if (!(*used)[det]) candidates.push_back({d2, t, det});
+    });
+  }
+  // Ties are broken by index so results never depend on hash order.
+  std::sort(candidates.begin(), candidates.end(), [](const Candidate& a, const Candidate& b) {
+    return std::tie(a.d2, a.track, a.det) < std::tie(b.d2, b.track, b.det);
+  });
+  for (const Candidate& c : candidates) {
+    if ((*match)[c.track] >= 0 || (*used)[c.det]) continue;
+    (*match)[c.track] = c.det;
+    (*used)[c.det] = 1;
+  }
+}
+
+// Rejects options that make gates or coasting meaningless.
+Status ValidateOptions(const TrackerOptions& o) {
+  std::ostringstream err;
+  if (!std::isfinite(o.gate_px) || o.gate_px <= 0) {
+    err << "TrackerOptions.gate_px must be finite and > 0 (got " << o.gate_px << ")";
+  } else if (!std::isfinite(o.init_gate_px) || o.init_gate_px <= 0) {
+    err << "TrackerOptions.init_gate_px must be finite and > 0 (got " << o.init_gate_px << ")";
+  } else if (!std::isfinite(o.gate_growth_px) || o.gate_growth_px < 0) {
+    err << "TrackerOptions.gate_growth_px must be finite and >= 0 (got " << o.gate_growth_px << ")";
+  } else if (o.max_lost_frames < 0) {
+    err << "TrackerOptions.max_lost_frames must be >= 0 (got " << o.max_lost_frames << ")";
+  } else if (!(o.velocity_smoothing > 0 && o.velocity_smoothing <= 1)) {
+    err << "TrackerOptions.velocity_smoothing must be in (0, 1] (got " << o.velocity_smoothing << ")";
+  } else if (!(o.coast_velocity_damping >= 0 && o.coast_velocity_damping <= 1)) {
+    err << "TrackerOptions.coast_velocity_damping must be in [0, 1] (got " << o.coast_velocity_damping << ")";
+  }
+  return err.str().empty() ? Status::Ok() : Status::InvalidArgument(err.str());
+}
+
+// Checks the inputs of Initialize and copies the detection centres.
+Result<std::vector<Eigen::Vector2d>> CheckedCenters(const std::vector<Eigen::Vector2d>& template_px,
+                                                    const std::vector<Detection>& detections) {
+  if (template_px.empty()) return Status::InvalidArgument("FeatureTracker::Initialize: template is empty");
+  for (size_t i = 0; i < template_px.size(); ++i) {
+    if (!template_px[i].allFinite()) {
+      return Status::InvalidArgument("FeatureTracker::Initialize: template point " + std::to_string(i) +
+                                     " is not finite " + Str(template_px[i]));
+    }
+  }
+  std::vector<Eigen::Vector2d> centers;
+  for (size_t j = 0; j < detections.size(); ++j) {
+    if (!detections[j].center_px.allFinite()) {
+      return Status::InvalidArgument("FeatureTracker::Initialize: detection " + std::to_string(j) +
+                                     " is not finite " + Str(detections[j].center_px));
+    }
+    centers.push_back(detections[j].center_px);
+  }
+  return centers;
+}
+
+// The finite detection centres (a NaN centroid must not poison a track).
+std::vector<Eigen::Vector2d> FiniteCenters(const std::vector<Detection>& detections) {
+  std::vector<Eigen::Vector2d> centers;
+  centers.reserve(detections.size());
+  for (const Detection& d : detections) {
+    if (d.center_px.allFinite()) centers.push_back(d.center_px);
+  }
+  return centers;
+}
+
+}  // namespace
+
+FeatureTracker::FeatureTracker(TrackerOptions options) : options_(options) {}
+
+Status FeatureTracker::Initialize(const std::vector<Eigen::Vector2d>& template_px,
+                                  const std::vector<Detection>& detections) {
+  NRMC_RETURN_IF_ERROR(ValidateOptions(options_));
+  NRMC_ASSIGN_OR_RETURN(const std::vector<Eigen::Vector2d> centers, CheckedCenters(template_px, detections));
+  const size_t n = template_px.size();
+  const PointGrid grid(centers, options_.init_gate_px);
+  std::vector<char> used(centers.size(), 0);
+  std::vector<int> match(n, -1);
+  GreedyMatch(template_px, std::vector<double>(n, options_.init_gate_px), std::vector<char>(n, 1), grid, &used,
+              &match);
+  for (size_t i = 0; i < n; ++i) {
+    if (match[i] < 0) {
+      return Status::NotFound("FeatureTracker::Initialize: template point " + std::to_string(i) + " at " +
+                              Str(template_px[i]) + " has no free detection within init_gate_px = " +
+                              std::to_string(options_.init_gate_px) + " (" + std::to_string(centers.size()) +
+                              " detections)");
+    }
+  }
+  features_.assign(n, TrackedFeature{});
+  velocity_px_.assign(n, Eigen::Vector2d::Zero());
+  last_measured_px_.assign(n, Eigen::Vector2d::Zero());
+  for (size_t i = 0; i < n; ++i) {
+    features_[i].id = static_cast<int>(i);
+    features_[i].px = last_measured_px_[i] = centers[match[i]];
+    features_[i].measured = features_[i].valid = true;
+  }
+  return Status::Ok();
+}
+
+Result<std::vector<TrackedFeature>> FeatureTracker::Update(const std::vector<Detection>& detections) {
+  if (!initialized()) {
+    return Status::FailedPrecondition("FeatureTracker::Update called before a successful Initialize");
+  }
+  const std::vector<Eigen::Vector2d> centers = FiniteCenters(detections);
+  const int n = size();
+  std::vector<Eigen::Vector2d> predicted(n);
+  std::vector<double> gate(n);
+  std::vector<char> valid(n), invalid(n);
+  for (int i = 0; i < n; ++i) {
+    const TrackedFeature& f = features_[i];
+    predicted[i] = f.px + velocity_px_[i];
+    gate[i] = options_.gate_px + options_.gate_growth_px * std::min(f.frames_lost, options_.max_lost_frames);
+    valid[i] = f.valid;
+    invalid[i] = !f.valid;
+  }
+  const PointGrid grid(centers, options_.gate_px);
+  std::vector<char> used(centers.size(), 0);
+  std::vector<int> match(n, -1);
+  GreedyMatch(predicted, gate, valid, grid, &used, &match);
+  GreedyMatch(predicted, gate, invalid, grid, &used, &match);
+  for (int i = 0; i < n; ++i) Advance(i, match[i] >= 0 ? &centers[match[i]] : nullptr);
+  return features_;
+}
+
+void FeatureTracker::Advance(int i, const Eigen::Vector2d* measurement) {
+  TrackedFeature& f = features_[i];
+  Eigen::Vector2d& velocity = velocity_px_[i];
+  if (measurement != nullptr) {
+    // Average velocity over the gap, so a re-acquired feature is not thrown by
+    // the error its coasted position accumulated.
+    // Smoothed, so jitter (throbbing noise) does not throw the next prediction.
+    const Eigen::Vector2d observed = (*measurement - last_measured_px_[i]) / (f.frames_lost + 1);
+    velocity += options_.velocity_smoothing * (observed - velocity);
+    f.px = last_measured_px_[i] = *measurement;
+    f.frames_lost = 0;
+    f.measured = f.valid = true;
+    return;
+  }
+  f.px += velocity;
+  velocity *= options_.coast_velocity_damping;
+  ++f.frames_lost;
+  f.measured = false;
+  f.valid = f.frames_lost <= options_.max_lost_frames;
+  if (!f.valid) velocity.setZero();  // freeze where it was last believed to be
+}
+
+}  // namespace nrmc

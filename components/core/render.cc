@@ -1,0 +1,148 @@
+// Rendering point features as anti-aliased blobs into an 8-bit gray image.
+//
+// Blob profile: the isotropic Gaussian
+//
+//   f(u, v) = (peak - background) * exp(-((u - cu)^2 + (v - cv)^2) / (2 s^2)),
+//   s = blob_radius_px / 2,
+//
+// averaged exactly over each pixel's unit square (separable, via erf). So
+// blob_radius_px is the 2-sigma radius, where the continuous profile has fallen
+// to exp(-2) = 13.5 % of its amplitude; the default 3 px gives s = 1.5 px.
+//
+// Why this profile: box-averaging a Gaussian and sampling it at the pixel
+// centres keeps the intensity-weighted centroid exact except for aliasing
+// terms of relative size exp(-2 pi^2 s^2) (~1e-19 at s = 1.5), so the
+// detector can be checked against the true centres to well below 0.01 px;
+// the remaining error is 8-bit quantisation. A flat-topped disc would alias.
+//
+// Pipeline: background + sum of blobs (float) -> optional Gaussian blur
+// (optics) -> optional additive Gaussian noise (sensor) -> round and clamp to
+// [0, 255], so overlapping blobs add and saturate at 255.
+#include "core/render.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <sstream>
+#include <string>
+
+#include <opencv2/imgproc.hpp>
+
+#include "core/random.h"
+
+namespace nrmc {
+namespace {
+
+constexpr double kSigmaPerRadius = 0.5;  // s = blob_radius_px / 2
+constexpr double kWindowSigmas = 5.0;    // tail beyond 5 s is < 1e-5 of the peak
+constexpr int kMaxImageSide = 1 << 15;   // guards against absurd allocations
+
+// Formats a value for an error message.
+std::string Str(double v) {
+  std::ostringstream out;
+  out << v;
+  return out.str();
+}
+
+// Checks one option and names it with its value when it is bad.
+Status Check(bool good, const char* field, double value, const char* rule) {
+  if (good) return Status::Ok();
+  return Status::InvalidArgument(std::string("RenderOptions.") + field + " must be " + rule +
+                                 " (got " + Str(value) + ")");
+}
+
+// Rejects options that would give an empty, huge or NaN image.
+Status ValidateOptions(const RenderOptions& o) {
+  NRMC_RETURN_IF_ERROR(Check(o.width > 0 && o.width <= kMaxImageSide, "width", o.width, "in [1, 32768]"));
+  NRMC_RETURN_IF_ERROR(Check(o.height > 0 && o.height <= kMaxImageSide, "height", o.height, "in [1, 32768]"));
+  NRMC_RETURN_IF_ERROR(Check(std::isfinite(o.blob_radius_px) && o.blob_radius_px > 0, "blob_radius_px",
+                             o.blob_radius_px, "finite and > 0"));
+  NRMC_RETURN_IF_ERROR(Check(std::isfinite(o.background), "background", o.background, "finite"));
+  NRMC_RETURN_IF_ERROR(Check(std::isfinite(o.peak), "peak", o.peak, "finite"));
+  NRMC_RETURN_IF_ERROR(Check(std::isfinite(o.noise_sigma) && o.noise_sigma >= 0, "noise_sigma",
+                             o.noise_sigma, "finite and >= 0"));
+  return Check(std::isfinite(o.blur_sigma_px) && o.blur_sigma_px >= 0, "blur_sigma_px", o.blur_sigma_px,
+               "finite and >= 0");
+}
+
+// Rejects non-finite centres, naming the first bad index.
+Status ValidateCenters(const std::vector<Eigen::Vector2d>& centers) {
+  for (size_t i = 0; i < centers.size(); ++i) {
+    if (!centers[i].allFinite()) {
+      return Status::InvalidArgument("centre " + std::to_string(i) + " is not finite (" +
+                                     Str(centers[i].x()) + ", " + Str(centers[i].y()) + ")");
+    }
+  }
+  return Status::Ok();
+}
+
+// Mean of exp(-(x - c)^2 / (2 s^2)) over the unit pixels centred at
+// first, first + 1, ..., first + n - 1: the 1-D factor of the separable blob.
+std::vector<float> PixelAverages(double c, double s, int first, int n) {
+  const double k = 1.0 / (std::numbers::sqrt2 * s);
+  const double scale = s * std::sqrt(std::numbers::pi / 2.0);
+  std::vector<float> out(n);
+  double lo = std::erf((first - 0.5 - c) * k);
+  for (int i = 0; i < n; ++i) {
+    const double hi = std::erf((first + i + 0.5 - c) * k);
+    out[i] = static_cast<float>(scale * (hi - lo));
+    lo = hi;
+  }
+  return out;
+}
+
+// Adds one blob inside its local window only, so N blobs cost O(N s^2).
+void AddBlob(const Eigen::Vector2d& c, double amplitude, double s, cv::Mat* acc) {
+  const double half = kWindowSigmas * s + 1.0;
+  const int u0 = std::max(0, static_cast<int>(std::floor(c.x() - half)));
+  const int u1 = std::min(acc->cols - 1, static_cast<int>(std::ceil(c.x() + half)));
+  const int v0 = std::max(0, static_cast<int>(std::floor(c.y() - half)));
+  const int v1 = std::min(acc->rows - 1, static_cast<int>(std::ceil(c.y() + half)));
+  const std::vector<float> wu = PixelAverages(c.x(), s, u0, u1 - u0 + 1);
+  const std::vector<float> wv = PixelAverages(c.y(), s, v0, v1 - v0 + 1);
+  for (int v = v0; v <= v1; ++v) {
+    float* row = acc->ptr<float>(v);
+    const float a = static_cast<float>(amplitude) * wv[v - v0];
+    for (int u = u0; u <= u1; ++u) row[u] += a * wu[u - u0];
+  }
+}
+
+// Adds N(0, sigma^2) per pixel from OpenCV's RNG (a fixed multiply-with-carry
+// generator with a Ziggurat normal, so the same seed gives the same image on
+// every platform, unlike std::normal_distribution), ~10x faster than hashing
+// per pixel: noise covers the whole image every frame.
+void AddNoise(double sigma, uint64_t seed, cv::Mat* acc) {
+  cv::Mat noise(acc->size(), CV_32F);
+  cv::RNG rng(Mix64(seed) | 1u);  // cv::RNG maps a zero state to a fixed one
+  rng.fill(noise, cv::RNG::NORMAL, 0.0, sigma);
+  *acc += noise;
+}
+
+// True if the centre lies on a pixel of the image (pixel centres are integers).
+bool InsideImage(const Eigen::Vector2d& c, int width, int height) {
+  return c.x() >= -0.5 && c.x() < width - 0.5 && c.y() >= -0.5 && c.y() < height - 0.5;
+}
+
+}  // namespace
+
+Result<cv::Mat> RenderBlobs(const std::vector<Eigen::Vector2d>& centers_px,
+                            const RenderOptions& options, uint64_t noise_seed) {
+  NRMC_RETURN_IF_ERROR(ValidateOptions(options));
+  NRMC_RETURN_IF_ERROR(ValidateCenters(centers_px));
+  cv::Mat acc(options.height, options.width, CV_32FC1, cv::Scalar(options.background));
+  const double s = kSigmaPerRadius * options.blob_radius_px;
+  const double amplitude = options.peak - options.background;
+  for (const Eigen::Vector2d& c : centers_px) {
+    if (InsideImage(c, options.width, options.height)) AddBlob(c, amplitude, s, &acc);
+  }
+  if (options.blur_sigma_px > 0) {
+    cv::GaussianBlur(acc, acc, cv::Size(0, 0), options.blur_sigma_px, options.blur_sigma_px,
+                     cv::BORDER_REPLICATE);
+  }
+  if (options.noise_sigma > 0) AddNoise(options.noise_sigma, noise_seed, &acc);
+  cv::Mat image;
+  acc.convertTo(image, CV_8UC1);  // rounds to nearest and saturates to [0, 255]
+  return image;
+}
+
+}  // namespace nrmc

@@ -1,0 +1,35 @@
+// Rendering point features as anti-aliased blobs into an 8-bit gray image.
+//
+// The camera simulator's image: each feature is a smooth blob centred on its
+// sub-pixel projection, on a uniform background, with optional Gaussian
+// gray-level noise and optional Gaussian blur. Deterministic for a noise seed.
+// Thread-compatible (pure functions).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include "core/status.h"
+
+namespace nrmc {
+
+struct RenderOptions {
+  int width = 640;
+  int height = 480;
+  double blob_radius_px = 3.0;   // radius of the blob (see render.cc for the profile)
+  double background = 20.0;      // gray level of the background
+  double peak = 220.0;           // gray level at a blob's centre (before noise)
+  double noise_sigma = 0.0;      // std-dev of additive Gaussian gray-level noise
+  double blur_sigma_px = 0.0;    // Gaussian blur applied after drawing (0 = none)
+};
+
+// Renders blobs centred at `centers_px` (pixel coordinates, u right, v down,
+// pixel centres at integer coordinates). Points outside the image are skipped.
+// Errors: non-finite centre, non-positive size/radius, negative noise/blur.
+Result<cv::Mat> RenderBlobs(const std::vector<Eigen::Vector2d>& centers_px,
+                            const RenderOptions& options, uint64_t noise_seed);
+
+}  // namespace nrmc
