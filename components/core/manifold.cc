@@ -1,0 +1,344 @@
+#include "core/manifold.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include <Eigen/Cholesky>
+
+#include "core/camera.h"
+
+namespace nrmc {
+namespace {
+
+// Uniform cubic B-spline weights on a segment at local t in [0, 1) (order 0..2).
+struct SegmentWeights {
+  double w[4];
+};
+SegmentWeights Weights(double t, int order) {
+  const double s = 1 - t;
+  switch (order) {
+    case 0: return {{s * s * s / 6, (4 - 6 * t * t + 3 * t * t * t) / 6,
+                     (1 + 3 * t + 3 * t * t - 3 * t * t * t) / 6, t * t * t / 6}};
+    case 1: return {{-s * s / 2, -2 * t + 1.5 * t * t, 0.5 + t - 1.5 * t * t, t * t / 2}};
+    default: return {{s, -2 + 3 * t, 1 - 3 * t, t}};
+  }
+}
+
+// Segment index (first control point is s - 1) and local parameter for a phase.
+void Locate(double phase, int knots, int* segment, double* t) {
+  const double u = WrapPhase(phase) * knots;
+  const double fl = std::floor(u);
+  *segment = static_cast<int>(fl) % knots;
+  *t = u - fl;
+}
+
+int Mod(int i, int n) { return ((i % n) + n) % n; }
+
+constexpr double kGolden = 0.6180339887498949;
+
+// Minimises f on [lo, hi] by golden-section search (f unimodal there).
+template <typename F>
+double GoldenMin(F f, double lo, double hi, int iterations) {
+  double a = lo, b = hi;
+  double x1 = b - kGolden * (b - a), x2 = a + kGolden * (b - a);
+  double f1 = f(x1), f2 = f(x2);
+  for (int i = 0; i < iterations; ++i) {
+    if (f1 < f2) {
+      b = x2; x2 = x1; f2 = f1; x1 = b - kGolden * (b - a); f1 = f(x1);
+    } else {
+      a = x1; x1 = x2; f1 = f2; x2 = a + kGolden * (b - a); f2 = f(x2);
+    }
+  }
+  return 0.5 * (a + b);
+}
+
+// Least-squares periodic spline through (phase_j, c_j); returns control points.
+Eigen::MatrixXd FitControlPoints(const Eigen::MatrixXd& coeffs, const Eigen::VectorXd& phases, int knots,
+                                 double smoothing) {
+  const int k = static_cast<int>(coeffs.rows());
+  Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(knots, knots);
+  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(knots, k);
+  for (Eigen::Index j = 0; j < coeffs.cols(); ++j) {
+    int seg; double t;
+    Locate(phases(j), knots, &seg, &t);
+    const SegmentWeights w = Weights(t, 0);
+    for (int a = 0; a < 4; ++a) {
+      const int ia = Mod(seg - 1 + a, knots);
+      rhs.row(ia) += w.w[a] * coeffs.col(j).transpose();
+      for (int b = 0; b < 4; ++b) normal(ia, Mod(seg - 1 + b, knots)) += w.w[a] * w.w[b];
+    }
+  }
+  // Periodic second-difference penalty, scaled to the data per knot.
+  const double rho = smoothing * static_cast<double>(coeffs.cols()) / knots;
+  for (int i = 0; i < knots; ++i) {
+    const int idx[3] = {Mod(i - 1, knots), i, Mod(i + 1, knots)};
+    const double d[3] = {1, -2, 1};
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b) normal(idx[a], idx[b]) += rho * d[a] * d[b];
+  }
+  return normal.ldlt().solve(rhs).transpose();
+}
+
+Eigen::VectorXd FoldPhases(int m, double dt, double period) {
+  Eigen::VectorXd phases(m);
+  for (int j = 0; j < m; ++j) phases(j) = WrapPhase(j * dt / period);
+  return phases;
+}
+
+}  // namespace
+
+double WrapPhase(double phase) {
+  double w = phase - std::floor(phase);
+  return w >= 1.0 ? 0.0 : w;
+}
+
+double WrapPhaseDelta(double delta) { return delta - std::floor(delta + 0.5); }
+
+Result<double> EstimatePeriod(const Eigen::MatrixXd& coeffs, double dt, double min_period_s,
+                              double max_period_s) {
+  if (!(dt > 0) || !std::isfinite(dt)) return Status::InvalidArgument("period estimate: dt must be > 0");
+  NRMC_RETURN_IF_ERROR(CheckFinite(coeffs, "period estimate coefficients"));
+  const int m = static_cast<int>(coeffs.cols());
+  const Eigen::MatrixXd c = coeffs.colwise() - coeffs.rowwise().mean();
+  // Lags up to two thirds of the series so every lag has a third of it overlapping.
+  const int max_lag = std::min<int>(static_cast<int>(max_period_s / dt), (2 * m) / 3);
+  const int min_lag = std::max(1, static_cast<int>(std::ceil(min_period_s / dt)));
+  if (max_lag < min_lag + 2)
+    return Status::FailedPrecondition("period estimate: " + std::to_string(m) + " frames (" +
+                                      std::to_string(m * dt) + " s) are too few to see a period of at least " +
+                                      std::to_string(min_period_s) + " s repeat");
+  Eigen::VectorXd r(max_lag + 2);
+  const double r0 = c.squaredNorm() / m;
+  if (!(r0 > 0)) return Status::FailedPrecondition("period estimate: the series has no variance");
+  for (int lag = 0; lag <= max_lag + 1 && lag < m; ++lag) {
+    const int n = m - lag;
+    r(lag) = (c.leftCols(n).array() * c.rightCols(n).array()).sum() / n / r0;
+  }
+  int first_negative = -1;
+  for (int lag = 1; lag <= max_lag; ++lag)
+    if (r(lag) < 0) { first_negative = lag; break; }
+  if (first_negative < 0)
+    return Status::FailedPrecondition("period estimate: autocorrelation never drops below zero (no periodicity "
+                                      "within " + std::to_string(max_lag * dt) + " s)");
+  const int start = std::max(first_negative, min_lag);
+  double best = -1;
+  for (int lag = start; lag <= max_lag; ++lag) best = std::max(best, r(lag));
+  if (best < 0.2)
+    return Status::FailedPrecondition("period estimate: no autocorrelation peak (best " + std::to_string(best) + ")");
+  // The first local maximum close to the best avoids picking a multiple of T.
+  int peak = -1;
+  for (int lag = std::max(start, 1); lag <= max_lag; ++lag) {
+    if (r(lag) >= 0.9 * best && r(lag) >= r(lag - 1) && r(lag) >= r(lag + 1)) { peak = lag; break; }
+  }
+  if (peak < 0) return Status::Internal("period estimate: peak search failed");
+  const double y0 = r(peak - 1), y1 = r(peak), y2 = r(peak + 1);
+  const double denom = y0 - 2 * y1 + y2;
+  const double offset = std::abs(denom) > 1e-15 ? std::clamp(0.5 * (y0 - y2) / denom, -0.5, 0.5) : 0.0;
+  return (peak + offset) * dt;
+}
+
+Result<Manifold> Manifold::Fit(const Eigen::MatrixXd& coeffs, double dt, const ManifoldOptions& options,
+                               double period_s) {
+  if (coeffs.rows() == 0 || coeffs.cols() == 0) return Status::InvalidArgument("manifold: empty training set");
+  if (options.knots < 4) return Status::InvalidArgument("manifold: knots must be >= 4");
+  if (!(options.smoothing >= 0)) return Status::InvalidArgument("manifold: smoothing must be >= 0");
+  NRMC_RETURN_IF_ERROR(CheckFinite(coeffs, "manifold coefficients"));
+  const int m = static_cast<int>(coeffs.cols());
+  if (m < 2 * options.knots)
+    return Status::FailedPrecondition("manifold: " + std::to_string(m) + " frames are too few for " +
+                                      std::to_string(options.knots) + " knots (need >= 2 per knot)");
+  double period = period_s;
+  if (!(period > 0)) {
+    NRMC_ASSIGN_OR_RETURN(period, EstimatePeriod(coeffs, dt, options.min_period_s, options.max_period_s));
+    if (options.refine_period) {
+      auto residual = [&](double p) {
+        const Eigen::VectorXd phases = FoldPhases(m, dt, p);
+        const Eigen::MatrixXd control = FitControlPoints(coeffs, phases, options.knots, options.smoothing);
+        const Manifold trial(control, p);
+        double sum = 0;
+        for (int j = 0; j < m; ++j) sum += (coeffs.col(j) - trial.Eval(phases(j))).squaredNorm();
+        return sum;
+      };
+      const double half = std::max(2 * dt, 0.02 * period);
+      period = GoldenMin(residual, period - half, period + half, 40);
+    }
+  }
+  const Eigen::VectorXd phases = FoldPhases(m, dt, period);
+  Manifold manifold(FitControlPoints(coeffs, phases, options.knots, options.smoothing), period);
+  double sum = 0;
+  for (int j = 0; j < m; ++j) sum += (coeffs.col(j) - manifold.Eval(phases(j))).squaredNorm();
+  manifold.fit_rms_ = std::sqrt(sum / m);
+  return manifold;
+}
+
+Result<Manifold> Manifold::FromControlPoints(Eigen::MatrixXd control, double period_s) {
+  if (control.cols() < 4 || control.rows() < 1)
+    return Status::InvalidArgument("manifold: need >= 4 control points of dimension >= 1");
+  if (!(period_s > 0) || !std::isfinite(period_s)) return Status::InvalidArgument("manifold: period must be > 0");
+  NRMC_RETURN_IF_ERROR(CheckFinite(control, "manifold control points"));
+  return Manifold(std::move(control), period_s);
+}
+
+namespace {
+Eigen::VectorXd EvalOrder(const Eigen::MatrixXd& control, double phase, int order) {
+  const int knots = static_cast<int>(control.cols());
+  int seg; double t;
+  Locate(phase, knots, &seg, &t);
+  const SegmentWeights w = Weights(t, order);
+  Eigen::VectorXd v = Eigen::VectorXd::Zero(control.rows());
+  for (int a = 0; a < 4; ++a) v += w.w[a] * control.col(Mod(seg - 1 + a, knots));
+  return v * std::pow(static_cast<double>(knots), order);
+}
+}  // namespace
+
+Eigen::VectorXd Manifold::Eval(double phase) const { return EvalOrder(control_, phase, 0); }
+Eigen::VectorXd Manifold::Derivative(double phase) const { return EvalOrder(control_, phase, 1); }
+Eigen::VectorXd Manifold::SecondDerivative(double phase) const { return EvalOrder(control_, phase, 2); }
+
+double Manifold::Refine(const Eigen::VectorXd& c, double phase, double lo, double hi) const {
+  // Safeguarded Newton on f = |c - g|^2 / 2 inside [lo, hi].
+  auto f = [&](double p) { return 0.5 * (c - Eval(p)).squaredNorm(); };
+  double fx = f(phase);
+  for (int it = 0; it < 12; ++it) {
+    const Eigen::VectorXd r = c - Eval(phase);
+    const Eigen::VectorXd d1 = Derivative(phase);
+    const double grad = -r.dot(d1);
+    const double hess = d1.squaredNorm() - r.dot(SecondDerivative(phase));
+    double step = hess > 0 ? -grad / hess : (grad > 0 ? -1.0 : 1.0) * (hi - lo) * 0.25;
+    bool improved = false;
+    for (int half = 0; half < 20 && !improved; ++half, step *= 0.5) {
+      const double next = std::clamp(phase + step, lo, hi);
+      const double fn = f(next);
+      if (fn <= fx) {
+        improved = std::abs(next - phase) > 0 || fn < fx;
+        phase = next;
+        fx = fn;
+        break;
+      }
+    }
+    if (!improved || std::abs(step) < 1e-13) break;
+  }
+  return phase;
+}
+
+Projection Manifold::ProjectNear(const Eigen::VectorXd& c, double center, double half_width) const {
+  half_width = std::clamp(half_width, 1e-6, 0.5);
+  const int samples = std::max(8, static_cast<int>(std::ceil(2 * half_width * knots() * 4)));
+  const double spacing = 2 * half_width / samples;
+  double best_phase = center, best = std::numeric_limits<double>::infinity();
+  for (int s = 0; s <= samples; ++s) {
+    const double p = center - half_width + s * spacing;
+    const double d = (c - Eval(p)).squaredNorm();
+    if (d < best) { best = d; best_phase = p; }
+  }
+  const double lo = std::max(center - half_width, best_phase - spacing);
+  const double hi = std::min(center + half_width, best_phase + spacing);
+  const double phase = Refine(c, best_phase, lo, hi);
+  return {WrapPhase(phase), (c - Eval(phase)).norm()};
+}
+
+Projection Manifold::ProjectGlobal(const Eigen::VectorXd& c) const { return ProjectNear(c, 0.5, 0.5); }
+
+Projection Manifold::AcquireFromWindow(const Eigen::MatrixXd& window, const Eigen::VectorXd& ages_s,
+                                       double rate) const {
+  auto cost = [&](double p) {
+    double sum = 0;
+    for (Eigen::Index j = 0; j < window.cols(); ++j) sum += (window.col(j) - Eval(p - rate * ages_s(j))).squaredNorm();
+    return sum;
+  };
+  const int samples = knots() * 8;
+  double best_phase = 0, best = std::numeric_limits<double>::infinity();
+  for (int s = 0; s < samples; ++s) {
+    const double p = static_cast<double>(s) / samples;
+    const double v = cost(p);
+    if (v < best) { best = v; best_phase = p; }
+  }
+  const double spacing = 1.0 / samples;
+  const double phase = GoldenMin(cost, best_phase - spacing, best_phase + spacing, 40);
+  return {WrapPhase(phase), std::sqrt(cost(phase) / std::max<Eigen::Index>(window.cols(), 1))};
+}
+
+PhaseTracker::PhaseTracker(const Manifold* manifold, PhaseTrackerOptions options)
+    : manifold_(manifold), options_(options) {
+  const double floor = std::max(options_.min_measurement_sigma, manifold_->fit_rms());
+  sigma2_ = floor * floor;
+}
+
+void PhaseTracker::Acquire(double t) {
+  Eigen::MatrixXd w(manifold_->dim(), static_cast<Eigen::Index>(window_.size()));
+  Eigen::VectorXd ages(w.cols());
+  for (Eigen::Index j = 0; j < w.cols(); ++j) {
+    w.col(j) = window_[j].c;
+    ages(j) = t - window_[j].t;
+  }
+  rate_ = 1.0 / manifold_->period();
+  phase_ = manifold_->AcquireFromWindow(w, ages, rate_).phase;
+  last_t_ = t;
+  far_frames_ = 0;
+  const double phase_sd = 0.01, rate_sd = 0.05 * rate_;
+  cov_ << phase_sd * phase_sd, 0, 0, rate_sd * rate_sd;
+}
+
+Projection PhaseTracker::Update(const Eigen::VectorXd& c, double t) {
+  window_.push_back({c, t});
+  while (static_cast<int>(window_.size()) > std::max(options_.window_frames, 1)) window_.pop_front();
+  if (!acquired_) {
+    Acquire(t);
+    acquired_ = static_cast<int>(window_.size()) >= options_.window_frames;
+    return {phase(), (c - manifold_->Eval(phase_)).norm()};
+  }
+  // Predict.
+  const double dt = std::max(t - last_t_, 0.0);
+  const double nominal = 1.0 / manifold_->period();
+  const double predicted = phase_ + rate_ * dt;
+  Eigen::Matrix2d f;
+  f << 1, dt, 0, 1;
+  const double qr = std::pow(options_.rate_noise * nominal, 2), qp = options_.phase_noise * options_.phase_noise;
+  Eigen::Matrix2d q;
+  q << qp * dt + qr * dt * dt * dt / 3, qr * dt * dt / 2, qr * dt * dt / 2, qr * dt;
+  cov_ = f * cov_ * f.transpose() + q;
+  // MAP phase in the gate: data term plus the prediction as prior.
+  const double prior = cov_(0, 0);
+  auto cost = [&](double p) {
+    return (c - manifold_->Eval(p)).squaredNorm() / sigma2_ + (p - predicted) * (p - predicted) / prior;
+  };
+  const double gate = std::clamp(options_.gate_cycles, 1e-4, 0.5);
+  const int samples = std::max(16, static_cast<int>(std::ceil(2 * gate * manifold_->knots() * 4)));
+  const double spacing = 2 * gate / samples;
+  double best_phase = predicted, best = cost(predicted);
+  for (int s = 0; s <= samples; ++s) {
+    const double p = predicted - gate + s * spacing;
+    const double v = cost(p);
+    if (v < best) { best = v; best_phase = p; }
+  }
+  const double map = GoldenMin(cost, best_phase - spacing, best_phase + spacing, 50);
+  const double distance = (c - manifold_->Eval(map)).norm();
+  // Kalman update with the measurement variance that the local slope implies.
+  const double slope2 = manifold_->Derivative(map).squaredNorm();
+  const double r = sigma2_ / std::max(slope2, 1e-300);
+  const Eigen::Vector2d gain = cov_.col(0) / (cov_(0, 0) + r);
+  const double innovation = (map - predicted) * (cov_(0, 0) + r) / cov_(0, 0);  // z - phi_pred
+  phase_ = predicted + gain(0) * innovation;
+  rate_ = std::clamp(rate_ + gain(1) * innovation, nominal * (1 - options_.rate_tolerance),
+                     nominal * (1 + options_.rate_tolerance));
+  cov_ = (Eigen::Matrix2d::Identity() - gain * Eigen::RowVector2d(1, 0)) * cov_;
+  phase_ = WrapPhase(phase_);
+  last_t_ = t;
+  // Track the coefficient noise actually seen, so the prior keeps its weight.
+  const double a = std::clamp(options_.sigma_smoothing, 0.0, 1.0);
+  const double floor = std::max(options_.min_measurement_sigma, manifold_->fit_rms());
+  sigma2_ = std::max((1 - a) * sigma2_ + a * distance * distance, floor * floor);
+  if (options_.reacquire_distance > 0 && distance > options_.reacquire_distance) {
+    if (++far_frames_ >= options_.reacquire_frames) {
+      Acquire(t);
+      ++reacquisitions_;
+    }
+  } else {
+    far_frames_ = 0;
+  }
+  return {WrapPhase(map), distance};
+}
+
+}  // namespace nrmc

@@ -1,0 +1,51 @@
+// Linear subspace of appearance vectors: batch PCA with the energy criterion.
+//
+// Mean mu, thin SVD of the centred data A = [a_1 - mu ... a_M - mu], eigenvalues
+// lambda_i = sigma_i^2 / (M - 1); keep the smallest k with
+// sum_{i<=k} lambda_i / sum_i lambda_i >= theta (DESIGN.md §2) and, when
+// max_residual_rms > 0, whose discarded part leaves at most that RMS error per
+// point: sqrt(sum_{i>k} lambda_i (M-1)/M / (D/2)) <= max_residual_rms. Theta alone
+// measures energy, not pixels: for a 100 px sway theta = 0.99 keeps one component
+// and throws away ~9 px of appearance. Basis signs are
+// fixed (the entry of largest magnitude of each basis vector is positive) so
+// coordinates are reproducible. Immutable after fitting; thread-compatible.
+#pragma once
+
+#include <Eigen/Core>
+
+#include "core/status.h"
+
+namespace nrmc {
+
+struct Subspace {
+  Eigen::VectorXd mean;          // D
+  Eigen::MatrixXd basis;         // D x k, orthonormal columns
+  Eigen::VectorXd eigenvalues;   // all min(D, M) eigenvalues, descending
+  double theta = 0.99;
+
+  int dim() const { return static_cast<int>(mean.size()); }
+  int k() const { return static_cast<int>(basis.cols()); }
+  // Fraction of the total variance held by the first `n` components.
+  double EnergyFraction(int n) const;
+  // Coordinates c = E_k^T (a - mu). The caller guarantees a.size() == dim().
+  Eigen::VectorXd Coordinates(const Eigen::VectorXd& a) const;
+  // Reconstruction a = mu + E_k c (eq. 1 with the mean put back).
+  Eigen::VectorXd Reconstruct(const Eigen::VectorXd& c) const;
+  // ||(a - mu) - E_k E_k^T (a - mu)||: the part of a the subspace cannot hold.
+  double OutOfSubspaceResidual(const Eigen::VectorXd& a) const;
+};
+
+struct PcaOptions {
+  double theta = 0.99;           // energy to keep, in (0, 1]
+  double max_residual_rms = 0;   // per-point RMS the discarded part may leave (data units; 0: off)
+  int max_k = 0;                 // cap on k (0: none)
+};
+
+// Fits the subspace to the columns of `data` (D x M). Errors: empty training
+// set, fewer than 2 frames, non-finite values, theta outside (0, 1], no variance.
+Result<Subspace> FitPca(const Eigen::MatrixXd& data, const PcaOptions& options = {});
+
+// Flips each column's sign so its largest-magnitude entry is positive.
+void FixBasisSigns(Eigen::MatrixXd* basis);
+
+}  // namespace nrmc

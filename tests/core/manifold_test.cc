@@ -1,0 +1,187 @@
+// Manifold: period estimation, the periodic spline, projection, phase tracking
+// (outward vs return stroke) and one-frame-ahead prediction.
+#include "core/manifold.h"
+
+#include <cmath>
+
+#include <gtest/gtest.h>
+
+#include "core/appearance_model.h"
+#include "core/camera.h"
+#include "core/motion.h"
+
+namespace nrmc {
+namespace {
+
+constexpr double kDt = 0.01;
+
+Eigen::MatrixXd Series(double period, int frames) {
+  Eigen::MatrixXd c(2, frames);
+  for (int j = 0; j < frames; ++j) {
+    const double p = 2 * M_PI * j * kDt / period;
+    c.col(j) << std::sin(p), 0.3 * std::cos(2 * p);
+  }
+  return c;
+}
+
+// Reference-view appearances (normalised) of a motion sampled every kDt from t0.
+Eigen::MatrixXd Appearances(const MotionModel& motion, double t0, int frames) {
+  const Intrinsics k;
+  Eigen::MatrixXd a(2 * motion.size(), frames);
+  for (int j = 0; j < frames; ++j)
+    a.col(j) = Flatten(*ProjectNormalized(ToCamera(Pose::Identity(), motion.Points(t0 + j * kDt))));
+  return a;
+}
+
+TEST(ManifoldTest, EstimatesThePeriod) {
+  for (double period : {0.8, 2.0, 3.3}) {
+    auto coarse = EstimatePeriod(Series(period, 1200), kDt, 0.05, 20);
+    ASSERT_TRUE(coarse.ok()) << coarse.status().ToString();
+    EXPECT_NEAR(*coarse, period, 0.01) << "autocorrelation";
+    auto m = Manifold::Fit(Series(period, 1200), kDt, ManifoldOptions{});
+    ASSERT_TRUE(m.ok());
+    EXPECT_NEAR(m->period(), period, 1e-4 * period) << "refined";
+  }
+  auto short_series = EstimatePeriod(Series(5.0, 300), kDt, 4.0, 20);
+  ASSERT_FALSE(short_series.ok());
+  EXPECT_NE(short_series.status().message().find("too few"), std::string::npos) << short_series.status().message();
+  EXPECT_FALSE(EstimatePeriod(Eigen::MatrixXd::Ones(2, 500), kDt, 0.05, 20).ok());
+}
+
+TEST(ManifoldTest, PeriodicSplineFitsAndDifferentiates) {
+  auto m = Manifold::Fit(Series(2.0, 1000), kDt, ManifoldOptions{}, 2.0);
+  ASSERT_TRUE(m.ok());
+  EXPECT_LT(m->fit_rms(), 1e-4);
+  for (double phase : {0.0, 0.123, 0.5, 0.999}) {
+    const Eigen::Vector2d truth(std::sin(2 * M_PI * phase), 0.3 * std::cos(4 * M_PI * phase));
+    EXPECT_LT((m->Eval(phase) - truth).norm(), 2e-4) << phase;
+    const double h = 1e-6;
+    const Eigen::VectorXd numeric = (m->Eval(phase + h) - m->Eval(phase - h)) / (2 * h);
+    EXPECT_LT((numeric - m->Derivative(phase)).norm(), 1e-5 * numeric.norm()) << phase;
+    const Eigen::VectorXd numeric2 = (m->Derivative(phase + h) - m->Derivative(phase - h)) / (2 * h);
+    EXPECT_LT((numeric2 - m->SecondDerivative(phase)).norm(), 1e-4 * numeric2.norm()) << phase;
+  }
+  // Periodic: continuous across phase 0.
+  EXPECT_LT((m->Eval(1.0 - 1e-12) - m->Eval(0.0)).norm(), 1e-9);
+  // Projection of a curve point returns its phase.
+  const Projection p = m->ProjectNear(m->Eval(0.3), 0.28, 0.05);
+  EXPECT_NEAR(p.phase, 0.3, 1e-8);
+  EXPECT_LT(p.distance, 1e-8);
+}
+
+TEST(ManifoldTest, WrapsPhases) {
+  EXPECT_DOUBLE_EQ(WrapPhase(1.25), 0.25);
+  EXPECT_DOUBLE_EQ(WrapPhase(-0.25), 0.75);
+  EXPECT_DOUBLE_EQ(WrapPhaseDelta(0.9), -0.1 + 0.0 * 0.9);
+  EXPECT_NEAR(WrapPhaseDelta(-0.7), 0.3, 1e-15);
+}
+
+struct Learned {
+  std::unique_ptr<MotionModel> motion;
+  AppearanceModel model;
+};
+
+Learned LearnOscillatory() {
+  auto motion = MakeMotion(MotionConfig{}, ObjectConfig{});
+  EXPECT_TRUE(motion.ok());
+  auto model = LearnAppearanceModel(Appearances(**motion, 0, 1000), kDt, LearnOptions{});
+  EXPECT_TRUE(model.ok()) << model.status().ToString();
+  return {std::move(motion).value(), std::move(model).value()};
+}
+
+// Pixel RMS between two normalised appearance vectors (f = 800).
+double PixelRms(const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
+  return 800.0 * std::sqrt((a - b).squaredNorm() / (a.size() / 2));
+}
+
+// Pure back-and-forth sway: a(t) = a(T/2 - t) exactly, so the manifold folds
+// onto itself and only tracked phase tells the outward from the return stroke.
+TEST(ManifoldTest, PhaseTellsOutwardFromReturnStroke) {
+  Learned l = LearnOscillatory();
+  const double period = l.model.manifold.period();
+  EXPECT_NEAR(period, 2.0, 2e-3);
+  // The fold is real: phases phi and 0.5 - phi give the same appearance.
+  EXPECT_LT((l.model.manifold.Eval(0.1) - l.model.manifold.Eval(0.4)).norm(),
+            0.01 * (l.model.manifold.Eval(0.1) - l.model.manifold.Eval(0.25)).norm());
+
+  AppearancePredictor tracker(&l.model, PhaseTrackerOptions{});
+  const double t0 = 20.0;  // unseen frames, several periods after training
+  const Eigen::MatrixXd a = Appearances(*l.motion, t0, 400);
+  double worst_tracked = 0, worst_nearest = 0;
+  int wrong_direction_nearest = 0, wrong_direction_tracked = 0;
+  for (int j = 0; j + 1 < a.cols(); ++j) {
+    const double t = t0 + j * kDt;
+    ASSERT_TRUE(tracker.Observe(a.col(j), t).ok());
+    if (j < 10) continue;  // acquisition window
+    const Eigen::VectorXd truth_step = a.col(j + 1) - a.col(j);
+    // Tracked phase.
+    const Eigen::VectorXd tracked = tracker.PredictAppearance(t + kDt);
+    worst_tracked = std::max(worst_tracked, PixelRms(tracked, a.col(j + 1)));
+    if ((tracked - a.col(j)).dot(truth_step) < 0) ++wrong_direction_tracked;
+    // Nearest point alone.
+    const Projection p = l.model.manifold.ProjectGlobal(l.model.subspace.Coordinates(a.col(j)));
+    const Eigen::VectorXd nearest =
+        l.model.subspace.Reconstruct(l.model.manifold.Eval(p.phase + kDt / period));
+    worst_nearest = std::max(worst_nearest, PixelRms(nearest, a.col(j + 1)));
+    if (truth_step.norm() * 800 > 0.5 && (nearest - a.col(j)).dot(truth_step) < 0) ++wrong_direction_nearest;
+  }
+  std::cout << "one-frame prediction, worst px: tracked phase " << worst_tracked << ", nearest point alone "
+            << worst_nearest << " (" << wrong_direction_nearest << " frames predicted backwards)\n";
+  EXPECT_EQ(wrong_direction_tracked, 0);
+  EXPECT_LT(worst_tracked, 0.1);
+  // The contrast that makes this test meaningful: nearest-point alone fails.
+  EXPECT_GT(wrong_direction_nearest, 0);
+  EXPECT_GT(worst_nearest, 10 * worst_tracked);
+}
+
+TEST(ManifoldTest, OneFrameAheadPredictionErrorIsTiny) {
+  Learned l = LearnOscillatory();
+  AppearancePredictor predictor(&l.model, PhaseTrackerOptions{});
+  const double t0 = 12.34;
+  const Eigen::MatrixXd a = Appearances(*l.motion, t0, 1000);
+  double sum2 = 0;
+  int n = 0;
+  for (int j = 0; j + 1 < a.cols(); ++j) {
+    ASSERT_TRUE(predictor.Observe(a.col(j), t0 + j * kDt).ok());
+    if (j < 10) continue;
+    const double e = PixelRms(predictor.PredictAppearance(t0 + (j + 1) * kDt), a.col(j + 1));
+    sum2 += e * e;
+    ++n;
+  }
+  const double rms = std::sqrt(sum2 / n);
+  std::cout << "one-frame-ahead prediction error, noise-free oscillatory: " << rms << " px RMS\n";
+  EXPECT_LT(rms, 0.05);
+}
+
+TEST(ManifoldTest, PredictedVelocityMatchesTheMotion) {
+  Learned l = LearnOscillatory();
+  AppearancePredictor predictor(&l.model, PhaseTrackerOptions{});
+  const Eigen::MatrixXd a = Appearances(*l.motion, 30.0, 60);
+  for (int j = 0; j < 50; ++j) ASSERT_TRUE(predictor.Observe(a.col(j), 30.0 + j * kDt).ok());
+  const double t = 30.0 + 49 * kDt;
+  const Eigen::VectorXd numeric = (a.col(50) - a.col(48)) / (2 * kDt);
+  EXPECT_LT((predictor.PredictVelocity(t) - numeric).norm(), 0.01 * numeric.norm());
+}
+
+TEST(ManifoldTest, BadInputGivesClearErrors) {
+  EXPECT_FALSE(Manifold::Fit(Eigen::MatrixXd(2, 0), kDt, ManifoldOptions{}).ok());
+  auto few = Manifold::Fit(Series(2.0, 50), kDt, ManifoldOptions{});
+  ASSERT_FALSE(few.ok());
+  EXPECT_NE(few.status().message().find("too few"), std::string::npos);
+  Eigen::MatrixXd nan = Series(2.0, 1000);
+  nan(1, 10) = std::nan("");
+  EXPECT_FALSE(Manifold::Fit(nan, kDt, ManifoldOptions{}).ok());
+  EXPECT_FALSE(LearnAppearanceModel(Eigen::MatrixXd(8, 0), kDt, LearnOptions{}).ok());
+  EXPECT_FALSE(LearnAppearanceModel(Eigen::MatrixXd::Random(4, 100), kDt, LearnOptions{}).ok());
+  Learned l = LearnOscillatory();
+  AppearancePredictor predictor(&l.model, PhaseTrackerOptions{});
+  auto wrong = predictor.Observe(Eigen::VectorXd::Zero(6), 0);
+  ASSERT_FALSE(wrong.ok());
+  EXPECT_NE(wrong.status().message().find("model expects 8"), std::string::npos);
+  Eigen::VectorXd inf = l.model.subspace.mean;
+  inf(2) = std::numeric_limits<double>::infinity();
+  EXPECT_FALSE(predictor.Observe(inf, 0).ok());
+}
+
+}  // namespace
+}  // namespace nrmc
