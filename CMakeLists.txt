@@ -21,6 +21,7 @@ find_package(NrmcOpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 add_compile_options(-Wall -Wextra -Wpedantic)
 
 add_subdirectory(components/core)
+add_subdirectory(components/simulate)
 
 if(NRMC_BUILD_TESTS)
   enable_testing()

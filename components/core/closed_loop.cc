@@ -1,0 +1,294 @@
+#include "core/closed_loop.h"
+
+#include <cmath>
+#include <cstdio>
+#include <deque>
+#include <limits>
+#include <memory>
+#include <optional>
+
+#include "core/random.h"
+
+namespace nrmc {
+namespace {
+
+double Rms(const Eigen::Matrix2Xd& a, const Eigen::Matrix2Xd& b) {
+  return std::sqrt((a - b).colwise().squaredNorm().mean());
+}
+
+// Feature velocity (normalised units/s) of world points moving with velocity
+// `vel_w`, seen by a static camera T_cw: d/dt (X/Z, Y/Z).
+Eigen::VectorXd ProjectedVelocity(const Pose& T_cw, const Eigen::Matrix3Xd& p_w, const Eigen::Matrix3Xd& vel_w) {
+  const Eigen::Matrix3Xd p = ToCamera(T_cw, p_w);
+  const Eigen::Matrix3Xd v = T_cw.linear() * vel_w;
+  Eigen::Matrix2Xd xy_dot(2, p.cols());
+  for (Eigen::Index i = 0; i < p.cols(); ++i) {
+    const double z = p(2, i);
+    xy_dot(0, i) = (v(0, i) - p(0, i) / z * v(2, i)) / z;
+    xy_dot(1, i) = (v(1, i) - p(1, i) / z * v(2, i)) / z;
+  }
+  return Flatten(xy_dot);
+}
+
+Intrinsics Perturbed(const Intrinsics& k, double relative_error, uint64_t seed) {
+  Intrinsics e = k;
+  e.fx *= 1 + relative_error * GaussianAt(seed, 0);
+  e.fy *= 1 + relative_error * GaussianAt(seed, 1);
+  e.cx *= 1 + relative_error * GaussianAt(seed, 2);
+  e.cy *= 1 + relative_error * GaussianAt(seed, 3);
+  return e;
+}
+
+// One run's state; the phases are its methods.
+class Loop {
+ public:
+  Loop(const SimulationConfig& config, std::unique_ptr<MotionModel> motion)
+      : c_(config), motion_(std::move(motion)), tracker_(config.tracker),
+        dt_(1.0 / config.frame_rate_hz),
+        k_est_(Perturbed(config.camera, config.intrinsics_error, config.seed ^ 0x6b65ull)) {}
+
+  Result<SimulationResult> Run();
+
+ private:
+  // Renders, detects and tracks frame k seen from pose T; returns pixels by id.
+  Result<Eigen::Matrix2Xd> Observe(int k, const Pose& T, const Eigen::Matrix3Xd& p_w);
+  Status Learn(int frames);
+  Status Cancel(int first, int frames);
+  Result<Eigen::VectorXd> Feedforward(double t, const Pose& T, const Eigen::VectorXd& depth_ref);
+  double Horizon() const;
+
+  const SimulationConfig& c_;
+  std::unique_ptr<MotionModel> motion_;
+  FeatureTracker tracker_;
+  double dt_;
+  Intrinsics k_est_;
+  std::optional<DepthEstimator> depth_;
+  std::optional<AppearanceModel> model_;
+  std::unique_ptr<AppearancePredictor> predictor_;
+  SimulationResult r_;
+};
+
+Result<Eigen::Matrix2Xd> Loop::Observe(int k, const Pose& T, const Eigen::Matrix3Xd& p_w) {
+  NRMC_ASSIGN_OR_RETURN(Eigen::Matrix2Xd px, ProjectPixels(c_.camera, T, p_w));
+  std::vector<Eigen::Vector2d> centres(px.cols());
+  for (Eigen::Index i = 0; i < px.cols(); ++i) centres[i] = px.col(i);
+  NRMC_ASSIGN_OR_RETURN(cv::Mat image, RenderBlobs(centres, c_.render, Mix64(c_.seed) ^ Mix64(k)));
+  NRMC_ASSIGN_OR_RETURN(std::vector<Detection> detections, DetectBlobs(image, c_.detect));
+  if (!tracker_.initialized()) {
+    // Ids come from the partial 3-D model: its projection with the believed camera.
+    NRMC_ASSIGN_OR_RETURN(Eigen::Matrix2Xd model_px,
+                          ProjectPixels(k_est_, T, MeanShape(*motion_, 0, c_.learn_seconds)));
+    std::vector<Eigen::Vector2d> templ(model_px.cols());
+    for (Eigen::Index i = 0; i < model_px.cols(); ++i) templ[i] = model_px.col(i);
+    NRMC_RETURN_IF_ERROR(tracker_.Initialize(templ, detections));
+  }
+  NRMC_ASSIGN_OR_RETURN(std::vector<TrackedFeature> tracked, tracker_.Update(detections));
+  Eigen::Matrix2Xd out(2, static_cast<Eigen::Index>(tracked.size()));
+  for (const TrackedFeature& f : tracked) {
+    if (!f.valid)
+      return Status::FailedPrecondition("feature " + std::to_string(f.id) + " lost for " +
+                                        std::to_string(f.frames_lost) + " frames");
+    if (!f.measured) ++r_.lost_feature_frames;
+    out.col(f.id) = f.px;
+  }
+  return out;
+}
+
+Status Loop::Learn(int frames) {
+  Eigen::MatrixXd appearances(2 * motion_->size(), frames);
+  for (int k = 0; k < frames; ++k) {
+    auto px = Observe(k, c_.reference_pose, motion_->Points(k * dt_));
+    if (!px.ok()) return px.status().WithContext("learning frame " + std::to_string(k));
+    appearances.col(k) = Flatten(PixelsToNormalized(k_est_, *px));
+  }
+  auto model = LearnAppearanceModel(appearances, dt_, c_.learn);
+  if (!model.ok()) return model.status();
+  model_.emplace(std::move(model).value());
+  predictor_ = std::make_unique<AppearancePredictor>(&*model_, c_.phase);
+  // Warm the phase tracker on the last learning frames (acquisition window).
+  for (int k = std::max(0, frames - c_.phase.window_frames); k < frames; ++k)
+    NRMC_RETURN_IF_ERROR(predictor_->Observe(appearances.col(k), k * dt_).status());
+  const Subspace& s = model_->subspace;
+  r_.k = s.k();
+  r_.energy_kept = s.EnergyFraction(s.k());
+  for (int i = 1; i <= std::min<int>(5, static_cast<int>(s.eigenvalues.size())); ++i)
+    r_.cumulative_energy.push_back(s.EnergyFraction(i));
+  r_.period_estimated_s = model_->manifold.period();
+  r_.manifold_fit_rms = model_->manifold.fit_rms();
+  return Status::Ok();
+}
+
+double Loop::Horizon() const {
+  return c_.horizon_s > 0 ? c_.horizon_s : (1 + c_.delay_frames) * dt_;
+}
+
+Result<Eigen::VectorXd> Loop::Feedforward(double t, const Pose& T, const Eigen::VectorXd& depth_ref) {
+  // The object's displacement over the frame interval the twist will act on,
+  // ending at t + h, as seen by the camera held at T.
+  const double t1 = t + Horizon(), t0 = t1 - dt_;
+  if (c_.control.mode == ControlMode::kOracle) {
+    const double tm = 0.5 * (t0 + t1);
+    return ProjectedVelocity(T, motion_->Points(tm), motion_->Velocities(tm));
+  }
+  const Eigen::VectorXd a0 = predictor_->PredictAppearance(t0), a1 = predictor_->PredictAppearance(t1);
+  NRMC_ASSIGN_OR_RETURN(Eigen::Matrix2Xd x0, MapView(Unflatten(a0), depth_ref, c_.reference_pose, T));
+  NRMC_ASSIGN_OR_RETURN(Eigen::Matrix2Xd x1, MapView(Unflatten(a1), depth_ref, c_.reference_pose, T));
+  return Eigen::VectorXd((Flatten(x1) - Flatten(x0)) / dt_);
+}
+
+Status Loop::Cancel(int first, int frames) {
+  Pose T = c_.working_pose;
+  const Pose T_start = T;
+  // The camera was moved to the working pose: register the features again.
+  if (!T.isApprox(c_.reference_pose, 1e-12)) tracker_ = FeatureTracker(c_.tracker);
+  Eigen::Matrix2Xd xy_desired, px_desired_true;
+  std::deque<Vector6d> pending(static_cast<size_t>(c_.delay_frames), Vector6d::Zero());
+  double sum_r2 = 0, sum_p2 = 0, sum_e2 = 0;
+  int metric_frames = 0, predicted_frames = 0;
+  for (int k = first; k < first + frames; ++k) {
+    const double t = k * dt_;
+    const std::string where = "cancelling frame " + std::to_string(k);
+    const Eigen::Matrix3Xd p_w = motion_->Points(t);
+    auto px = Observe(k, T, p_w);
+    if (!px.ok()) return px.status().WithContext(where);
+    const Eigen::Matrix2Xd xy = PixelsToNormalized(k_est_, *px);
+    auto px_true = ProjectPixels(c_.camera, T, p_w);
+    auto px_passive = ProjectPixels(c_.camera, T_start, p_w);
+    if (!px_true.ok() || !px_passive.ok()) return (px_true.ok() ? px_passive : px_true).status().WithContext(where);
+    if (k == first) {
+      xy_desired = xy;
+      px_desired_true = *px_true;
+    }
+    // Reference-view appearance through eq. 2, then the manifold.
+    auto depth = depth_->Depths(T, p_w, static_cast<uint64_t>(k));
+    if (!depth.ok()) return depth.status().WithContext(where);
+    Eigen::VectorXd depth_ref;
+    auto a_ref = MapView(xy, *depth, T, c_.reference_pose, &depth_ref);
+    if (!a_ref.ok()) return a_ref.status().WithContext(where);
+    auto obs = predictor_->Observe(Flatten(*a_ref), t);
+    if (!obs.ok()) return obs.status().WithContext(where);
+    // Prediction error: the reference-view appearance one frame ahead against the truth.
+    auto truth_next = ProjectPixels(c_.camera, c_.reference_pose, motion_->Points(t + dt_));
+    double prediction_error = std::numeric_limits<double>::quiet_NaN();
+    if (truth_next.ok()) {
+      const Eigen::Matrix2Xd predicted_px = NormalizedToPixels(c_.camera, Unflatten(predictor_->PredictAppearance(t + dt_)));
+      prediction_error = Rms(predicted_px, *truth_next);
+    }
+    ControlInput in{xy, xy_desired, *depth, Eigen::VectorXd()};
+    if (c_.control.mode == ControlMode::kPredictive || c_.control.mode == ControlMode::kOracle) {
+      auto ff = Feedforward(t, T, depth_ref);
+      if (!ff.ok()) return ff.status().WithContext(where);
+      in.feedforward = std::move(ff).value();
+    }
+    auto out = ComputeTwist(in, c_.control);
+    if (!out.ok()) return out.status().WithContext(where);
+    if (out->limited) ++r_.limited_frames;
+    pending.push_back(out->twist);
+    const Vector6d applied = pending.front();
+    pending.pop_front();
+
+    const double residual = Rms(*px_true, px_desired_true), passive = Rms(*px_passive, px_desired_true);
+    r_.max_residual_px = std::max(r_.max_residual_px, residual);
+    if (t - first * dt_ >= c_.settle_seconds) {
+      sum_r2 += residual * residual;
+      sum_p2 += passive * passive;
+      ++metric_frames;
+      if (std::isfinite(prediction_error)) {
+        sum_e2 += prediction_error * prediction_error;
+        ++predicted_frames;
+      }
+    }
+    if (c_.record_trace) r_.trace.push_back({t, residual, passive, prediction_error, obs->phase, applied});
+    T = IntegrateTwist(T, applied, dt_);
+  }
+  if (metric_frames == 0) return Status::InvalidArgument("no cancelling frames after settle_seconds");
+  r_.residual_rms_px = std::sqrt(sum_r2 / metric_frames);
+  r_.passive_rms_px = std::sqrt(sum_p2 / metric_frames);
+  r_.prediction_rms_px = predicted_frames ? std::sqrt(sum_e2 / predicted_frames) : 0.0;
+  r_.ratio = r_.passive_rms_px > 0 ? r_.residual_rms_px / r_.passive_rms_px : 0.0;
+  r_.ratio_db = 20 * std::log10(std::max(r_.ratio, 1e-12));
+  r_.reacquisitions = predictor_->tracker().reacquisitions();
+  return Status::Ok();
+}
+
+Result<SimulationResult> Loop::Run() {
+  const int learn_frames = static_cast<int>(std::lround(c_.learn_seconds * c_.frame_rate_hz));
+  const int cancel_frames = static_cast<int>(std::lround(c_.cancel_seconds * c_.frame_rate_hz));
+  NRMC_ASSIGN_OR_RETURN(DepthEstimator depth,
+                        DepthEstimator::Make(c_.depth, MeanShape(*motion_, 0, c_.learn_seconds)));
+  depth_.emplace(std::move(depth));
+  NRMC_RETURN_IF_ERROR(Learn(learn_frames));
+  NRMC_RETURN_IF_ERROR(Cancel(learn_frames, cancel_frames));
+  r_.motion = motion_->kind();
+  r_.mode = ControlModeName(c_.control.mode);
+  r_.frames = learn_frames + cancel_frames;
+  r_.learn_frames = learn_frames;
+  r_.cancel_frames = cancel_frames;
+  r_.points = motion_->size();
+  r_.period_true_s = motion_->NominalPeriod();
+  return std::move(r_);
+}
+
+}  // namespace
+
+Status ValidateSimulationConfig(const SimulationConfig& c) {
+  NRMC_RETURN_IF_ERROR(c.camera.Validate());
+  auto positive = [](double v) { return std::isfinite(v) && v > 0; };
+  if (!positive(c.frame_rate_hz) || c.frame_rate_hz > 10000)
+    return Status::InvalidArgument("frame_rate_hz = " + std::to_string(c.frame_rate_hz) + " is out of range (0, 10000]");
+  if (!positive(c.learn_seconds)) return Status::InvalidArgument("learn_seconds must be > 0");
+  if (!positive(c.cancel_seconds)) return Status::InvalidArgument("cancel_seconds must be > 0");
+  const double learn_frames = std::round(c.learn_seconds * c.frame_rate_hz);
+  if (learn_frames < 2.0 * c.learn.manifold.knots)
+    return Status::InvalidArgument("learn_seconds = " + std::to_string(c.learn_seconds) + " at " +
+                                   std::to_string(c.frame_rate_hz) + " Hz gives " + std::to_string(int(learn_frames)) +
+                                   " frames, too few for a " + std::to_string(c.learn.manifold.knots) +
+                                   "-knot manifold (need >= 2 per knot)");
+  if (!(c.settle_seconds >= 0 && c.settle_seconds < c.cancel_seconds))
+    return Status::InvalidArgument("settle_seconds must be in [0, cancel_seconds)");
+  if (c.delay_frames < 0 || c.delay_frames > 10000) return Status::InvalidArgument("delay_frames must be in [0, 10000]");
+  if (!(c.horizon_s >= 0) || !std::isfinite(c.horizon_s)) return Status::InvalidArgument("horizon_s must be >= 0");
+  if (!(c.intrinsics_error >= 0 && c.intrinsics_error < 0.5))
+    return Status::InvalidArgument("intrinsics_error must be in [0, 0.5)");
+  if (c.render.width != c.camera.width || c.render.height != c.camera.height)
+    return Status::InvalidArgument("render size must equal the camera's image size");
+  NRMC_RETURN_IF_ERROR(CheckFinite(c.reference_pose.matrix(), "reference_pose"));
+  NRMC_RETURN_IF_ERROR(CheckFinite(c.working_pose.matrix(), "working_pose"));
+  return ValidateControlOptions(c.control);
+}
+
+Result<SimulationResult> RunSimulation(const SimulationConfig& config) {
+  NRMC_RETURN_IF_ERROR(ValidateSimulationConfig(config));
+  NRMC_ASSIGN_OR_RETURN(std::unique_ptr<MotionModel> motion, MakeMotion(config.motion, config.object));
+  Loop loop(config, std::move(motion));
+  return loop.Run();
+}
+
+JsonObject SummaryJson(const SimulationResult& r) {
+  JsonObject j;
+  j.Add("motion", r.motion).Add("mode", r.mode).Add("frames", r.frames).Add("learn_frames", r.learn_frames);
+  j.Add("cancel_frames", r.cancel_frames).Add("points", r.points).Add("k", r.k);
+  j.Add("energy_kept", r.energy_kept).Add("cumulative_energy", r.cumulative_energy);
+  j.Add("period_true_s", r.period_true_s).Add("period_estimated_s", r.period_estimated_s);
+  j.Add("manifold_fit_rms", r.manifold_fit_rms);
+  j.Add("residual_rms_px", r.residual_rms_px).Add("passive_rms_px", r.passive_rms_px);
+  j.Add("ratio", r.ratio).Add("ratio_db", r.ratio_db).Add("prediction_rms_px", r.prediction_rms_px);
+  j.Add("max_residual_px", r.max_residual_px).Add("limited_frames", r.limited_frames);
+  j.Add("lost_feature_frames", r.lost_feature_frames).Add("reacquisitions", r.reacquisitions);
+  return j;
+}
+
+std::string SummaryText(const SimulationResult& r) {
+  char buf[1024];
+  std::snprintf(buf, sizeof(buf),
+                "motion %s, mode %s: %d frames (%d learning, %d cancelling), %d points\n"
+                "  subspace: k = %d holding %.4f of the energy; period %.4f s (true %.4f s)\n"
+                "  residual RMS %.3f px vs passive %.3f px: rho = %.4f (%.1f dB)\n"
+                "  one-frame prediction error %.4f px RMS; max residual %.2f px\n",
+                r.motion.c_str(), r.mode.c_str(), r.frames, r.learn_frames, r.cancel_frames, r.points, r.k,
+                r.energy_kept, r.period_estimated_s, r.period_true_s, r.residual_rms_px, r.passive_rms_px, r.ratio,
+                r.ratio_db, r.prediction_rms_px, r.max_residual_px);
+  return buf;
+}
+
+}  // namespace nrmc
