@@ -45,26 +45,31 @@ class Loop {
   Loop(const SimulationConfig& config, std::unique_ptr<MotionModel> motion)
       : c_(config), motion_(std::move(motion)), tracker_(config.tracker),
         dt_(1.0 / config.frame_rate_hz),
-        k_est_(Perturbed(config.camera, config.intrinsics_error, config.seed ^ 0x6b65ull)) {}
+        k_est_(Perturbed(config.camera, config.intrinsics_error, config.seed ^ 0x6b65ull)),
+        mean_shape_(MeanShape(*motion_, 0, config.learn_seconds)) {}
 
   Result<SimulationResult> Run();
+  // Runs the learning phase only and hands over what it learned.
+  Result<Learning> LearnOnly();
 
  private:
   // Renders, detects and tracks frame k seen from pose T; returns pixels by id.
   Result<Eigen::Matrix2Xd> Observe(int k, const Pose& T, const Eigen::Matrix3Xd& p_w);
-  Status Learn(int frames);
+  Result<Eigen::MatrixXd> Learn(int frames);
   Status Cancel(int first, int frames);
-  Result<Eigen::VectorXd> Feedforward(double t, const Pose& T, const Eigen::VectorXd& depth_ref);
-  double Horizon() const;
+  // Object-caused feature velocity over [t0, t1] seen from T (predicted, or true for the oracle).
+  Result<Eigen::VectorXd> ObjectVelocity(double t0, double t1, const Pose& T) const;
+  double Horizon() const { return c_.horizon_s > 0 ? c_.horizon_s : (1 + c_.delay_frames) * dt_; }
+  int LearnFrames() const { return static_cast<int>(std::lround(c_.learn_seconds * c_.frame_rate_hz)); }
 
   const SimulationConfig& c_;
   std::unique_ptr<MotionModel> motion_;
   FeatureTracker tracker_;
   double dt_;
   Intrinsics k_est_;
-  std::optional<DepthEstimator> depth_;
+  Eigen::Matrix3Xd mean_shape_;  // the partial 3-D model
   std::optional<AppearanceModel> model_;
-  std::unique_ptr<AppearancePredictor> predictor_;
+  std::unique_ptr<ViewPredictor> predictor_;
   SimulationResult r_;
 };
 
@@ -76,8 +81,7 @@ Result<Eigen::Matrix2Xd> Loop::Observe(int k, const Pose& T, const Eigen::Matrix
   NRMC_ASSIGN_OR_RETURN(std::vector<Detection> detections, DetectBlobs(image, c_.detect));
   if (!tracker_.initialized()) {
     // Ids come from the partial 3-D model: its projection with the believed camera.
-    NRMC_ASSIGN_OR_RETURN(Eigen::Matrix2Xd model_px,
-                          ProjectPixels(k_est_, T, MeanShape(*motion_, 0, c_.learn_seconds)));
+    NRMC_ASSIGN_OR_RETURN(Eigen::Matrix2Xd model_px, ProjectPixels(k_est_, T, mean_shape_));
     std::vector<Eigen::Vector2d> templ(model_px.cols());
     for (Eigen::Index i = 0; i < model_px.cols(); ++i) templ[i] = model_px.col(i);
     NRMC_RETURN_IF_ERROR(tracker_.Initialize(templ, detections));
@@ -94,7 +98,7 @@ Result<Eigen::Matrix2Xd> Loop::Observe(int k, const Pose& T, const Eigen::Matrix
   return out;
 }
 
-Status Loop::Learn(int frames) {
+Result<Eigen::MatrixXd> Loop::Learn(int frames) {
   Eigen::MatrixXd appearances(2 * motion_->size(), frames);
   for (int k = 0; k < frames; ++k) {
     auto px = Observe(k, c_.reference_pose, motion_->Points(k * dt_));
@@ -104,10 +108,6 @@ Status Loop::Learn(int frames) {
   auto model = LearnAppearanceModel(appearances, dt_, c_.learn);
   if (!model.ok()) return model.status();
   model_.emplace(std::move(model).value());
-  predictor_ = std::make_unique<AppearancePredictor>(&*model_, c_.phase);
-  // Warm the phase tracker on the last learning frames (acquisition window).
-  for (int k = std::max(0, frames - c_.phase.window_frames); k < frames; ++k)
-    NRMC_RETURN_IF_ERROR(predictor_->Observe(appearances.col(k), k * dt_).status());
   const Subspace& s = model_->subspace;
   r_.k = s.k();
   r_.energy_kept = s.EnergyFraction(s.k());
@@ -115,25 +115,19 @@ Status Loop::Learn(int frames) {
     r_.cumulative_energy.push_back(s.EnergyFraction(i));
   r_.period_estimated_s = model_->manifold.period();
   r_.manifold_fit_rms = model_->manifold.fit_rms();
-  return Status::Ok();
+  return appearances;
 }
 
-double Loop::Horizon() const {
-  return c_.horizon_s > 0 ? c_.horizon_s : (1 + c_.delay_frames) * dt_;
-}
-
-Result<Eigen::VectorXd> Loop::Feedforward(double t, const Pose& T, const Eigen::VectorXd& depth_ref) {
-  // The object's displacement over the frame interval the twist will act on,
-  // ending at t + h, as seen by the camera held at T.
-  const double t1 = t + Horizon(), t0 = t1 - dt_;
-  if (c_.control.mode == ControlMode::kOracle) {
-    const double tm = 0.5 * (t0 + t1);
-    return ProjectedVelocity(T, motion_->Points(tm), motion_->Velocities(tm));
+Result<Eigen::VectorXd> Loop::ObjectVelocity(double t0, double t1, const Pose& T) const {
+  if (c_.control.mode != ControlMode::kOracle) return predictor_->FeatureVelocity(t0, t1, T);
+  // Truth: the exact displacement, by the midpoint rule on the exact velocity.
+  const int steps = std::max(1, static_cast<int>(std::lround((t1 - t0) / dt_)));
+  Eigen::VectorXd v = Eigen::VectorXd::Zero(2 * motion_->size());
+  for (int i = 0; i < steps; ++i) {
+    const double tm = t0 + (i + 0.5) * (t1 - t0) / steps;
+    v += ProjectedVelocity(T, motion_->Points(tm), motion_->Velocities(tm));
   }
-  const Eigen::VectorXd a0 = predictor_->PredictAppearance(t0), a1 = predictor_->PredictAppearance(t1);
-  NRMC_ASSIGN_OR_RETURN(Eigen::Matrix2Xd x0, MapView(Unflatten(a0), depth_ref, c_.reference_pose, T));
-  NRMC_ASSIGN_OR_RETURN(Eigen::Matrix2Xd x1, MapView(Unflatten(a1), depth_ref, c_.reference_pose, T));
-  return Eigen::VectorXd((Flatten(x1) - Flatten(x0)) / dt_);
+  return Eigen::VectorXd(v / steps);
 }
 
 Status Loop::Cancel(int first, int frames) {
@@ -141,6 +135,7 @@ Status Loop::Cancel(int first, int frames) {
   const Pose T_start = T;
   // The camera was moved to the working pose: register the features again.
   if (!T.isApprox(c_.reference_pose, 1e-12)) tracker_ = FeatureTracker(c_.tracker);
+  NRMC_ASSIGN_OR_RETURN(DepthEstimator depth, DepthEstimator::Make(c_.depth, mean_shape_));
   Eigen::Matrix2Xd xy_desired, px_desired_true;
   std::deque<Vector6d> pending(static_cast<size_t>(c_.delay_frames), Vector6d::Zero());
   double sum_r2 = 0, sum_p2 = 0, sum_e2 = 0;
@@ -159,26 +154,32 @@ Status Loop::Cancel(int first, int frames) {
       xy_desired = xy;
       px_desired_true = *px_true;
     }
-    // Reference-view appearance through eq. 2, then the manifold.
-    auto depth = depth_->Depths(T, p_w, static_cast<uint64_t>(k));
-    if (!depth.ok()) return depth.status().WithContext(where);
-    Eigen::VectorXd depth_ref;
-    auto a_ref = MapView(xy, *depth, T, c_.reference_pose, &depth_ref);
-    if (!a_ref.ok()) return a_ref.status().WithContext(where);
-    auto obs = predictor_->Observe(Flatten(*a_ref), t);
+    auto z = depth.Depths(T, p_w, static_cast<uint64_t>(k));
+    if (!z.ok()) return z.status().WithContext(where);
+    auto obs = predictor_->Observe(xy, *z, T, t);
     if (!obs.ok()) return obs.status().WithContext(where);
     // Prediction error: the reference-view appearance one frame ahead against the truth.
     auto truth_next = ProjectPixels(c_.camera, c_.reference_pose, motion_->Points(t + dt_));
     double prediction_error = std::numeric_limits<double>::quiet_NaN();
     if (truth_next.ok()) {
-      const Eigen::Matrix2Xd predicted_px = NormalizedToPixels(c_.camera, Unflatten(predictor_->PredictAppearance(t + dt_)));
-      prediction_error = Rms(predicted_px, *truth_next);
+      const Eigen::VectorXd predicted = predictor_->predictor().PredictAppearance(t + dt_);
+      prediction_error = Rms(NormalizedToPixels(c_.camera, Unflatten(predicted)), *truth_next);
     }
-    ControlInput in{xy, xy_desired, *depth, Eigen::VectorXd()};
+    ControlInput in{xy, xy_desired, *z, Eigen::VectorXd(), Vector6d::Zero()};
+    if (c_.compensate_delay)
+      for (const Vector6d& v : pending) in.committed += v * dt_;
     if (c_.control.mode == ControlMode::kPredictive || c_.control.mode == ControlMode::kOracle) {
-      auto ff = Feedforward(t, T, depth_ref);
+      // Feed-forward: the object's motion over the frame interval this twist
+      // will act on, ending at t + h; lead: its motion until then.
+      const double t1 = t + Horizon(), t0 = t1 - dt_;
+      auto ff = ObjectVelocity(t0, t1, T);
       if (!ff.ok()) return ff.status().WithContext(where);
       in.feedforward = std::move(ff).value();
+      if (c_.compensate_delay && t0 > t + 0.5 * dt_) {
+        auto lead = ObjectVelocity(t, t0, T);
+        if (!lead.ok()) return lead.status().WithContext(where);
+        in.object_lead = *lead * (t0 - t);
+      }
     }
     auto out = ComputeTwist(in, c_.control);
     if (!out.ok()) return out.status().WithContext(where);
@@ -207,17 +208,18 @@ Status Loop::Cancel(int first, int frames) {
   r_.prediction_rms_px = predicted_frames ? std::sqrt(sum_e2 / predicted_frames) : 0.0;
   r_.ratio = r_.passive_rms_px > 0 ? r_.residual_rms_px / r_.passive_rms_px : 0.0;
   r_.ratio_db = 20 * std::log10(std::max(r_.ratio, 1e-12));
-  r_.reacquisitions = predictor_->tracker().reacquisitions();
+  r_.reacquisitions = predictor_->predictor().tracker().reacquisitions();
   return Status::Ok();
 }
 
 Result<SimulationResult> Loop::Run() {
-  const int learn_frames = static_cast<int>(std::lround(c_.learn_seconds * c_.frame_rate_hz));
+  const int learn_frames = LearnFrames();
   const int cancel_frames = static_cast<int>(std::lround(c_.cancel_seconds * c_.frame_rate_hz));
-  NRMC_ASSIGN_OR_RETURN(DepthEstimator depth,
-                        DepthEstimator::Make(c_.depth, MeanShape(*motion_, 0, c_.learn_seconds)));
-  depth_.emplace(std::move(depth));
-  NRMC_RETURN_IF_ERROR(Learn(learn_frames));
+  NRMC_ASSIGN_OR_RETURN(Eigen::MatrixXd appearances, Learn(learn_frames));
+  predictor_ = std::make_unique<ViewPredictor>(&*model_, c_.phase, c_.reference_pose);
+  // Warm the phase tracker on the last learning frames (acquisition window).
+  for (int k = std::max(0, learn_frames - c_.phase.window_frames); k < learn_frames; ++k)
+    NRMC_RETURN_IF_ERROR(predictor_->ObserveReference(appearances.col(k), k * dt_).status());
   NRMC_RETURN_IF_ERROR(Cancel(learn_frames, cancel_frames));
   r_.motion = motion_->kind();
   r_.mode = ControlModeName(c_.control.mode);
@@ -227,6 +229,11 @@ Result<SimulationResult> Loop::Run() {
   r_.points = motion_->size();
   r_.period_true_s = motion_->NominalPeriod();
   return std::move(r_);
+}
+
+Result<Learning> Loop::LearnOnly() {
+  NRMC_ASSIGN_OR_RETURN(Eigen::MatrixXd appearances, Learn(LearnFrames()));
+  return Learning{std::move(*model_), std::move(appearances), k_est_, std::move(motion_), mean_shape_};
 }
 
 }  // namespace
@@ -262,6 +269,13 @@ Result<SimulationResult> RunSimulation(const SimulationConfig& config) {
   NRMC_ASSIGN_OR_RETURN(std::unique_ptr<MotionModel> motion, MakeMotion(config.motion, config.object));
   Loop loop(config, std::move(motion));
   return loop.Run();
+}
+
+Result<Learning> LearnFromReference(const SimulationConfig& config) {
+  NRMC_RETURN_IF_ERROR(ValidateSimulationConfig(config));
+  NRMC_ASSIGN_OR_RETURN(std::unique_ptr<MotionModel> motion, MakeMotion(config.motion, config.object));
+  Loop loop(config, std::move(motion));
+  return loop.LearnOnly();
 }
 
 JsonObject SummaryJson(const SimulationResult& r) {

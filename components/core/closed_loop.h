@@ -13,6 +13,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -26,6 +27,7 @@
 #include "core/motion.h"
 #include "core/render.h"
 #include "core/status.h"
+#include "core/view_predictor.h"
 
 namespace nrmc {
 
@@ -49,6 +51,7 @@ struct SimulationConfig {
   DepthConfig depth;
   double intrinsics_error = 0.0;  // relative error of the K the controller and predictor use
   int delay_frames = 0;           // extra loop delay: a twist acts this many frames late
+  bool compensate_delay = true;   // correct the error for twists still in flight
   double horizon_s = 0.0;         // time to the predicted appearance; 0: one frame + delay
   bool record_trace = false;
 };
@@ -79,6 +82,18 @@ struct SimulationResult {
   int limited_frames = 0, lost_feature_frames = 0, reacquisitions = 0;
   std::vector<FrameTrace> trace;          // when record_trace
 };
+
+// The learning phase alone, as RunSimulation performs it: the model learned
+// from the reference pose, the training appearances and the camera matrix the
+// predictor believes in. Experiments use it to evaluate prediction open-loop.
+struct Learning {
+  AppearanceModel model;
+  Eigen::MatrixXd appearances;  // 2N x M, reference view, normalised, as measured
+  Intrinsics believed_camera;
+  std::unique_ptr<MotionModel> motion;
+  Eigen::Matrix3Xd mean_shape;  // the partial 3-D model
+};
+Result<Learning> LearnFromReference(const SimulationConfig& config);
 
 // Runs the whole loop. Errors: invalid configuration, a failure in any stage
 // (e.g. a feature lost for good, a point behind the camera), with the frame.

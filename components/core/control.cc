@@ -104,8 +104,16 @@ Result<ControlOutput> ComputeTwist(const ControlInput& in, const ControlOptions&
   NRMC_RETURN_IF_ERROR(CheckFinite(in.xy_desired, "control desired features"));
   NRMC_ASSIGN_OR_RETURN(Eigen::MatrixXd l, InteractionMatrix(in.xy, in.depth));
   ControlOutput out;
-  const Eigen::VectorXd error = Flatten(in.xy) - Flatten(in.xy_desired);
-  out.error_norm = error.norm();
+  NRMC_RETURN_IF_ERROR(CheckFinite(in.committed, "control committed motion"));
+  Eigen::VectorXd error = Flatten(in.xy) - Flatten(in.xy_desired) + l * in.committed;
+  if (in.object_lead.size() != 0) {
+    if (in.object_lead.size() != error.size())
+      return Status::InvalidArgument("control: object lead has " + std::to_string(in.object_lead.size()) +
+                                     " entries, expected " + std::to_string(error.size()));
+    NRMC_RETURN_IF_ERROR(CheckFinite(in.object_lead, "control object lead"));
+    error += in.object_lead;
+  }
+  out.error_norm = (Flatten(in.xy) - Flatten(in.xy_desired)).norm();
   if (options.mode == ControlMode::kPassive) return out;
   const bool needs_feedforward = options.mode == ControlMode::kPredictive || options.mode == ControlMode::kOracle;
   if (needs_feedforward && in.feedforward.size() != error.size())

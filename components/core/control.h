@@ -55,6 +55,14 @@ struct ControlInput {
   Eigen::Matrix2Xd xy_desired;   // s_d
   Eigen::VectorXd depth;         // estimated depths of the current features
   Eigen::VectorXd feedforward;   // 2N: s_obj' (normalised units per second); empty = none
+  // With a loop delay the twist acts later than s was seen; the error is
+  // taken where the features will be by then (a Smith predictor):
+  // e = s - s_d + L * committed + object_lead, with `committed` the camera
+  // motion already commanded but not executed (sum of in-flight twists x dt)
+  // and `object_lead` (2N, empty = none) the object's predicted feature
+  // displacement over the same interval.
+  Vector6d committed = Vector6d::Zero();
+  Eigen::VectorXd object_lead;
 };
 
 struct ControlOutput {
