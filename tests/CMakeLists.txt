@@ -8,3 +8,8 @@ foreach(test_source IN LISTS NRMC_CORE_TESTS)
   gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()
 
+if(NRMC_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+  add_executable(nrmc-bench-core bench/core_bench.cc)
+  target_link_libraries(nrmc-bench-core PRIVATE nrmc_core benchmark::benchmark_main)
+endif()

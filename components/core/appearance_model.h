@@ -22,8 +22,9 @@ struct AppearanceModel {
 
 struct LearnOptions {
   // Theta = 0.99 plus a residual floor of 2.5e-5 (normalised; 0.02 px at f = 800):
-  // prediction must be sub-pixel, and energy alone does not guarantee it.
-  PcaOptions pca{0.99, 2.5e-5, 0};
+  // prediction must be sub-pixel, and energy alone does not guarantee it. The
+  // floor stops at 10x the estimated noise level, so noisy data do not buy noise.
+  PcaOptions pca{0.99, 2.5e-5, 10.0, 0};
   ManifoldOptions manifold;
 };
 

@@ -3,6 +3,8 @@
 #include <cmath>
 #include <string>
 
+#include "core/random.h"
+
 namespace nrmc {
 
 Eigen::Matrix3d Intrinsics::K() const {
@@ -21,6 +23,15 @@ Status Intrinsics::Validate() const {
     return Status::InvalidArgument("intrinsics: image size must be > 0 (" + std::to_string(width) +
                                    "x" + std::to_string(height) + ")");
   return Status::Ok();
+}
+
+Intrinsics PerturbedIntrinsics(const Intrinsics& k, double relative_error, uint64_t seed) {
+  Intrinsics e = k;
+  e.fx *= 1 + relative_error * GaussianAt(seed, 0);
+  e.fy *= 1 + relative_error * GaussianAt(seed, 1);
+  e.cx *= 1 + relative_error * GaussianAt(seed, 2);
+  e.cy *= 1 + relative_error * GaussianAt(seed, 3);
+  return e;
 }
 
 Pose MakePose(const Eigen::Vector3d& rotation_vector, const Eigen::Vector3d& translation) {

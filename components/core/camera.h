@@ -9,6 +9,8 @@
 // All functions are pure and thread-compatible.
 #pragma once
 
+#include <cstdint>
+
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
@@ -27,6 +29,10 @@ struct Intrinsics {
   // Errors: non-finite or non-positive focal lengths, non-finite centre, bad size.
   Status Validate() const;
 };
+
+// K with each of fx, fy, cx, cy scaled by (1 + e), e ~ N(0, relative_error),
+// drawn from `seed`: a miscalibrated camera matrix for robustness studies.
+Intrinsics PerturbedIntrinsics(const Intrinsics& k, double relative_error, uint64_t seed);
 
 // Pose from a rotation (angle-axis, radians) and translation; a convenience for
 // building T_cw in configurations and tests.

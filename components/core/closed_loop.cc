@@ -30,22 +30,13 @@ Eigen::VectorXd ProjectedVelocity(const Pose& T_cw, const Eigen::Matrix3Xd& p_w,
   return Flatten(xy_dot);
 }
 
-Intrinsics Perturbed(const Intrinsics& k, double relative_error, uint64_t seed) {
-  Intrinsics e = k;
-  e.fx *= 1 + relative_error * GaussianAt(seed, 0);
-  e.fy *= 1 + relative_error * GaussianAt(seed, 1);
-  e.cx *= 1 + relative_error * GaussianAt(seed, 2);
-  e.cy *= 1 + relative_error * GaussianAt(seed, 3);
-  return e;
-}
-
 // One run's state; the phases are its methods.
 class Loop {
  public:
   Loop(const SimulationConfig& config, std::unique_ptr<MotionModel> motion)
       : c_(config), motion_(std::move(motion)), tracker_(config.tracker),
         dt_(1.0 / config.frame_rate_hz),
-        k_est_(Perturbed(config.camera, config.intrinsics_error, config.seed ^ 0x6b65ull)),
+        k_est_(PerturbedIntrinsics(config.camera, config.intrinsics_error, config.seed ^ 0x6b65ull)),
         mean_shape_(MeanShape(*motion_, 0, config.learn_seconds)) {}
 
   Result<SimulationResult> Run();

@@ -164,10 +164,31 @@ Status FeatureTracker::Initialize(const std::vector<Eigen::Vector2d>& template_p
   NRMC_ASSIGN_OR_RETURN(const std::vector<Eigen::Vector2d> centers, CheckedCenters(template_px, detections));
   const size_t n = template_px.size();
   const PointGrid grid(centers, options_.init_gate_px);
-  std::vector<char> used(centers.size(), 0);
-  std::vector<int> match(n, -1);
-  GreedyMatch(template_px, std::vector<double>(n, options_.init_gate_px), std::vector<char>(n, 1), grid, &used,
-              &match);
+  // A template from a model is typically off by a common shift (model or
+  // calibration error) that can exceed half the feature spacing: estimate it
+  // first (centroids, then the mean offset of matched pairs), then match.
+  Eigen::Vector2d shift = Eigen::Vector2d::Zero();
+  if (!centers.empty()) {
+    Eigen::Vector2d mean_t = Eigen::Vector2d::Zero(), mean_d = Eigen::Vector2d::Zero();
+    for (const auto& p : template_px) mean_t += p;
+    for (const auto& p : centers) mean_d += p;
+    if (centers.size() == n) shift = mean_d / n - mean_t / n;
+  }
+  std::vector<int> match;
+  for (int pass = 0; pass < 3; ++pass) {
+    std::vector<Eigen::Vector2d> shifted(template_px);
+    for (auto& p : shifted) p += shift;
+    std::vector<char> used(centers.size(), 0);
+    match.assign(n, -1);
+    GreedyMatch(shifted, std::vector<double>(n, options_.init_gate_px), std::vector<char>(n, 1), grid, &used,
+                &match);
+    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+    int matched = 0;
+    for (size_t i = 0; i < n; ++i)
+      if (match[i] >= 0) { sum += centers[match[i]] - template_px[i]; ++matched; }
+    if (matched == 0) break;
+    shift = sum / matched;
+  }
   for (size_t i = 0; i < n; ++i) {
     if (match[i] < 0) {
       return Status::NotFound("FeatureTracker::Initialize: template point " + std::to_string(i) + " at " +

@@ -25,7 +25,7 @@ namespace nrmc {
 
 struct TrackerOptions {
   double gate_px = 20.0;        // match radius around the prediction
-  double init_gate_px = 60.0;   // match radius to the template at Initialize (model error)
+  double init_gate_px = 100.0;  // match radius to the template at Initialize (model, K error)
   double gate_growth_px = 4.0;  // added per frame lost
   int max_lost_frames = 10;     // after this a feature is reported invalid
   // Velocity multiplier per coasted frame: a lost feature's motion is less and

@@ -1,7 +1,9 @@
 #include "core/subspace.h"
 
 #include <cmath>
+#include <algorithm>
 #include <string>
+#include <vector>
 
 #include <Eigen/SVD>
 
@@ -58,11 +60,19 @@ Result<Subspace> FitPca(const Eigen::MatrixXd& data, const PcaOptions& options) 
   // Residual per point of the discarded components, in data units.
   const double to_point_ms = static_cast<double>(data.cols() - 1) / data.cols() / (data.rows() / 2.0);
   const double max_discarded = options.max_residual_rms * options.max_residual_rms / to_point_ms;
+  const int n = static_cast<int>(s.eigenvalues.size());
   int k = 0;
   double kept = 0;
-  while (k < s.eigenvalues.size() && (kept / total < options.theta * (1 - 1e-12) ||
-                                      (options.max_residual_rms > 0 && total - kept > max_discarded)))
-    kept += s.eigenvalues(k++);
+  while (k < n && kept / total < options.theta * (1 - 1e-12)) kept += s.eigenvalues(k++);
+  if (options.max_residual_rms > 0) {
+    double noise_level = 0;
+    if (options.noise_floor_factor > 0 && k < n) {
+      std::vector<double> rest(s.eigenvalues.data() + k, s.eigenvalues.data() + n);
+      std::nth_element(rest.begin(), rest.begin() + rest.size() / 2, rest.end());
+      noise_level = options.noise_floor_factor * rest[rest.size() / 2];
+    }
+    while (k < n && total - kept > max_discarded && s.eigenvalues(k) > noise_level) kept += s.eigenvalues(k++);
+  }
   if (options.max_k > 0) k = std::min(k, options.max_k);
   s.basis = svd.matrixU().leftCols(k);
   FixBasisSigns(&s.basis);

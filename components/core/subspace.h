@@ -6,7 +6,10 @@
 // max_residual_rms > 0, whose discarded part leaves at most that RMS error per
 // point: sqrt(sum_{i>k} lambda_i (M-1)/M / (D/2)) <= max_residual_rms. Theta alone
 // measures energy, not pixels: for a 100 px sway theta = 0.99 keeps one component
-// and throws away ~9 px of appearance. Basis signs are
+// and throws away ~9 px of appearance. The floor never buys components that
+// are noise: with noise_floor_factor > 0, a component whose eigenvalue is below
+// noise_floor_factor x the median eigenvalue of those theta did not need (an
+// estimate of the isotropic noise level) is not added for the floor. Basis signs are
 // fixed (the entry of largest magnitude of each basis vector is positive) so
 // coordinates are reproducible. Immutable after fitting; thread-compatible.
 #pragma once
@@ -38,6 +41,7 @@ struct Subspace {
 struct PcaOptions {
   double theta = 0.99;           // energy to keep, in (0, 1]
   double max_residual_rms = 0;   // per-point RMS the discarded part may leave (data units; 0: off)
+  double noise_floor_factor = 0; // > 0: stop the residual floor at the noise level (see above)
   int max_k = 0;                 // cap on k (0: none)
 };
 

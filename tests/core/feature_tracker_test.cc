@@ -265,6 +265,24 @@ TEST(FeatureTrackerTest, ScalesToThousandPoints) {
   }
 }
 
+// A model-projected template is off by a common shift larger than half the
+// feature spacing (16 px grid, 11 px shift): registration must still give
+// every point its own id.
+TEST(FeatureTrackerTest, InitializeAbsorbsACommonTemplateShift) {
+  std::mt19937_64 rng(5);
+  std::vector<Eigen::Vector2d> truth, templ;
+  for (int r = 0; r < 10; ++r)
+    for (int c = 0; c < 10; ++c) {
+      truth.emplace_back(200 + 16 * c, 150 + 16 * r);
+      templ.push_back(truth.back() + Eigen::Vector2d(-7.0, 8.5));
+    }
+  FeatureTracker tracker;
+  ASSERT_TRUE(tracker.Initialize(templ, Detect(truth, {}, &rng)).ok());
+  Result<std::vector<TrackedFeature>> r = tracker.Update(Detect(truth, {}, &rng));
+  ASSERT_TRUE(r.ok());
+  for (int i = 0; i < 100; ++i) EXPECT_LT(((*r)[i].px - truth[i]).norm(), 1e-9) << "id " << i;
+}
+
 TEST(FeatureTrackerTest, EndToEndRenderDetectTrack) {
   const Motion motion;  // up to ~4 px per frame
   const std::vector<Eigen::Vector2d> base = RandomPoints(40, 12, {160, 140}, {480, 340}, 25);

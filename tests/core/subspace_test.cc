@@ -66,6 +66,33 @@ TEST(SubspaceTest, OscillatoryMotionNeedsAtMostThreeComponents) {
   EXPECT_GE(s->EnergyFraction(3), 0.99);
 }
 
+// The residual floor asks for sub-pixel reconstruction; on noisy data it must
+// stop at the noise instead of modelling it.
+TEST(SubspaceTest, ResidualFloorStopsAtTheNoiseLevel) {
+  const int d = 40, m = 2000;
+  Eigen::MatrixXd data(d, m);
+  Eigen::MatrixXd directions = Eigen::MatrixXd::Zero(d, 3);
+  directions(0, 0) = directions(1, 1) = directions(2, 2) = 1;
+  uint64_t state = 12345;
+  auto noise = [&state]() {  // deterministic uniform(-1, 1) * sqrt(3): unit variance
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return (static_cast<double>(state >> 11) / 9007199254740992.0 * 2 - 1) * std::sqrt(3.0);
+  };
+  for (int j = 0; j < m; ++j) {
+    const double t = 2 * M_PI * j / 500.0;
+    data.col(j) = directions.col(0) * std::sin(t) + directions.col(1) * 0.1 * std::cos(2 * t) +
+                  directions.col(2) * 0.01 * std::sin(3 * t);
+    for (int i = 0; i < d; ++i) data(i, j) += 1e-4 * noise();
+  }
+  // Without the noise guard a 1e-5 floor can only be met by modelling the noise.
+  auto greedy = FitPca(data, {0.99, 1e-5, 0, 0});
+  auto guarded = FitPca(data, {0.99, 1e-5, 10, 0});
+  ASSERT_TRUE(greedy.ok() && guarded.ok());
+  std::cout << "k with the floor alone " << greedy->k() << ", with the noise guard " << guarded->k() << "\n";
+  EXPECT_GT(greedy->k(), 20);
+  EXPECT_EQ(guarded->k(), 3);  // the 1 % harmonic is signal (100x the noise), kept
+}
+
 TEST(SubspaceTest, BadInputGivesClearErrors) {
   auto empty = FitPca(Eigen::MatrixXd(8, 0));
   ASSERT_FALSE(empty.ok());
