@@ -147,8 +147,11 @@ Status Loop::Cancel(int first, int frames) {
     }
     auto z = depth.Depths(T, p_w, static_cast<uint64_t>(k));
     if (!z.ok()) return z.status().WithContext(where);
+    // A frame whose mapping fails (e.g. a wild depth reading puts a point
+    // behind the reference camera) is skipped: the phase coasts on its rate.
     auto obs = predictor_->Observe(xy, *z, T, t);
-    if (!obs.ok()) return obs.status().WithContext(where);
+    if (!obs.ok()) ++r_.rejected_observations;
+    const double phase = obs.ok() ? obs->phase : predictor_->predictor().tracker().PhaseAt(t);
     // Prediction error: the reference-view appearance one frame ahead against the truth.
     auto truth_next = ProjectPixels(c_.camera, c_.reference_pose, motion_->Points(t + dt_));
     double prediction_error = std::numeric_limits<double>::quiet_NaN();
@@ -156,20 +159,27 @@ Status Loop::Cancel(int first, int frames) {
       const Eigen::VectorXd predicted = predictor_->predictor().PredictAppearance(t + dt_);
       prediction_error = Rms(NormalizedToPixels(c_.camera, Unflatten(predicted)), *truth_next);
     }
-    ControlInput in{xy, xy_desired, *z, Eigen::VectorXd(), Vector6d::Zero()};
+    ControlInput in;
+    in.xy = xy;
+    in.xy_desired = xy_desired;
+    in.depth = *z;
     if (c_.compensate_delay)
       for (const Vector6d& v : pending) in.committed += v * dt_;
     if (c_.control.mode == ControlMode::kPredictive || c_.control.mode == ControlMode::kOracle) {
       // Feed-forward: the object's motion over the frame interval this twist
       // will act on, ending at t + h; lead: its motion until then.
       const double t1 = t + Horizon(), t0 = t1 - dt_;
+      // Without a usable prediction (no frame mapped yet, or the mapping back
+      // fails) this frame falls back to feedback alone.
       auto ff = ObjectVelocity(t0, t1, T);
-      if (!ff.ok()) return ff.status().WithContext(where);
-      in.feedforward = std::move(ff).value();
-      if (c_.compensate_delay && t0 > t + 0.5 * dt_) {
-        auto lead = ObjectVelocity(t, t0, T);
-        if (!lead.ok()) return lead.status().WithContext(where);
-        in.object_lead = *lead * (t0 - t);
+      auto lead = c_.compensate_delay && t0 > t + 0.5 * dt_ ? ObjectVelocity(t, t0, T)
+                                                             : Result<Eigen::VectorXd>(Eigen::VectorXd());
+      if (ff.ok() && lead.ok()) {
+        in.feedforward = std::move(ff).value();
+        if (lead->size() > 0) in.object_lead = *lead * (t0 - t);
+      } else {
+        in.feedforward = Eigen::VectorXd::Zero(2 * motion_->size());
+        ++r_.feedforward_skipped;
       }
     }
     auto out = ComputeTwist(in, c_.control);
@@ -190,7 +200,7 @@ Status Loop::Cancel(int first, int frames) {
         ++predicted_frames;
       }
     }
-    if (c_.record_trace) r_.trace.push_back({t, residual, passive, prediction_error, obs->phase, applied});
+    if (c_.record_trace) r_.trace.push_back({t, residual, passive, prediction_error, phase, applied});
     T = IntegrateTwist(T, applied, dt_);
   }
   if (metric_frames == 0) return Status::InvalidArgument("no cancelling frames after settle_seconds");
@@ -280,6 +290,7 @@ JsonObject SummaryJson(const SimulationResult& r) {
   j.Add("ratio", r.ratio).Add("ratio_db", r.ratio_db).Add("prediction_rms_px", r.prediction_rms_px);
   j.Add("max_residual_px", r.max_residual_px).Add("limited_frames", r.limited_frames);
   j.Add("lost_feature_frames", r.lost_feature_frames).Add("reacquisitions", r.reacquisitions);
+  j.Add("rejected_observations", r.rejected_observations).Add("feedforward_skipped", r.feedforward_skipped);
   return j;
 }
 

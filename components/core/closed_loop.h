@@ -80,6 +80,8 @@ struct SimulationResult {
   double prediction_rms_px = 0;           // one frame ahead, reference view, cancelling window
   double max_residual_px = 0;
   int limited_frames = 0, lost_feature_frames = 0, reacquisitions = 0;
+  int rejected_observations = 0;          // frames the predictor could not use (mapping failed)
+  int feedforward_skipped = 0;            // frames controlled by feedback alone (no usable prediction)
   std::vector<FrameTrace> trace;          // when record_trace
 };
 

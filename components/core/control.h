@@ -62,7 +62,7 @@ struct ControlInput {
   // and `object_lead` (2N, empty = none) the object's predicted feature
   // displacement over the same interval.
   Vector6d committed = Vector6d::Zero();
-  Eigen::VectorXd object_lead;
+  Eigen::VectorXd object_lead = Eigen::VectorXd();
 };
 
 struct ControlOutput {

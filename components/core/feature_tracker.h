@@ -26,11 +26,11 @@ namespace nrmc {
 struct TrackerOptions {
   double gate_px = 20.0;        // match radius around the prediction
   double init_gate_px = 100.0;  // match radius to the template at Initialize (model, K error)
-  double gate_growth_px = 4.0;  // added per frame lost
+  double gate_growth_px = 6.0;  // added per frame lost
   int max_lost_frames = 10;     // after this a feature is reported invalid
   // Velocity multiplier per coasted frame: a lost feature's motion is less and
   // less certain, and damping keeps a bad estimate from carrying it far away.
-  double coast_velocity_damping = 0.9;
+  double coast_velocity_damping = 0.7;
   // Weight of the newest frame-to-frame displacement in the velocity estimate
   // (1: the last displacement alone; smaller values average out jitter).
   double velocity_smoothing = 0.5;
