@@ -22,6 +22,7 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 
 add_subdirectory(components/core)
 add_subdirectory(components/simulate)
+add_subdirectory(components/experiment)
 
 if(NRMC_BUILD_TESTS)
   enable_testing()

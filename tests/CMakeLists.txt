@@ -8,6 +8,15 @@ foreach(test_source IN LISTS NRMC_CORE_TESTS)
   gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endforeach()
 
+# tests/experiment: the experiment library (plots, reduced suites).
+file(GLOB NRMC_EXPERIMENT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/experiment/*_test.cc)
+foreach(test_source IN LISTS NRMC_EXPERIMENT_TESTS)
+  get_filename_component(test_name ${test_source} NAME_WE)
+  add_executable(${test_name} ${test_source})
+  target_link_libraries(${test_name} PRIVATE nrmc_experiment GTest::gtest_main)
+  gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+endforeach()
+
 if(NRMC_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_executable(nrmc-bench-core bench/core_bench.cc)

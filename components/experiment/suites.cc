@@ -1,0 +1,592 @@
+#include "experiment/suites.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <functional>
+#include <thread>
+
+#include "core/closed_loop.h"
+#include "core/view_predictor.h"
+#include "experiment/plot.h"
+#include "experiment/table.h"
+
+namespace nrmc {
+namespace {
+
+const double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Runs f(i) for i in [0, n) on up to `threads` threads; results in index order.
+template <typename F>
+auto ParallelMap(int n, int threads, F f) -> std::vector<decltype(f(0))> {
+  std::vector<decltype(f(0))> out(static_cast<size_t>(n));
+  std::atomic<int> next{0};
+  auto worker = [&]() {
+    for (int i = next++; i < n; i = next++) out[static_cast<size_t>(i)] = f(i);
+  };
+  std::vector<std::thread> pool;
+  for (int t = 0; t < std::max(1, std::min(threads, n)); ++t) pool.emplace_back(worker);
+  for (auto& th : pool) th.join();
+  return out;
+}
+
+// Shared state of one suite run: where to write, how many seeds, the result.
+struct Context {
+  SuiteOptions options;
+  int seeds = 5;
+  int threads = 1;
+  SuiteResult* result = nullptr;
+
+  std::string Path(const std::string& file) const { return options.out_dir + "/" + file; }
+  Status Write(const std::string& file, const std::string& text) {
+    NRMC_RETURN_IF_ERROR(WriteText(Path(file), text));
+    result->files.push_back(file);
+    return Status::Ok();
+  }
+  Status Figure(const Plot& plot, const std::string& file, const std::string& caption) {
+    NRMC_RETURN_IF_ERROR(plot.WritePng(Path(file)));
+    result->files.push_back(file);
+    result->markdown += "![" + caption + "](" + file + ")\n\n";
+    return Status::Ok();
+  }
+  void Section(const Table& t) { result->markdown += "**" + t.title() + "**\n\n" + t.ToMarkdown() + "\n"; }
+  void Text(const std::string& s) { result->markdown += s + "\n\n"; }
+  void Finding(const std::string& key, double value) { result->findings[key] = value; }
+};
+
+SimulationConfig Base(const Context& c, const std::string& motion, uint64_t seed) {
+  SimulationConfig s;
+  s.motion.kind = motion;
+  s.seed = seed;
+  s.motion.seed = seed;
+  s.depth.seed = seed * 7919 + 1;
+  s.learn_seconds = 10;
+  s.cancel_seconds = c.options.quick ? 6 : 12;
+  s.settle_seconds = 2;
+  s.motion.noise_rate_hz = s.frame_rate_hz;  // throbbing noise white at the frame rate
+  s.render.noise_sigma = 2;  // gray-level noise: detections carry ~0.03 px of noise, seeds differ
+  return s;
+}
+
+// rho of one closed-loop run, NaN (and a line on stderr) if it failed.
+double Rho(const SimulationConfig& s) {
+  auto r = RunSimulation(s);
+  if (!r.ok()) {
+    std::fprintf(stderr, "experiment: run (%s, %s, seed %llu) failed: %s\n", s.motion.kind.c_str(),
+                 ControlModeName(s.control.mode), static_cast<unsigned long long>(s.seed),
+                 r.status().ToString().c_str());
+    return kNaN;
+  }
+  return r->ratio;
+}
+
+double Db(double rho) { return std::isfinite(rho) && rho > 0 ? 20 * std::log10(rho) : kNaN; }
+
+std::vector<double> ToDb(const std::vector<double>& rhos) {
+  std::vector<double> out;
+  for (double r : rhos) out.push_back(Db(r));
+  return out;
+}
+
+// A plotted series of mean +- sd over seeds at each x.
+Series MeanSeries(const std::string& label, const std::vector<double>& x,
+                  const std::vector<std::vector<double>>& per_x) {
+  Series s;
+  s.label = label;
+  for (size_t i = 0; i < x.size(); ++i) {
+    const MeanSd m = Summarize(per_x[i]);
+    if (m.n == 0) continue;
+    s.x.push_back(x[i]);
+    s.y.push_back(m.mean);
+    s.y_error.push_back(m.sd);
+  }
+  return s;
+}
+
+std::string Pct(double v) { return FormatNumber(100 * v, v * 100 < 10 && v * 100 != std::floor(v * 100) ? 1 : 0); }
+
+const Pose& WorkingPose() {
+  static const Pose pose = MakePose({0.05, -0.1, 0.02}, {0.05, 0.03, 0.1});
+  return pose;
+}
+
+// ---------------------------------------------------------------- manifold
+Status ManifoldSuite(Context& c) {
+  Table table("Energy held by the top components (reference pose, 10 s at 100 Hz)",
+              {"motion", "k used", "k at Θ = 0.99 alone", "top 1", "top 2", "top 3", "period estimated (true) s"});
+  std::string csv = "motion,t,phase,c1_px,c2_px,c3_px\n";
+  for (const std::string motion : {"oscillatory", "throbbing"}) {
+    const SimulationConfig s = Base(c, motion, 1);
+    auto learning = LearnFromReference(s);
+    if (!learning.ok()) return learning.status().WithContext("manifold suite, " + motion);
+    const Subspace& sub = learning->model.subspace;
+    const Eigen::MatrixXd& a = learning->appearances;
+    auto theta_only = FitPca(a, {0.99, 0, 0, 0});
+    auto top3 = FitPca(a, {1.0, 0, 0, 3});
+    if (!theta_only.ok() || !top3.ok()) return Status::Internal("manifold suite: PCA failed");
+    const double f = learning->believed_camera.fx, dt = 1.0 / s.frame_rate_hz;
+    const Eigen::MatrixXd coeffs = f * top3->basis.transpose() * (a.colwise() - top3->mean);
+    const double period = learning->model.manifold.period();
+    auto curve = Manifold::Fit(coeffs, dt, ManifoldOptions{}, period);
+    if (!curve.ok()) return curve.status().WithContext("manifold suite, " + motion);
+    NRMC_RETURN_IF_ERROR(table.AddRow({motion, std::to_string(sub.k()), std::to_string(theta_only->k()),
+                                       FormatNumber(sub.EnergyFraction(1), 6), FormatNumber(sub.EnergyFraction(2), 6),
+                                       FormatNumber(sub.EnergyFraction(3), 9),
+                                       FormatNumber(period, 4) + " (" + FormatNumber(learning->motion->NominalPeriod(), 4) + ")"}));
+    c.Finding("energy_top1_" + motion, sub.EnergyFraction(1));
+    c.Finding("energy_top3_" + motion, sub.EnergyFraction(3));
+    c.Finding("k_" + motion, sub.k());
+    c.Finding("period_" + motion, period);
+    for (Eigen::Index j = 0; j < coeffs.cols(); ++j) {
+      char line[160];
+      std::snprintf(line, sizeof(line), "%s,%.4f,%.6f,%.6f,%.6f,%.6f\n", motion.c_str(), j * dt,
+                    WrapPhase(j * dt / period), coeffs(0, j), coeffs(1, j), coeffs(2, j));
+      csv += line;
+    }
+    // The eigen-space curve (the paper's Figs. 3 and 4): (c1, c2, c3) viewed
+    // obliquely, training frames as dots, the fitted spline as a line.
+    const double az = 35 * M_PI / 180, el = 25 * M_PI / 180;
+    auto view = [&](const Eigen::VectorXd& v, double* x, double* y) {
+      *x = std::cos(az) * v(0) - std::sin(az) * v(1);
+      *y = std::sin(el) * (std::sin(az) * v(0) + std::cos(az) * v(1)) + std::cos(el) * v(2);
+    };
+    Plot space({800, 560, motion + ": appearance manifold in eigen-space",
+                "(c1, c2, c3) seen from azimuth 35, elevation 25 [px]", "[px]", false, true});
+    Series frames{"training frames", {}, {}, {}, true, false, 0}, spline{"periodic spline g(phase)", {}, {}, {}, false, true, 1};
+    for (Eigen::Index j = 0; j < coeffs.cols(); j += 2) {
+      double x, y;
+      view(coeffs.col(j), &x, &y);
+      frames.x.push_back(x);
+      frames.y.push_back(y);
+    }
+    for (int i = 0; i <= 400; ++i) {
+      double x, y;
+      view(curve->Eval(i / 400.0), &x, &y);
+      spline.x.push_back(x);
+      spline.y.push_back(y);
+    }
+    NRMC_RETURN_IF_ERROR(space.Add(frames));
+    NRMC_RETURN_IF_ERROR(space.Add(spline));
+    NRMC_RETURN_IF_ERROR(c.Figure(space, "manifold_" + motion + "_eigenspace.png", motion + " manifold in eigen-space"));
+    Plot phase({800, 500, motion + ": coefficients against phase", "phase [cycles]", "coefficient [px]", false, false});
+    for (int i = 0; i < 3; ++i) {
+      Series dots{"", {}, {}, {}, true, false, i}, line{"c" + std::to_string(i + 1), {}, {}, {}, false, true, i};
+      for (Eigen::Index j = 0; j < coeffs.cols(); j += 10) {
+        dots.x.push_back(WrapPhase(j * dt / period));
+        dots.y.push_back(coeffs(i, j));
+      }
+      for (int q = 0; q <= 200; ++q) {
+        line.x.push_back(q / 200.0);
+        line.y.push_back(curve->Eval(q / 200.0)(i));
+      }
+      NRMC_RETURN_IF_ERROR(phase.Add(dots));
+      NRMC_RETURN_IF_ERROR(phase.Add(line));
+    }
+    NRMC_RETURN_IF_ERROR(c.Figure(phase, "manifold_" + motion + "_phase.png", motion + " coefficients against phase"));
+  }
+  c.Section(table);
+  c.Text("k used: Θ = 0.99 plus the residual floor (0.02 px, stopped at the noise level). Θ alone keeps "
+         "fewer components and leaves several pixels of appearance unmodelled.");
+  return c.Write("manifold.csv", csv);
+}
+
+// -------------------------------------------------------------- prediction
+Status PredictionSuite(Context& c) {
+  const std::vector<int> horizons = c.options.quick ? std::vector<int>{1, 5, 20, 50}
+                                                    : std::vector<int>{1, 2, 5, 10, 20, 35, 50, 75, 100};
+  const double test_seconds = c.options.quick ? 3 : 6;
+  Table table("One-step and multi-step prediction error from the reference pose (px RMS, mean ± sd over " +
+                  std::to_string(c.seeds) + " seeds)",
+              {"horizon frames", "horizon ms", "oscillatory", "throbbing 10 dB"});
+  std::string csv = "motion,seed,horizon_frames,error_px\n";
+  std::vector<std::vector<std::vector<double>>> by_motion;  // motion -> horizon -> seeds
+  const std::vector<std::string> motions = {"oscillatory", "throbbing"};
+  for (const std::string& motion : motions) {
+    auto per_seed = ParallelMap(c.seeds, c.threads, [&](int i) -> std::vector<double> {
+      SimulationConfig s = Base(c, motion, static_cast<uint64_t>(i + 1));
+      const double learn = s.learn_seconds, dt = 1.0 / s.frame_rate_hz;
+      s.learn_seconds = learn + test_seconds;  // frames after `learn` are the unseen test frames
+      std::vector<double> errors(horizons.size(), kNaN);
+      auto run = LearnFromReference(s);
+      if (!run.ok()) return errors;
+      const int m = static_cast<int>(std::lround(learn * s.frame_rate_hz));
+      auto model = LearnAppearanceModel(run->appearances.leftCols(m), dt, s.learn);
+      if (!model.ok()) return errors;
+      AppearancePredictor predictor(&*model, s.phase);
+      for (int j = m - s.phase.window_frames; j < m; ++j) (void)predictor.Observe(run->appearances.col(j), j * dt);
+      std::vector<double> sum2(horizons.size(), 0);
+      int n = 0;
+      for (int j = m; j < run->appearances.cols(); ++j) {
+        if (!predictor.Observe(run->appearances.col(j), j * dt).ok()) return errors;
+        for (size_t h = 0; h < horizons.size(); ++h) {
+          const double t = (j + horizons[h]) * dt;
+          auto truth = ProjectNormalized(ToCamera(s.reference_pose, run->motion->Points(t)));
+          if (!truth.ok()) return errors;
+          const Eigen::VectorXd d = predictor.PredictAppearance(t) - Flatten(*truth);
+          sum2[h] += d.squaredNorm() / (d.size() / 2) * s.camera.fx * s.camera.fx;
+        }
+        ++n;
+      }
+      for (size_t h = 0; h < horizons.size(); ++h) errors[h] = std::sqrt(sum2[h] / n);
+      return errors;
+    });
+    std::vector<std::vector<double>> by_h(horizons.size());
+    for (int i = 0; i < c.seeds; ++i)
+      for (size_t h = 0; h < horizons.size(); ++h) {
+        by_h[h].push_back(per_seed[i][h]);
+        csv += motion + "," + std::to_string(i + 1) + "," + std::to_string(horizons[h]) + "," +
+               FormatNumber(per_seed[i][h], 6) + "\n";
+      }
+    c.Finding("pred_h1_" + motion, Summarize(by_h.front()).mean);
+    c.Finding("pred_hmax_" + motion, Summarize(by_h.back()).mean);
+    by_motion.push_back(std::move(by_h));
+  }
+  std::vector<double> ms;
+  for (size_t h = 0; h < horizons.size(); ++h) {
+    ms.push_back(horizons[h] * 10.0);
+    NRMC_RETURN_IF_ERROR(table.AddRow({std::to_string(horizons[h]), FormatNumber(ms.back(), 0),
+                                       FormatMeanSd(Summarize(by_motion[0][h]), 4),
+                                       FormatMeanSd(Summarize(by_motion[1][h]), 3)}));
+  }
+  Plot plot({800, 500, "Prediction error against horizon (reference pose, 100 Hz)", "horizon [ms]",
+             "RMS error [px]", true, false});
+  NRMC_RETURN_IF_ERROR(plot.Add(MeanSeries("oscillatory", ms, by_motion[0])));
+  NRMC_RETURN_IF_ERROR(plot.Add(MeanSeries("throbbing, 10 dB SNR", ms, by_motion[1])));
+  c.Section(table);
+  NRMC_RETURN_IF_ERROR(c.Figure(plot, "prediction_horizon.png", "prediction error against horizon"));
+  c.Text("Throbbing's error is dominated by its white scale noise, which no predictor sees coming: it is "
+         "flat in the horizon. The sway's error grows with the horizon through phase-rate error.");
+  return c.Write("prediction.csv", csv);
+}
+
+// -------------------------------------------------------------- robustness
+// Open-loop prediction error at r' with a perturbed camera matrix and depth
+// model (the paper's §5.1): the model is learned with perfect calibration,
+// the test image is mapped with the wrong K and depths.
+struct OpenLoop {
+  double position_px = kNaN;      // predicted next image against the actual one
+  double displacement_px = kNaN;  // predicted motion to the next image against the actual motion
+};
+
+OpenLoop OpenLoopError(const Learning& learning, const SimulationConfig& s, double k_error, double z_error,
+                       uint64_t seed, int frames) {
+  const Intrinsics k_noisy = PerturbedIntrinsics(s.camera, k_error, seed * 31 + 7);
+  // A perfect 3-D model at zero error (the paper's setting): true depths with relative noise.
+  auto depth = DepthEstimator::Make({"sensor", z_error, seed * 17 + 3}, learning.mean_shape);
+  if (!depth.ok()) return {};
+  ViewPredictor vp(&learning.model, s.phase, s.reference_pose);
+  const double dt = 1.0 / s.frame_rate_hz, t0 = s.learn_seconds;
+  const Pose& pose = WorkingPose();
+  double sum2 = 0, sum2_motion = 0;
+  int n = 0;
+  for (int j = 0; j < frames; ++j) {
+    const double t = t0 + j * dt;
+    const Eigen::Matrix3Xd p = learning.motion->Points(t);
+    auto px = ProjectPixels(s.camera, pose, p);
+    auto next = ProjectPixels(s.camera, pose, learning.motion->Points(t + dt));
+    auto z = depth->Depths(pose, p, static_cast<uint64_t>(j));
+    if (!px.ok() || !next.ok() || !z.ok()) return {};
+    // A frame whose mapping fails is skipped, as the predictor process would.
+    if (!vp.Observe(PixelsToNormalized(k_noisy, *px), *z, pose, t).ok() || j < s.phase.window_frames) continue;
+    auto predicted = vp.PredictInView(t + dt, pose), now = vp.PredictInView(t, pose);
+    if (!predicted.ok() || !now.ok()) return {};
+    const Eigen::Matrix2Xd predicted_px = NormalizedToPixels(k_noisy, *predicted);
+    sum2 += (predicted_px - *next).colwise().squaredNorm().mean();
+    const Eigen::Matrix2Xd predicted_motion = predicted_px - NormalizedToPixels(k_noisy, *now);
+    sum2_motion += (predicted_motion - (*next - *px)).colwise().squaredNorm().mean();
+    ++n;
+  }
+  return {std::sqrt(sum2 / std::max(n, 1)), std::sqrt(sum2_motion / std::max(n, 1))};
+}
+
+Status RobustnessSuite(Context& c) {
+  const bool q = c.options.quick;
+  const std::vector<double> k_levels = q ? std::vector<double>{0, 0.1} : std::vector<double>{0, 0.025, 0.05, 0.1, 0.15, 0.2};
+  const std::vector<double> z_levels = q ? std::vector<double>{0, 0.1, 0.5} : std::vector<double>{0, 0.1, 0.2, 0.3, 0.4, 0.5};
+  const int closed_seeds = q ? 2 : std::min(c.seeds, 10);  // closed loop costs ~100x the open loop
+  const SimulationConfig base = Base(c, "oscillatory", 1);
+  auto learning = LearnFromReference(base);
+  if (!learning.ok()) return learning.status().WithContext("robustness suite");
+  std::string csv = "sweep,level,seed,next_image_error_px,next_motion_error_px,rho\n";
+  struct Sweep {
+    std::string name, key;
+    std::vector<double> levels;
+  };
+  const std::vector<Sweep> sweeps = {{"camera-matrix noise", "K", k_levels}, {"depth noise", "Z", z_levels}};
+  Plot pred_plot({800, 500, "Prediction error at r' against calibration noise (one frame ahead)",
+                  "relative noise [%]", "RMS error [px]", true, false});
+  Plot rho_plot({800, 500, "Closed-loop cancellation at r' against calibration noise", "relative noise [%]",
+                 "rho [dB]", false, false});
+  for (const Sweep& sw : sweeps) {
+    Table table("Robustness to " + sw.name + " at r' (oscillatory; the other parameter perfect)",
+                {"noise %", "next-image error px (" + std::to_string(c.seeds) + " seeds)",
+                 "next-motion error px", "closed-loop rho (" + std::to_string(closed_seeds) + " seeds)"});
+    std::vector<std::vector<double>> errors_by_level, db_by_level;
+    std::vector<double> x;
+    for (double level : sw.levels) {
+      const double ek = sw.key == "K" ? level : 0, ez = sw.key == "Z" ? level : 0;
+      const std::vector<OpenLoop> open = ParallelMap(c.seeds, c.threads, [&](int i) {
+        return OpenLoopError(*learning, base, ek, ez, static_cast<uint64_t>(i + 1), q ? 200 : 400);
+      });
+      std::vector<double> errors, motion_errors;
+      for (const OpenLoop& o : open) {
+        errors.push_back(o.position_px);
+        motion_errors.push_back(o.displacement_px);
+      }
+      const std::vector<double> rhos = ParallelMap(closed_seeds, c.threads, [&](int i) {
+        SimulationConfig s = Base(c, "oscillatory", static_cast<uint64_t>(i + 1));
+        s.working_pose = WorkingPose();
+        s.intrinsics_error = ek;
+        s.depth.source = "sensor";
+        s.depth.relative_error = ez;
+        return Rho(s);
+      });
+      for (int i = 0; i < c.seeds; ++i)
+        csv += sw.key + "," + FormatNumber(level, 3) + "," + std::to_string(i + 1) + "," + FormatNumber(errors[i], 6) +
+               "," + FormatNumber(motion_errors[i], 6) + "," +
+               (i < closed_seeds ? FormatNumber(rhos[i], 6) : std::string("")) + "\n";
+      NRMC_RETURN_IF_ERROR(table.AddRow({Pct(level), FormatMeanSd(Summarize(errors), 3),
+                                         FormatMeanSd(Summarize(motion_errors), 3), FormatDb(rhos)}));
+      c.Finding("motion_" + sw.key + Pct(level), Summarize(motion_errors).mean);
+      c.Finding("pred_" + sw.key + Pct(level), Summarize(errors).mean);
+      c.Finding("rho_" + sw.key + Pct(level), Summarize(rhos).mean);
+      x.push_back(100 * level);
+      errors_by_level.push_back(errors);
+      db_by_level.push_back(ToDb(rhos));
+    }
+    c.Section(table);
+    NRMC_RETURN_IF_ERROR(pred_plot.Add(MeanSeries(sw.name, x, errors_by_level)));
+    NRMC_RETURN_IF_ERROR(rho_plot.Add(MeanSeries(sw.name, x, db_by_level)));
+  }
+  NRMC_RETURN_IF_ERROR(c.Figure(pred_plot, "robustness_prediction.png", "prediction error against noise"));
+  NRMC_RETURN_IF_ERROR(c.Figure(rho_plot, "robustness_rho.png", "closed-loop rho against noise"));
+  c.Text("r' = rotation (0.05, -0.1, 0.02) rad, translation (0.05, 0.03, 0.1) m from the reference. Open loop: "
+         "the model is learned with perfect calibration; the test image at r' is mapped with a camera matrix "
+         "whose fx, fy, cx, cy each carry a relative N(0, σ) error, or with true depths carrying a per-frame "
+         "relative N(0, σ) error (a perfect 3-D model at 0 %, as in the paper). Closed loop: the same errors "
+         "throughout the run (the model is then learned with the wrong K too, so it is self-consistent). "
+         "The next-image error compares predicted and actual positions; the next-motion error compares the "
+         "predicted displacement to the next frame with the actual one, which is what the feed-forward uses.");
+  return c.Write("robustness.csv", csv);
+}
+
+// --------------------------------------------------------------- throbbing
+Status ThrobbingSuite(Context& c) {
+  const std::vector<double> snrs = c.options.quick ? std::vector<double>{10} : std::vector<double>{0, 5, 10, 15, 20, 30};
+  const std::vector<ControlMode> modes = {ControlMode::kFeedback, ControlMode::kPredictive, ControlMode::kOracle};
+  const int runs_per_snr = static_cast<int>(modes.size()) * c.seeds;
+  const std::vector<double> rhos = ParallelMap(static_cast<int>(snrs.size()) * runs_per_snr, c.threads, [&](int i) {
+    SimulationConfig s = Base(c, "throbbing", static_cast<uint64_t>(i % c.seeds + 1));
+    s.motion.snr_db = snrs[i / runs_per_snr];
+    s.control.mode = modes[(i % runs_per_snr) / c.seeds];
+    return Rho(s);
+  });
+  Table table("Throbbing: rho against SNR and the floor set by the unpredictable noise (" +
+                  std::to_string(c.seeds) + " seeds)",
+              {"SNR dB", "floor", "feedback", "predictive", "oracle", "predictive above floor"});
+  std::string csv = "snr_db,mode,seed,rho\n";
+  std::vector<std::vector<std::vector<double>>> db(modes.size());
+  std::vector<double> floors;
+  for (size_t si = 0; si < snrs.size(); ++si) {
+    std::vector<std::string> row{FormatNumber(snrs[si], 0)};
+    // White noise carries 1/(1 + SNR) of the passive residual's power.
+    const double floor = 1 / std::sqrt(1 + std::pow(10, snrs[si] / 10));
+    floors.push_back(Db(floor));
+    row.push_back(FormatRho(floor));
+    for (size_t m = 0; m < modes.size(); ++m) {
+      std::vector<double> r(rhos.begin() + si * runs_per_snr + m * c.seeds,
+                            rhos.begin() + si * runs_per_snr + (m + 1) * c.seeds);
+      for (int i = 0; i < c.seeds; ++i)
+        csv += FormatNumber(snrs[si], 0) + "," + ControlModeName(modes[m]) + "," + std::to_string(i + 1) + "," +
+               FormatNumber(r[i], 6) + "\n";
+      row.push_back(FormatDb(r));
+      db[m].push_back(ToDb(r));
+      const std::string key = std::string(ControlModeName(modes[m])) + "_" + FormatNumber(snrs[si], 0) + "db";
+      c.Finding("rho_" + key, Summarize(r).mean);
+    }
+    const double above = Summarize(db[1].back()).mean - Db(floor);
+    row.push_back(FormatNumber(above, 1) + " dB");
+    c.Finding("floor_" + FormatNumber(snrs[si], 0) + "db", floor);
+    NRMC_RETURN_IF_ERROR(table.AddRow(row));
+  }
+  c.Section(table);
+  if (snrs.size() > 1) {
+    Plot plot({800, 500, "Throbbing: cancellation against SNR", "SNR [dB]", "rho [dB]", false, false});
+    for (size_t m = 0; m < modes.size(); ++m) NRMC_RETURN_IF_ERROR(plot.Add(MeanSeries(ControlModeName(modes[m]), snrs, db[m])));
+    Series floor_series{"noise floor", snrs, floors, {}, false, true, 7};
+    NRMC_RETURN_IF_ERROR(plot.Add(floor_series));
+    NRMC_RETURN_IF_ERROR(c.Figure(plot, "throbbing_snr.png", "throbbing rho against SNR"));
+  }
+  c.Text("The floor is the noise's share of the passive residual, 1/sqrt(1 + SNR): white scale noise at the "
+         "frame rate cannot be predicted, so no controller acting after the frame can cancel it. The oracle "
+         "knows the noise but chasing it needs more than the 2 m/s velocity limit allows.");
+  return c.Write("throbbing.csv", csv);
+}
+
+// ---------------------------------------------------------------- ablation
+struct Variant {
+  std::string name;
+  std::function<void(SimulationConfig*)> apply;
+};
+
+// rho of every (variant, seed), variants outermost.
+std::vector<std::vector<double>> RunVariants(Context& c, const std::vector<Variant>& variants, int seeds,
+                                             const std::function<SimulationConfig(uint64_t)>& base) {
+  const std::vector<double> flat = ParallelMap(static_cast<int>(variants.size()) * seeds, c.threads, [&](int i) {
+    SimulationConfig s = base(static_cast<uint64_t>(i % seeds + 1));
+    variants[i / seeds].apply(&s);
+    return Rho(s);
+  });
+  std::vector<std::vector<double>> out;
+  for (size_t v = 0; v < variants.size(); ++v) out.emplace_back(flat.begin() + v * seeds, flat.begin() + (v + 1) * seeds);
+  return out;
+}
+
+Variant ModeVariant(ControlMode mode) {
+  return {ControlModeName(mode), [mode](SimulationConfig* s) { s->control.mode = mode; }};
+}
+
+Status AblationSuite(Context& c) {
+  const bool q = c.options.quick;
+  std::string csv = "experiment,setting,variant,seed,rho\n";
+  auto log = [&](const std::string& experiment, const std::string& setting, const std::string& variant,
+                 const std::vector<double>& r) {
+    for (size_t i = 0; i < r.size(); ++i)
+      csv += experiment + "," + setting + "," + variant + "," + std::to_string(i + 1) + "," + FormatNumber(r[i], 6) + "\n";
+  };
+  // Modes x motions.
+  const std::vector<ControlMode> modes = q ? std::vector<ControlMode>{ControlMode::kFeedback, ControlMode::kPredictive}
+                                           : std::vector<ControlMode>{ControlMode::kFeedback, ControlMode::kPredictive,
+                                                                      ControlMode::kOracle};
+  std::vector<Variant> mode_variants;
+  std::vector<std::string> columns{"motion", "passive"};
+  for (ControlMode m : modes) {
+    mode_variants.push_back(ModeVariant(m));
+    columns.push_back(ControlModeName(m));
+  }
+  Table modes_table("rho in dB by control mode and motion (100 Hz, " + std::to_string(c.seeds) + " seeds)", columns);
+  for (const std::string motion : {"oscillatory", "throbbing", "cardiac", "nonrigid"}) {
+    const auto r = RunVariants(c, mode_variants, c.seeds, [&](uint64_t seed) { return Base(c, motion, seed); });
+    std::vector<std::string> row{motion, "0.0 dB (by definition)"};
+    for (size_t m = 0; m < modes.size(); ++m) {
+      row.push_back(FormatDb(r[m]));
+      log("modes", motion, ControlModeName(modes[m]), r[m]);
+      c.Finding("rho_" + motion + "_" + ControlModeName(modes[m]), Summarize(r[m]).mean);
+    }
+    NRMC_RETURN_IF_ERROR(modes_table.AddRow(row));
+  }
+  c.Section(modes_table);
+
+  // Frame rate.
+  if (!q) {
+    const std::vector<double> rates = {25, 100, 500, 1000};
+    const int seeds = std::min(c.seeds, 3);
+    const std::vector<ControlMode> rate_modes = {ControlMode::kFeedback, ControlMode::kPredictive,
+                                                 ControlMode::kOracle};
+    Table rate_table("rho in dB against frame rate (oscillatory, " + std::to_string(seeds) + " seeds)",
+                     {"rate Hz", "feedback", "predictive", "oracle"});
+    std::vector<std::vector<std::vector<double>>> db(rate_modes.size());
+    std::vector<Variant> rate_variants;
+    for (ControlMode m : rate_modes) rate_variants.push_back(ModeVariant(m));
+    for (double rate : rates) {
+      const auto r = RunVariants(c, rate_variants, seeds, [&](uint64_t seed) {
+                                   SimulationConfig s = Base(c, "oscillatory", seed);
+                                   s.frame_rate_hz = rate;
+                                   s.motion.noise_rate_hz = rate;
+                                   if (rate >= 500) s.learn_seconds = s.cancel_seconds = 8;
+                                   return s;
+                                 });
+      std::vector<std::string> row{FormatNumber(rate, 0)};
+      for (size_t m = 0; m < rate_modes.size(); ++m) {
+        row.push_back(FormatDb(r[m]));
+        db[m].push_back(ToDb(r[m]));
+        log("rate", FormatNumber(rate, 0), ControlModeName(rate_modes[m]), r[m]);
+        c.Finding("rho_rate" + FormatNumber(rate, 0) + "_" + ControlModeName(rate_modes[m]), Summarize(r[m]).mean);
+      }
+      NRMC_RETURN_IF_ERROR(rate_table.AddRow(row));
+    }
+    c.Section(rate_table);
+    Plot plot({800, 500, "Cancellation against frame rate (oscillatory)", "frame rate [Hz]", "rho [dB]", false, false});
+    for (size_t m = 0; m < rate_modes.size(); ++m)
+      NRMC_RETURN_IF_ERROR(plot.Add(MeanSeries(ControlModeName(rate_modes[m]), rates, db[m])));
+    NRMC_RETURN_IF_ERROR(c.Figure(plot, "ablation_rate.png", "rho against frame rate"));
+  }
+
+  // Loop delay, with a one-frame horizon and with a horizon covering it.
+  const std::vector<double> delays_ms = q ? std::vector<double>{100} : std::vector<double>{0, 25, 50, 100, 150};
+  const std::vector<std::string> variants = {"feedback", "predictive, one-frame horizon",
+                                             "predictive, horizon covers delay", "oracle, horizon covers delay"};
+  Table delay_table("rho in dB against added loop delay (oscillatory, 100 Hz, " + std::to_string(c.seeds) + " seeds)",
+                    {"delay ms", variants[0], variants[1], variants[2], variants[3]});
+  std::vector<std::vector<std::vector<double>>> db(variants.size());
+  for (double delay : delays_ms) {
+    const int frames = static_cast<int>(std::lround(delay / 10));
+    const std::vector<Variant> vs = {
+        ModeVariant(ControlMode::kFeedback),
+        {variants[1], [](SimulationConfig* s) { s->horizon_s = 1 / s->frame_rate_hz; }},
+        ModeVariant(ControlMode::kPredictive), ModeVariant(ControlMode::kOracle)};
+    const auto r = RunVariants(c, vs, c.seeds, [&](uint64_t seed) {
+      SimulationConfig s = Base(c, "oscillatory", seed);
+      s.delay_frames = frames;
+      return s;
+    });
+    std::vector<std::string> row{FormatNumber(delay, 0)};
+    for (size_t v = 0; v < vs.size(); ++v) {
+      row.push_back(FormatDb(r[v]));
+      db[v].push_back(ToDb(r[v]));
+      log("delay", FormatNumber(delay, 0), variants[v], r[v]);
+    }
+    c.Finding("rho_delay" + FormatNumber(delay, 0) + "_oneframe", Summarize(r[1]).mean);
+    c.Finding("rho_delay" + FormatNumber(delay, 0) + "_cover", Summarize(r[2]).mean);
+    NRMC_RETURN_IF_ERROR(delay_table.AddRow(row));
+  }
+  c.Section(delay_table);
+  if (delays_ms.size() > 1) {
+    Plot plot({800, 500, "Cancellation against added loop delay (oscillatory, 100 Hz)", "delay [ms]", "rho [dB]",
+               false, false});
+    for (size_t v = 0; v < variants.size(); ++v) NRMC_RETURN_IF_ERROR(plot.Add(MeanSeries(variants[v], delays_ms, db[v])));
+    NRMC_RETURN_IF_ERROR(c.Figure(plot, "ablation_delay.png", "rho against loop delay"));
+  }
+  c.Text("With a delay, every controller takes its error where the features will be when the twist acts "
+         "(commands in flight, and for the predictive modes the object's predicted lead over the horizon).");
+  return c.Write("ablation.csv", csv);
+}
+
+}  // namespace
+
+const std::vector<std::string>& SuiteNames() {
+  static const std::vector<std::string> names = {"manifold", "prediction", "robustness", "throbbing", "ablation"};
+  return names;
+}
+
+Result<SuiteResult> RunSuite(const std::string& name, const SuiteOptions& options) {
+  static const std::map<std::string, std::pair<Status (*)(Context&), int>> suites = {
+      {"manifold", {ManifoldSuite, 1}},     {"prediction", {PredictionSuite, 5}},
+      {"robustness", {RobustnessSuite, 20}}, {"throbbing", {ThrobbingSuite, 5}},
+      {"ablation", {AblationSuite, 5}}};
+  const auto it = suites.find(name);
+  if (it == suites.end()) {
+    std::string known;
+    for (const auto& n : SuiteNames()) known += (known.empty() ? "" : ", ") + n;
+    return Status::InvalidArgument("unknown suite '" + name + "' (known: " + known + ")");
+  }
+  if (options.seeds < 0) return Status::InvalidArgument("seeds must be >= 0");
+  std::error_code ec;
+  std::filesystem::create_directories(options.out_dir, ec);
+  if (ec) return Status::Io("cannot create " + options.out_dir + ": " + ec.message());
+  SuiteResult result;
+  result.name = name;
+  Context c;
+  c.options = options;
+  c.seeds = options.seeds > 0 ? options.seeds : (options.quick ? 2 : it->second.second);
+  if (name == "robustness" && options.quick && options.seeds == 0) c.seeds = 3;
+  c.threads = options.threads > 0 ? options.threads : std::max(1u, std::thread::hardware_concurrency());
+  c.result = &result;
+  result.markdown = "## " + name + "\n\n";
+  NRMC_RETURN_IF_ERROR(it->second.first(c));
+  return result;
+}
+
+}  // namespace nrmc
