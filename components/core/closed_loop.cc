@@ -30,11 +30,20 @@ Eigen::VectorXd ProjectedVelocity(const Pose& T_cw, const Eigen::Matrix3Xd& p_w,
   return Flatten(xy_dot);
 }
 
+// The tracker's pixel gates are tuned for 100 Hz; at lower rates features
+// move further per frame, so the gates widen in proportion.
+TrackerOptions TrackerForRate(TrackerOptions t, double rate_hz) {
+  const double per_frame = std::max(1.0, 100.0 / rate_hz);
+  t.gate_px *= per_frame;
+  t.gate_growth_px *= per_frame;
+  return t;
+}
+
 // One run's state; the phases are its methods.
 class Loop {
  public:
   Loop(const SimulationConfig& config, std::unique_ptr<MotionModel> motion)
-      : c_(config), motion_(std::move(motion)), tracker_(config.tracker),
+      : c_(config), motion_(std::move(motion)), tracker_(TrackerForRate(config.tracker, config.frame_rate_hz)),
         dt_(1.0 / config.frame_rate_hz),
         k_est_(PerturbedIntrinsics(config.camera, config.intrinsics_error, config.seed ^ 0x6b65ull)),
         mean_shape_(MeanShape(*motion_, 0, config.learn_seconds)) {}
@@ -125,7 +134,7 @@ Status Loop::Cancel(int first, int frames) {
   Pose T = c_.working_pose;
   const Pose T_start = T;
   // The camera was moved to the working pose: register the features again.
-  if (!T.isApprox(c_.reference_pose, 1e-12)) tracker_ = FeatureTracker(c_.tracker);
+  if (!T.isApprox(c_.reference_pose, 1e-12)) tracker_ = FeatureTracker(TrackerForRate(c_.tracker, c_.frame_rate_hz));
   NRMC_ASSIGN_OR_RETURN(DepthEstimator depth, DepthEstimator::Make(c_.depth, mean_shape_));
   Eigen::Matrix2Xd xy_desired, px_desired_true;
   std::deque<Vector6d> pending(static_cast<size_t>(c_.delay_frames), Vector6d::Zero());

@@ -44,7 +44,7 @@ struct SimulationConfig {
   uint64_t seed = 1;                         // image noise; derived seeds elsewhere
   RenderOptions render;
   DetectOptions detect;
-  TrackerOptions tracker;
+  TrackerOptions tracker;  // gates for 100 Hz; below 100 Hz the loop widens them by 100/rate
   LearnOptions learn;
   PhaseTrackerOptions phase;
   ControlOptions control;

@@ -702,7 +702,7 @@ Status Plot::WritePng(const std::string& path) const {
   bool written = false;
   std::string detail;
   try {
-    written = cv::imwrite(path, img);
+    written = cv::imwrite(path, img, {cv::IMWRITE_PNG_COMPRESSION, 9});  // figures are committed: keep them small
   } catch (const cv::Exception& e) {
     detail = std::string(": ") + e.what();
   } catch (const std::exception& e) {
