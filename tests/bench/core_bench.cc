@@ -450,7 +450,7 @@ void BM_ClosedLoop(benchmark::State& state) {
 // N = 49 (7 x 7 at 0.2 m, 20 px apart) is the densest default-size grid the
 // loop runs: at N = 100 (18 px) FeatureTracker::Initialize mismatches the
 // mean-shape template within its 60 px gate and fails at frame 0.
-BENCHMARK(BM_ClosedLoop)->ArgName("N")->Arg(4)->Arg(49)->UseRealTime()->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_ClosedLoop)->ArgName("N")->Arg(4)->Arg(49)->Arg(100)->UseRealTime()->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace nrmc
