@@ -53,8 +53,9 @@ class Loop {
   Result<Learning> LearnOnly();
 
  private:
-  // Renders, detects and tracks frame k seen from pose T; returns pixels by id.
-  Result<Eigen::Matrix2Xd> Observe(int k, const Pose& T, const Eigen::Matrix3Xd& p_w);
+  // Renders the true projections `px` of frame k seen from pose T, detects and
+  // tracks them; returns the measured pixels by id.
+  Result<Eigen::Matrix2Xd> Observe(int k, const Pose& T, const Eigen::Matrix2Xd& px);
   Result<Eigen::MatrixXd> Learn(int frames);
   Status Cancel(int first, int frames);
   // Object-caused feature velocity over [t0, t1] seen from T (predicted, or true for the oracle).
@@ -73,8 +74,7 @@ class Loop {
   SimulationResult r_;
 };
 
-Result<Eigen::Matrix2Xd> Loop::Observe(int k, const Pose& T, const Eigen::Matrix3Xd& p_w) {
-  NRMC_ASSIGN_OR_RETURN(Eigen::Matrix2Xd px, ProjectPixels(c_.camera, T, p_w));
+Result<Eigen::Matrix2Xd> Loop::Observe(int k, const Pose& T, const Eigen::Matrix2Xd& px) {
   std::vector<Eigen::Vector2d> centres(px.cols());
   for (Eigen::Index i = 0; i < px.cols(); ++i) centres[i] = px.col(i);
   NRMC_ASSIGN_OR_RETURN(cv::Mat image, RenderBlobs(centres, c_.render, Mix64(c_.seed) ^ Mix64(k)));
@@ -101,7 +101,8 @@ Result<Eigen::Matrix2Xd> Loop::Observe(int k, const Pose& T, const Eigen::Matrix
 Result<Eigen::MatrixXd> Loop::Learn(int frames) {
   Eigen::MatrixXd appearances(2 * motion_->size(), frames);
   for (int k = 0; k < frames; ++k) {
-    auto px = Observe(k, c_.reference_pose, motion_->Points(k * dt_));
+    auto px_true = ProjectPixels(c_.camera, c_.reference_pose, motion_->Points(k * dt_));
+    auto px = px_true.ok() ? Observe(k, c_.reference_pose, *px_true) : px_true;
     if (!px.ok()) return px.status().WithContext("learning frame " + std::to_string(k));
     appearances.col(k) = Flatten(PixelsToNormalized(k_est_, *px));
   }
@@ -144,12 +145,12 @@ Status Loop::Cancel(int first, int frames) {
     const double t = k * dt_;
     const std::string where = "cancelling frame " + std::to_string(k);
     const Eigen::Matrix3Xd p_w = motion_->Points(t);
-    auto px = Observe(k, T, p_w);
-    if (!px.ok()) return px.status().WithContext(where);
-    const Eigen::Matrix2Xd xy = PixelsToNormalized(k_est_, *px);
     auto px_true = ProjectPixels(c_.camera, T, p_w);
     auto px_passive = ProjectPixels(c_.camera, T_start, p_w);
     if (!px_true.ok() || !px_passive.ok()) return (px_true.ok() ? px_passive : px_true).status().WithContext(where);
+    auto px = Observe(k, T, *px_true);
+    if (!px.ok()) return px.status().WithContext(where);
+    const Eigen::Matrix2Xd xy = PixelsToNormalized(k_est_, *px);
     if (k == first) {
       xy_desired = xy;
       px_desired_true = *px_true;
