@@ -54,6 +54,19 @@ double GoldenMin(F f, double lo, double hi, int iterations) {
   return 0.5 * (a + b);
 }
 
+// Minimises f over the grid lo + s * step (s < count), starting from the
+// candidate (best_x, best_f), then refines by golden section within one step
+// of the best grid point.
+template <typename F>
+double GridThenGolden(F f, double lo, double step, int count, int iterations, double best_x, double best_f) {
+  for (int s = 0; s < count; ++s) {
+    const double x = lo + s * step;
+    const double v = f(x);
+    if (v < best_f) { best_f = v; best_x = x; }
+  }
+  return GoldenMin(f, best_x - step, best_x + step, iterations);
+}
+
 // Least-squares periodic spline through (phase_j, c_j); returns control points.
 Eigen::MatrixXd FitControlPoints(const Eigen::MatrixXd& coeffs, const Eigen::VectorXd& phases, int knots,
                                  double smoothing) {
@@ -249,14 +262,8 @@ Projection Manifold::AcquireFromWindow(const Eigen::MatrixXd& window, const Eige
     return sum;
   };
   const int samples = knots() * 8;
-  double best_phase = 0, best = std::numeric_limits<double>::infinity();
-  for (int s = 0; s < samples; ++s) {
-    const double p = static_cast<double>(s) / samples;
-    const double v = cost(p);
-    if (v < best) { best = v; best_phase = p; }
-  }
-  const double spacing = 1.0 / samples;
-  const double phase = GoldenMin(cost, best_phase - spacing, best_phase + spacing, 40);
+  const double phase = GridThenGolden(cost, 0.0, 1.0 / samples, samples, 40, 0.0,
+                                      std::numeric_limits<double>::infinity());
   return {WrapPhase(phase), std::sqrt(cost(phase) / std::max<Eigen::Index>(window.cols(), 1))};
 }
 
@@ -306,14 +313,8 @@ Projection PhaseTracker::Update(const Eigen::VectorXd& c, double t) {
   };
   const double gate = std::clamp(options_.gate_cycles, 1e-4, 0.5);
   const int samples = std::max(16, static_cast<int>(std::ceil(2 * gate * manifold_->knots() * 4)));
-  const double spacing = 2 * gate / samples;
-  double best_phase = predicted, best = cost(predicted);
-  for (int s = 0; s <= samples; ++s) {
-    const double p = predicted - gate + s * spacing;
-    const double v = cost(p);
-    if (v < best) { best = v; best_phase = p; }
-  }
-  const double map = GoldenMin(cost, best_phase - spacing, best_phase + spacing, 50);
+  const double map =
+      GridThenGolden(cost, predicted - gate, 2 * gate / samples, samples + 1, 50, predicted, cost(predicted));
   const double distance = (c - manifold_->Eval(map)).norm();
   // Kalman update with the measurement variance that the local slope implies.
   const double slope2 = manifold_->Derivative(map).squaredNorm();
