@@ -1,5 +1,5 @@
 cmake_minimum_required(VERSION 3.25)
-project(nrmc VERSION 0.1.0 LANGUAGES CXX)
+project(nrmc VERSION 0.1.0 LANGUAGES C CXX)  # C: the idlc-generated type support
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -18,11 +18,24 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 # makes imported targets nrmc::opencv_<module> for the modules we use.
 find_package(NrmcOpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
 
+find_package(CycloneDDS REQUIRED)   # C API and idlc (Debian cyclonedds-dev)
+find_package(Protobuf REQUIRED)     # configuration and compose files
+
 add_compile_options(-Wall -Wextra -Wpedantic)
 
+add_subdirectory(idl)
+
 add_subdirectory(components/core)
+add_subdirectory(components/config)
+add_subdirectory(components/runtime)
+add_subdirectory(components/camera_sim)
+add_subdirectory(components/feature_tracker)
+add_subdirectory(components/manifold_learner)
+add_subdirectory(components/predictor)
+add_subdirectory(components/servo_controller)
 add_subdirectory(components/simulate)
 add_subdirectory(components/experiment)
+add_subdirectory(components/launcher)
 
 if(NRMC_BUILD_TESTS)
   enable_testing()

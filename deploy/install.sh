@@ -9,6 +9,9 @@ packages=(
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
   libopencv-calib3d-dev   # tests compare our projection with cv::projectPoints
   libgtest-dev libgmock-dev libbenchmark-dev
+  cyclonedds-dev cyclonedds-tools   # DDS transport (C API, idlc) and ddsperf
+  libprotobuf-dev protobuf-compiler # configuration, compose files, persisted data
+  iproute2 procps                   # ip netns for multi-host tests; pgrep/ps in tests
 )
 
 missing=()

@@ -17,6 +17,27 @@ foreach(test_source IN LISTS NRMC_EXPERIMENT_TESTS)
   gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
 endforeach()
 
+# tests/config: configuration files (parsing, ranges, compose rules, conversions).
+file(GLOB NRMC_CONFIG_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/config/*_test.cc)
+foreach(test_source IN LISTS NRMC_CONFIG_TESTS)
+  get_filename_component(test_name ${test_source} NAME_WE)
+  add_executable(${test_name} ${test_source})
+  target_link_libraries(${test_name} PRIVATE nrmc_config GTest::gtest_main)
+  gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+endforeach()
+
+# tests/launcher: the supervisor (sh children) and nrmc-launch end to end
+# (stand-in shell executables); the tests find nrmc-launch via NRMC_LAUNCH_BINARY.
+file(GLOB NRMC_LAUNCHER_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/launcher/*_test.cc)
+foreach(test_source IN LISTS NRMC_LAUNCHER_TESTS)
+  get_filename_component(test_name ${test_source} NAME_WE)
+  add_executable(${test_name} ${test_source})
+  target_link_libraries(${test_name} PRIVATE nrmc_launcher GTest::gtest_main)
+  target_compile_definitions(${test_name} PRIVATE NRMC_LAUNCH_BINARY="$<TARGET_FILE:nrmc-launch>")
+  add_dependencies(${test_name} nrmc-launch)
+  gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+endforeach()
+
 if(NRMC_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_executable(nrmc-bench-core bench/core_bench.cc)

@@ -30,15 +30,6 @@ Eigen::VectorXd ProjectedVelocity(const Pose& T_cw, const Eigen::Matrix3Xd& p_w,
   return Flatten(xy_dot);
 }
 
-// The tracker's pixel gates are tuned for 100 Hz; at lower rates features
-// move further per frame, so the gates widen in proportion.
-TrackerOptions TrackerForRate(TrackerOptions t, double rate_hz) {
-  const double per_frame = std::max(1.0, 100.0 / rate_hz);
-  t.gate_px *= per_frame;
-  t.gate_growth_px *= per_frame;
-  return t;
-}
-
 // One run's state; the phases are its methods.
 class Loop {
  public:

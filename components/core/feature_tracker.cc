@@ -255,4 +255,11 @@ void FeatureTracker::Advance(int i, const Eigen::Vector2d* measurement) {
   if (!f.valid) velocity.setZero();  // freeze where it was last believed to be
 }
 
+TrackerOptions TrackerForRate(TrackerOptions t, double rate_hz) {
+  const double per_frame = std::max(1.0, 100.0 / rate_hz);
+  t.gate_px *= per_frame;
+  t.gate_growth_px *= per_frame;
+  return t;
+}
+
 }  // namespace nrmc

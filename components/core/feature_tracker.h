@@ -44,6 +44,10 @@ struct TrackedFeature {
   int frames_lost = 0;
 };
 
+// The gates are in pixels per frame, tuned for 100 Hz; at lower rates features
+// move further per frame, so the gates widen in proportion (never narrow).
+TrackerOptions TrackerForRate(TrackerOptions options, double rate_hz);
+
 class FeatureTracker {
  public:
   explicit FeatureTracker(TrackerOptions options = {});

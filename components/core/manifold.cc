@@ -186,12 +186,15 @@ Result<Manifold> Manifold::Fit(const Eigen::MatrixXd& coeffs, double dt, const M
   return manifold;
 }
 
-Result<Manifold> Manifold::FromControlPoints(Eigen::MatrixXd control, double period_s) {
+Result<Manifold> Manifold::FromControlPoints(Eigen::MatrixXd control, double period_s, double fit_rms) {
   if (control.cols() < 4 || control.rows() < 1)
     return Status::InvalidArgument("manifold: need >= 4 control points of dimension >= 1");
   if (!(period_s > 0) || !std::isfinite(period_s)) return Status::InvalidArgument("manifold: period must be > 0");
   NRMC_RETURN_IF_ERROR(CheckFinite(control, "manifold control points"));
-  return Manifold(std::move(control), period_s);
+  if (!(fit_rms >= 0) || !std::isfinite(fit_rms)) return Status::InvalidArgument("manifold: fit_rms must be >= 0");
+  Manifold m(std::move(control), period_s);
+  m.fit_rms_ = fit_rms;
+  return m;
 }
 
 namespace {

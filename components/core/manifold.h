@@ -74,7 +74,7 @@ class Manifold {
                                double rate) const;
 
   // Builds a manifold directly from control points (for tests and persistence).
-  static Result<Manifold> FromControlPoints(Eigen::MatrixXd control, double period_s);
+  static Result<Manifold> FromControlPoints(Eigen::MatrixXd control, double period_s, double fit_rms = 0);
 
  private:
   Manifold(Eigen::MatrixXd control, double period) : control_(std::move(control)), period_(period) {}

@@ -1,0 +1,115 @@
+// camera-sim: the simulated world and the judge of the run.
+//
+// Moves the object (core/motion), renders what the robot-mounted camera sees
+// (core/render), publishes image + camera state (+ the partial 3-D model,
+// latched), applies the twists it receives, and computes from ground truth
+// the residual, the passive residual (the camera left where cancelling
+// began), the one-frame prediction error and the per-hop latencies. At the end
+// it writes the run summary (the in-process driver's keys plus latencies).
+//
+// Phases: LEARNING at the reference pose for learn_seconds; WAITING (at the
+// reference pose) until the model is on the model topic; CANCELLING from the
+// working pose for cancel_seconds; then DONE and exit.
+// Clocks: lockstep (frame k+1 after twist k; a frame without twist is sent
+// again) or realtime (a timer at rate_hz; the latest twist younger than
+// stale_twist_s is applied, an older one stops the camera).
+// Single-threaded (one Loop).
+#pragma once
+
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "config.pb.h"
+#include "core/camera.h"
+#include "core/closed_loop.h"
+#include "core/depth.h"
+#include "core/motion.h"
+#include "runtime/loop.h"
+#include "runtime/messages.h"
+#include "runtime/node_main.h"
+#include "runtime/status_reporter.h"
+#include "runtime/types.h"
+
+namespace nrmc::camera_sim {
+
+// The ports, declared once (used to create the endpoints and in --help).
+struct Ports {
+  explicit Ports(const config::CameraSimConfig& c);
+  runtime::Port image, state, ground_truth, object_model, twist, model, prediction;
+};
+runtime::NodeInfo Info();
+
+// Per-hop latency samples (ms) of the cancelling frames.
+struct HopLatencies {
+  std::map<std::string, std::vector<double>> ms;
+  void Add(const nrmc_common_Stamps& s, int64_t camera_in_ns);
+};
+
+class CameraSimNode {
+ public:
+  static Result<std::unique_ptr<CameraSimNode>> Create(const config::CameraSimConfig& config,
+                                                       const runtime::Participant& participant);
+  // Runs the whole run; returns when it is done (OK), stopped, or failed.
+  Status Run();
+
+ private:
+  CameraSimNode(const config::CameraSimConfig& config, const runtime::Participant& participant);
+  Status Init();
+  Status PublishFrame();        // renders and publishes frame k_
+  Status OnTwist();
+  Status OnModel();
+  Status OnPrediction();
+  Status OnTick();              // realtime timer
+  Status OnResend();            // lockstep timer
+  Status Advance(const Vector6d& twist);  // integrate, move to frame k_ + 1 (or wait / finish)
+  Status Finish();
+  nrmc_common_RunPhase PhaseOf(int64_t k) const;
+  double Dt() const { return 1.0 / config_.run().rate_hz(); }
+  bool Lockstep() const { return config_.run().clock() != config::REALTIME; }
+
+  config::CameraSimConfig config_;
+  const runtime::Participant& participant_;
+  Ports ports_;
+  runtime::Loop loop_;
+  std::optional<runtime::StatusReporter> status_;
+  runtime::Writer<nrmc_camera_Image> image_w_;
+  runtime::Writer<nrmc_common_CameraState> state_w_;
+  runtime::Writer<nrmc_camera_GroundTruth> truth_w_;
+  runtime::Writer<nrmc_camera_ObjectModel> object_w_;
+  runtime::Reader<nrmc_control_Twist> twist_r_;
+  runtime::Reader<nrmc_model_AppearanceModel> model_r_;
+  runtime::Reader<nrmc_control_Prediction> prediction_r_;
+  runtime::Reader<nrmc_system_ComponentStatus> status_r_;
+  std::map<std::string, nrmc_system_ComponentState> peers_;
+  bool GraphReady();
+  Status Start();
+
+  std::unique_ptr<MotionModel> motion_;
+  Intrinsics true_k_, calibrated_k_;
+  Pose reference_pose_, working_pose_, T_, T_start_;
+  Eigen::Matrix3Xd mean_shape_;
+  std::optional<DepthEstimator> depth_;
+  RenderOptions render_;
+  int64_t learn_frames_ = 0, cancel_frames_ = 0;
+  int64_t k_ = 0;               // the frame being published / waited on
+  int64_t first_cancel_ = -1;
+  bool waiting_for_model_ = false, have_model_ = false, done_ = false;
+  int64_t published_ns_ = 0, waiting_since_ns_ = 0;
+  Eigen::Matrix2Xd px_desired_true_;
+  // Latest twist (realtime).
+  std::optional<nrmc_control_Twist> latest_twist_;
+  int64_t latest_twist_rx_ns_ = 0;
+  // Metrics.
+  SimulationResult result_;
+  double sum_r2_ = 0, sum_p2_ = 0, sum_e2_ = 0;
+  int metric_frames_ = 0, predicted_frames_ = 0;
+  int64_t twists_received_ = 0, frames_without_twist_ = 0, stale_stops_ = 0, resends_ = 0;
+  int64_t last_twist_frame_ = -1;
+  HopLatencies latency_;
+  std::string mode_ = "unknown";
+};
+
+}  // namespace nrmc::camera_sim

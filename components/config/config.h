@@ -1,0 +1,75 @@
+// Loading and validating configuration files (protobuf text format).
+//
+// Every rejection names the file, the line and the field: a syntax error, an
+// unknown field or a value of the wrong type comes from the text parser
+// ("file:line:column: ..."); a value outside the [(range)] declared in the
+// schema (idl/options.proto) and cross-field rules ("file:line: field
+// run.settle_seconds: ...") from the validator. Nothing is clamped silently.
+// Thread-compatible (no shared state).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <google/protobuf/message.h>
+
+#include "compose.pb.h"
+#include "config.pb.h"
+#include "core/closed_loop.h"
+#include "core/status.h"
+
+namespace nrmc::config {
+
+// Parses `text` (named `source` in messages) into `message` and checks the
+// declared ranges. `message` is only modified on success.
+Status ParseTextConfig(const std::string& text, const std::string& source, google::protobuf::Message* message);
+// Reads and parses a file. Errors: unreadable file, and as ParseTextConfig.
+Status LoadTextConfig(const std::string& path, google::protobuf::Message* message);
+// The load-time field checks for a message built or edited in code: declared
+// ranges, finite doubles, no *_UNSPECIFIED enum value (messages name `source`, no line).
+Status CheckFields(const google::protobuf::Message& message, const std::string& source);
+
+// Loads a compose file and checks it as a whole: known and unique component
+// names, camera-sim present, no `run` inside a component section, a valid
+// motion kind, and the cross-field rules of the run (via
+// ValidateSimulationConfig), each error with file:line.
+Result<Compose> LoadCompose(const std::string& path);
+Result<Compose> ParseCompose(const std::string& text, const std::string& source);
+
+// The component names a compose file may use.
+const std::vector<std::string>& KnownComponents();
+
+// The text configuration of one component of a compose file: its section
+// with the compose's `run` copied in, ready for `<component> --config`.
+// Errors: unknown component.
+Result<std::string> ComponentConfigText(const Compose& compose, const std::string& component);
+
+// Each executable's config with the cross-field rules that concern it checked
+// (source names the file in messages).
+Status ValidateCameraSim(const CameraSimConfig& c, const std::string& source);
+Status ValidateFeatureTracker(const FeatureTrackerConfig& c, const std::string& source);
+Status ValidateManifoldLearner(const ManifoldLearnerConfig& c, const std::string& source);
+Status ValidatePredictor(const PredictorConfig& c, const std::string& source);
+Status ValidateServoController(const ServoControllerConfig& c, const std::string& source);
+
+// Conversions to the core library's structs (defaults as in the schema).
+// Core types are spelled ::nrmc::X where a schema message has the same name.
+::nrmc::ObjectConfig ToCore(const ObjectConfig& c);
+::nrmc::MotionConfig ToCore(const MotionConfig& c);
+::nrmc::Intrinsics ToCore(const CameraModel& c);
+::nrmc::Pose ToCore(const PoseConfig& c);  // T_cw = [exp(rotation_rad) | translation_m]
+::nrmc::RenderOptions ToCore(const RenderConfig& c, const CameraModel& camera);
+::nrmc::DetectOptions ToCore(const DetectConfig& c);
+::nrmc::TrackerOptions ToCore(const TrackingConfig& c);
+::nrmc::LearnOptions ToCore(const PcaConfig& pca, const ManifoldConfig& manifold);
+::nrmc::PhaseTrackerOptions ToCore(const PhaseTrackerConfig& c);
+::nrmc::ControlOptions ToCore(const ControlConfig& c);
+::nrmc::DepthConfig ToCore(const DepthConfig& c);
+::nrmc::ControlMode ToCore(ControlMode mode);
+
+// The in-process driver's configuration for the same run as a compose file:
+// the reference the distributed graph must reproduce. Errors: a *_UNSPECIFIED
+// control mode or depth source (no core equivalent).
+Result<::nrmc::SimulationConfig> ToSimulationConfig(const Compose& compose);
+
+}  // namespace nrmc::config

@@ -1,0 +1,185 @@
+// Schema messages -> core library structs.
+//
+// One function per message; each field maps to the core field of the same
+// meaning. An optional Vec3 sub-message that is not set keeps the core
+// default (the schema cannot give a message field a default), every scalar
+// takes the schema's value, whose default equals the core's.
+#include <Eigen/Core>
+
+#include "config/config.h"
+
+namespace nrmc::config {
+namespace {
+
+Eigen::Vector3d ToEigen(const Vec3& v) { return Eigen::Vector3d(v.x(), v.y(), v.z()); }
+
+}  // namespace
+
+::nrmc::ObjectConfig ToCore(const ObjectConfig& c) {
+  ::nrmc::ObjectConfig o;
+  o.num_points = c.num_points();
+  o.size_m = c.size_m();
+  if (c.has_center_w()) o.center_w = ToEigen(c.center_w());
+  return o;
+}
+
+::nrmc::MotionConfig ToCore(const MotionConfig& c) {
+  ::nrmc::MotionConfig m;
+  m.kind = c.kind();
+  m.seed = c.seed();
+  m.frequency_hz = c.frequency_hz();
+  m.amplitude_deg = c.amplitude_deg();
+  if (c.has_pivot_offset_m()) m.pivot_offset_m = ToEigen(c.pivot_offset_m());
+  if (c.has_axis_w()) m.axis_w = ToEigen(c.axis_w());
+  m.scale_amplitude = c.scale_amplitude();
+  m.snr_db = c.snr_db();
+  m.noise_rate_hz = c.noise_rate_hz();
+  m.heart_rate_hz = c.heart_rate_hz();
+  m.heart_rate_variability = c.heart_rate_variability();
+  m.heart_scale_amplitude = c.heart_scale_amplitude();
+  m.respiration_hz = c.respiration_hz();
+  m.respiration_amplitude_m = c.respiration_amplitude_m();
+  m.wave_amplitude_m = c.wave_amplitude_m();
+  m.wave_length_m = c.wave_length_m();
+  return m;
+}
+
+::nrmc::Intrinsics ToCore(const CameraModel& c) {
+  ::nrmc::Intrinsics k;
+  k.fx = c.fx();
+  k.fy = c.fy();
+  k.cx = c.cx();
+  k.cy = c.cy();
+  k.width = c.width();
+  k.height = c.height();
+  return k;
+}
+
+::nrmc::Pose ToCore(const PoseConfig& c) {
+  return ::nrmc::MakePose(ToEigen(c.rotation_rad()), ToEigen(c.translation_m()));
+}
+
+::nrmc::RenderOptions ToCore(const RenderConfig& c, const CameraModel& camera) {
+  ::nrmc::RenderOptions r;
+  r.width = camera.width();
+  r.height = camera.height();
+  r.blob_radius_px = c.blob_radius_px();
+  r.background = c.background();
+  r.peak = c.peak();
+  r.noise_sigma = c.noise_sigma();
+  r.blur_sigma_px = c.blur_sigma_px();
+  return r;
+}
+
+::nrmc::DetectOptions ToCore(const DetectConfig& c) {
+  ::nrmc::DetectOptions d;
+  d.background = c.background();
+  d.threshold = c.threshold();
+  d.min_area_px = c.min_area_px();
+  d.max_area_px = c.max_area_px();
+  return d;
+}
+
+::nrmc::TrackerOptions ToCore(const TrackingConfig& c) {
+  ::nrmc::TrackerOptions t;
+  t.gate_px = c.gate_px();
+  t.init_gate_px = c.init_gate_px();
+  t.gate_growth_px = c.gate_growth_px();
+  t.max_lost_frames = c.max_lost_frames();
+  t.coast_velocity_damping = c.coast_velocity_damping();
+  t.velocity_smoothing = c.velocity_smoothing();
+  return t;
+}
+
+::nrmc::LearnOptions ToCore(const PcaConfig& pca, const ManifoldConfig& manifold) {
+  ::nrmc::LearnOptions l;
+  l.pca.theta = pca.theta();
+  l.pca.max_residual_rms = pca.max_residual_rms();
+  l.pca.noise_floor_factor = pca.noise_floor_factor();
+  l.pca.max_k = pca.max_k();
+  l.manifold.knots = manifold.knots();
+  l.manifold.smoothing = manifold.smoothing();
+  l.manifold.min_period_s = manifold.min_period_s();
+  l.manifold.max_period_s = manifold.max_period_s();
+  l.manifold.refine_period = manifold.refine_period();
+  return l;
+}
+
+::nrmc::PhaseTrackerOptions ToCore(const PhaseTrackerConfig& c) {
+  ::nrmc::PhaseTrackerOptions p;
+  p.gate_cycles = c.gate_cycles();
+  p.rate_noise = c.rate_noise();
+  p.phase_noise = c.phase_noise();
+  p.min_measurement_sigma = c.min_measurement_sigma();
+  p.sigma_smoothing = c.sigma_smoothing();
+  p.reacquire_distance = c.reacquire_distance();
+  p.reacquire_frames = c.reacquire_frames();
+  p.window_frames = c.window_frames();
+  p.rate_tolerance = c.rate_tolerance();
+  return p;
+}
+
+::nrmc::ControlOptions ToCore(const ControlConfig& c) {
+  ::nrmc::ControlOptions o;
+  o.mode = ToCore(c.mode());
+  o.gain = c.gain();
+  o.max_linear_mps = c.max_linear_mps();
+  o.max_angular_radps = c.max_angular_radps();
+  o.damping = c.damping();
+  return o;
+}
+
+::nrmc::DepthConfig ToCore(const DepthConfig& c) {
+  ::nrmc::DepthConfig d;
+  switch (c.source()) {
+    case DepthConfig::MODEL: d.source = "model"; break;
+    case DepthConfig::SENSOR: d.source = "sensor"; break;
+    default: d.source = "unspecified"; break;  // rejected by the core (and by the validators before)
+  }
+  d.relative_error = c.relative_error();
+  d.seed = c.seed();
+  return d;
+}
+
+::nrmc::ControlMode ToCore(ControlMode mode) {
+  switch (mode) {
+    case PASSIVE: return ::nrmc::ControlMode::kPassive;
+    case FEEDBACK: return ::nrmc::ControlMode::kFeedback;
+    case ORACLE: return ::nrmc::ControlMode::kOracle;
+    case PREDICTIVE:
+    default: return ::nrmc::ControlMode::kPredictive;  // MODE_UNSPECIFIED: rejected by the validators
+  }
+}
+
+Result<::nrmc::SimulationConfig> ToSimulationConfig(const Compose& compose) {
+  const Run& run = compose.run();
+  const CameraSimConfig& sim = compose.camera_sim();
+  if (compose.servo_controller().control().mode() == MODE_UNSPECIFIED)
+    return Status::InvalidArgument("field servo_controller.control.mode: MODE_UNSPECIFIED has no core equivalent");
+  if (sim.depth().source() == DepthConfig::SOURCE_UNSPECIFIED)
+    return Status::InvalidArgument("field camera_sim.depth.source: SOURCE_UNSPECIFIED has no core equivalent");
+  ::nrmc::SimulationConfig s;
+  s.object = ToCore(sim.object());
+  s.motion = ToCore(sim.motion());
+  s.camera = ToCore(sim.camera());
+  s.reference_pose = ToCore(sim.reference_pose());
+  s.working_pose = sim.has_working_pose() ? ToCore(sim.working_pose()) : s.reference_pose;
+  s.frame_rate_hz = run.rate_hz();
+  s.learn_seconds = run.learn_seconds();
+  s.cancel_seconds = run.cancel_seconds();
+  s.settle_seconds = run.settle_seconds();
+  s.seed = run.seed();
+  s.render = ToCore(sim.render(), sim.camera());
+  s.detect = ToCore(compose.feature_tracker().detect());
+  s.tracker = ToCore(compose.feature_tracker().tracking());
+  s.learn = ToCore(compose.manifold_learner().pca(), compose.manifold_learner().manifold());
+  s.phase = ToCore(compose.predictor().phase());
+  s.control = ToCore(compose.servo_controller().control());
+  s.depth = ToCore(sim.depth());
+  s.intrinsics_error = run.intrinsics_error();
+  s.horizon_s = run.horizon_s();
+  s.delay_frames = 0;
+  return s;
+}
+
+}  // namespace nrmc::config

@@ -1,0 +1,7 @@
+# The only library that calls the DDS C API (DESIGN.md §6).
+add_library(nrmc_runtime STATIC
+  qos.cc participant.cc loop.cc status_reporter.cc messages.cc node_main.cc)
+target_include_directories(nrmc_runtime PUBLIC ${PROJECT_SOURCE_DIR}/components)
+target_link_libraries(nrmc_runtime PUBLIC
+  nrmc_core nrmc_config CycloneDDS::ddsc
+  nrmc_idl_common nrmc_idl_camera nrmc_idl_vision nrmc_idl_model nrmc_idl_control nrmc_idl_system)

@@ -1,0 +1,132 @@
+// Typed writers and readers over the idlc-generated C types.
+//
+// A type becomes usable by NRMC_DDS_TYPE(T) (runtime/types.h registers the
+// project's types). Writer<T>/Reader<T> own their topic and endpoint; reads
+// use loans (no copy) and hand the caller only valid samples. A port is a
+// topic name plus a QoS profile, declared once per node (see each node's
+// ports) so both ends name the same thing. Not thread-safe per object.
+#pragma once
+
+#include <string>
+#include <utility>
+
+#include <dds/dds.h>
+
+#include "core/status.h"
+#include "runtime/dds_error.h"
+#include "runtime/entity.h"
+#include "runtime/participant.h"
+#include "runtime/qos.h"
+
+namespace nrmc::runtime {
+
+template <typename T>
+struct TypeSupport;  // specialised by NRMC_DDS_TYPE
+
+#define NRMC_DDS_TYPE(T)                                                            \
+  template <>                                                                       \
+  struct nrmc::runtime::TypeSupport<T> {                                            \
+    static const dds_topic_descriptor_t* descriptor() { return &T##_desc; }         \
+  }
+
+// One end of a topic as a node declares it.
+struct Port {
+  const char* topic;
+  QosProfile qos;
+  QosParams params = {};
+};
+
+namespace internal {
+template <typename T>
+Result<Entity> MakeTopic(const Participant& p, const std::string& name) {
+  const dds_entity_t t = dds_create_topic(p.get(), TypeSupport<T>::descriptor(), name.c_str(), nullptr, nullptr);
+  if (t < 0) return DdsCheck(t, ("dds_create_topic(" + name + ")").c_str());
+  return Entity(t);
+}
+}  // namespace internal
+
+template <typename T>
+class Writer {
+ public:
+  Writer() = default;
+  static Result<Writer> Create(const Participant& p, const Port& port) {
+    NRMC_ASSIGN_OR_RETURN(Entity topic, internal::MakeTopic<T>(p, port.topic));
+    Qos qos = MakeQos(port.qos, port.params);
+    const dds_entity_t w = dds_create_writer(p.get(), topic.get(), qos.get(), nullptr);
+    if (w < 0) return DdsCheck(w, (std::string("dds_create_writer(") + port.topic + ")").c_str());
+    return Writer(std::move(topic), Entity(w), port.topic);
+  }
+  // Publishes one sample. Errors name the topic.
+  Status Write(const T& sample) {
+    const dds_return_t rc = dds_write(writer_.get(), &sample);
+    return rc < 0 ? DdsCheck(rc, ("dds_write(" + topic_name_ + ")").c_str()) : Status::Ok();
+  }
+  // Readers currently matched.
+  int Matched() const {
+    dds_publication_matched_status_t s{};
+    return dds_get_publication_matched_status(writer_.get(), &s) < 0 ? 0 : static_cast<int>(s.current_count);
+  }
+  dds_entity_t get() const { return writer_.get(); }
+  const std::string& topic() const { return topic_name_; }
+
+ private:
+  Writer(Entity topic, Entity writer, std::string name)
+      : topic_(std::move(topic)), writer_(std::move(writer)), topic_name_(std::move(name)) {}
+  Entity topic_, writer_;
+  std::string topic_name_;
+};
+
+template <typename T>
+class Reader {
+ public:
+  Reader() = default;
+  static Result<Reader> Create(const Participant& p, const Port& port) {
+    NRMC_ASSIGN_OR_RETURN(Entity topic, internal::MakeTopic<T>(p, port.topic));
+    Qos qos = MakeQos(port.qos, port.params);
+    const dds_entity_t r = dds_create_reader(p.get(), topic.get(), qos.get(), nullptr);
+    if (r < 0) return DdsCheck(r, (std::string("dds_create_reader(") + port.topic + ")").c_str());
+    return Reader(std::move(topic), Entity(r), port.topic);
+  }
+  // Takes everything available and calls f(const T&, const dds_sample_info_t&)
+  // for each valid sample, in order. Returns the number of valid samples.
+  template <typename F>
+  Result<int> Take(F&& f) {
+    constexpr int kBatch = 16;
+    int valid = 0;
+    for (;;) {
+      void* samples[kBatch] = {nullptr};
+      dds_sample_info_t infos[kBatch];
+      const dds_return_t n = dds_take(reader_.get(), samples, infos, kBatch, kBatch);
+      if (n < 0) return DdsCheck(n, ("dds_take(" + topic_name_ + ")").c_str());
+      if (n == 0) break;
+      for (int i = 0; i < n; ++i) {
+        if (!infos[i].valid_data) continue;
+        ++valid;
+        f(*static_cast<const T*>(samples[i]), infos[i]);
+      }
+      dds_return_loan(reader_.get(), samples, n);
+      if (n < kBatch) break;
+    }
+    return valid;
+  }
+  // Writers currently matched.
+  int Matched() const {
+    dds_subscription_matched_status_t s{};
+    return dds_get_subscription_matched_status(reader_.get(), &s) < 0 ? 0 : static_cast<int>(s.current_count);
+  }
+  // Requested deadlines missed so far (deadline QoS).
+  uint32_t DeadlinesMissed() const {
+    dds_requested_deadline_missed_status_t s{};
+    return dds_get_requested_deadline_missed_status(reader_.get(), &s) < 0 ? 0 : s.total_count;
+  }
+  dds_entity_t get() const { return reader_.get(); }
+  const std::string& topic() const { return topic_name_; }
+
+ private:
+  Reader(Entity topic, Entity reader, std::string name)
+      : topic_(std::move(topic)), reader_(std::move(reader)), topic_name_(std::move(name)) {}
+  Entity topic_, reader_;
+  std::string topic_name_;
+};
+
+}  // namespace nrmc::runtime

@@ -1,0 +1,62 @@
+// A node's event loop: one waitset, a read condition per watched reader, one
+// timer, and a guard condition that stops it.
+//
+// Shutdown: BlockShutdownSignals() (first thing in main, before DDS starts
+// its threads) blocks SIGINT/SIGTERM in every thread and starts one thread
+// that sigwait()s for them and triggers the guard condition of every live
+// Loop. Nothing runs inside a signal handler, and no loop sleep-polls.
+// A Loop is used from one thread; Stop() may be called from any thread.
+#pragma once
+
+#include <functional>
+#include <vector>
+
+#include <dds/dds.h>
+
+#include "core/status.h"
+#include "runtime/entity.h"
+#include "runtime/participant.h"
+
+namespace nrmc::runtime {
+
+// Blocks SIGINT and SIGTERM and starts the signal thread (idempotent).
+void BlockShutdownSignals();
+// The signal that stopped the process, or 0.
+int ShutdownSignal();
+
+class Loop {
+ public:
+  using Handler = std::function<Status()>;
+
+  explicit Loop(const Participant& participant);
+  ~Loop();
+  Loop(const Loop&) = delete;
+  Loop& operator=(const Loop&) = delete;
+
+  // Calls `on_data` whenever `reader` has unread samples.
+  Status Watch(dds_entity_t reader, Handler on_data);
+  // Calls `on_timer` once at absolute time `when` (dds_time()); replaces any
+  // earlier timer. DDS_NEVER clears it.
+  void SetTimer(dds_time_t when, Handler on_timer);
+  // Runs until Stop(), a shutdown signal or a handler's error (returned).
+  Status Run();
+  // Makes Run() return OK after the current handler.
+  void Stop();
+  bool stopped() const { return stop_requested_; }
+
+ private:
+  Status Init();
+  const Participant& participant_;
+  Entity waitset_, guard_;
+  std::vector<std::pair<Entity, Handler>> conditions_;
+  dds_time_t timer_at_ = DDS_NEVER;
+  Handler timer_;
+  bool stop_requested_ = false;
+  Status init_status_;
+};
+
+// Calls `then` once `ready()` holds, checking every `period_s` on the loop's
+// timer (discovery has no single event for "all my peers are matched").
+void WhenReady(Loop* loop, std::function<bool()> ready, Loop::Handler then, double period_s = 0.02);
+
+}  // namespace nrmc::runtime

@@ -1,0 +1,165 @@
+#include "runtime/messages.h"
+
+#include <cmath>
+#include <string>
+
+#include <Eigen/Dense>
+
+namespace nrmc::runtime {
+
+std::vector<double> ToVector(const Eigen::VectorXd& v) { return std::vector<double>(v.data(), v.data() + v.size()); }
+
+Result<Eigen::VectorXd> FromSequence(const dds_sequence_double& s, int expected_length, const char* field) {
+  if (expected_length >= 0 && s._length != static_cast<uint32_t>(expected_length))
+    return Status::InvalidArgument(std::string(field) + ": length " + std::to_string(s._length) + ", expected " +
+                                   std::to_string(expected_length));
+  if (s._length > 0 && s._buffer == nullptr) return Status::InvalidArgument(std::string(field) + ": no buffer");
+  Eigen::VectorXd v(s._length);
+  for (uint32_t i = 0; i < s._length; ++i) {
+    if (!std::isfinite(s._buffer[i]))
+      return Status::InvalidArgument(std::string(field) + "[" + std::to_string(i) + "] is not finite");
+    v[i] = s._buffer[i];
+  }
+  return v;
+}
+
+nrmc_common_Pose ToMsg(const Pose& T) {
+  nrmc_common_Pose m{};
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) m.rotation[3 * r + c] = T.linear()(r, c);
+    m.translation[r] = T.translation()[r];
+  }
+  return m;
+}
+
+Result<Pose> FromMsg(const nrmc_common_Pose& m) {
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) R(r, c) = m.rotation[3 * r + c];
+    t[r] = m.translation[r];
+  }
+  if (!R.allFinite() || !t.allFinite()) return Status::InvalidArgument("pose: non-finite entry");
+  if (!(R.transpose() * R).isApprox(Eigen::Matrix3d::Identity(), 1e-6) || R.determinant() < 0)
+    return Status::InvalidArgument("pose: rotation is not a rotation matrix");
+  Pose T = Pose::Identity();
+  T.linear() = R;
+  T.translation() = t;
+  return T;
+}
+
+nrmc_common_Intrinsics ToMsg(const Intrinsics& k) { return {k.fx, k.fy, k.cx, k.cy, k.width, k.height}; }
+
+Result<Intrinsics> FromMsg(const nrmc_common_Intrinsics& m) {
+  Intrinsics k;
+  k.fx = m.fx;
+  k.fy = m.fy;
+  k.cx = m.cx;
+  k.cy = m.cy;
+  k.width = m.width;
+  k.height = m.height;
+  NRMC_RETURN_IF_ERROR(k.Validate().WithContext("intrinsics"));
+  return k;
+}
+
+Result<CameraFrame> FromMsg(const nrmc_common_CameraState& m, int points) {
+  CameraFrame f;
+  f.frame = m.frame;
+  f.t = m.t;
+  if (!std::isfinite(m.t)) return Status::InvalidArgument("camera state: t is not finite");
+  if (m.phase < nrmc_common_PHASE_LEARNING || m.phase > nrmc_common_PHASE_DONE)
+    return Status::InvalidArgument("camera state: unknown phase " + std::to_string(static_cast<int>(m.phase)));
+  f.phase = m.phase;
+  f.pose_jump = m.pose_jump;
+  NRMC_ASSIGN_OR_RETURN(f.pose, FromMsg(m.pose));
+  NRMC_ASSIGN_OR_RETURN(f.intrinsics, FromMsg(m.intrinsics));
+  NRMC_ASSIGN_OR_RETURN(f.depth, FromSequence(m.depth, points, "camera state depth"));
+  for (Eigen::Index i = 0; i < f.depth.size(); ++i)
+    if (!(f.depth[i] > 0)) return Status::InvalidArgument("camera state depth[" + std::to_string(i) + "] <= 0");
+  return f;
+}
+
+CameraStateMsg::CameraStateMsg(const CameraFrame& f) : depth(ToVector(f.depth)) {
+  msg.frame = f.frame;
+  msg.t = f.t;
+  msg.phase = f.phase;
+  msg.pose_jump = f.pose_jump;
+  msg.pose = ToMsg(f.pose);
+  msg.intrinsics = ToMsg(f.intrinsics);
+  Borrow(&msg.depth, depth);
+}
+
+Result<FeatureFrame> FromMsg(const nrmc_vision_Features& m, int expected_points) {
+  const uint32_t n = m.points._length;
+  if (n == 0 || m.points._buffer == nullptr) return Status::InvalidArgument("features: empty");
+  if (expected_points > 0 && n != static_cast<uint32_t>(expected_points))
+    return Status::InvalidArgument("features: " + std::to_string(n) + " points, expected " +
+                                   std::to_string(expected_points));
+  FeatureFrame f;
+  f.stamps = m.stamps;
+  NRMC_ASSIGN_OR_RETURN(f.camera, FromMsg(m.state, static_cast<int>(n)));
+  f.px.resize(2, n);
+  f.measured.resize(n);
+  for (uint32_t i = 0; i < n; ++i) {
+    const nrmc_vision_Feature& p = m.points._buffer[i];
+    if (p.id != static_cast<int32_t>(i))
+      return Status::InvalidArgument("features: point " + std::to_string(i) + " has id " + std::to_string(p.id));
+    if (!std::isfinite(p.u) || !std::isfinite(p.v))
+      return Status::InvalidArgument("features: point " + std::to_string(i) + " is not finite");
+    f.px(0, i) = p.u;
+    f.px(1, i) = p.v;
+    f.measured[i] = p.measured;
+    if (!p.measured) ++f.unmeasured;
+    if (!p.valid) f.all_valid = false;
+  }
+  return f;
+}
+
+ModelMsg::ModelMsg(const AppearanceModel& model, uint32_t version, uint64_t learned_frames, double dt,
+                   const Pose& reference_pose)
+    : mean_(ToVector(model.subspace.mean)),
+      basis_(model.subspace.basis.data(), model.subspace.basis.data() + model.subspace.basis.size()),
+      eigenvalues_(ToVector(model.subspace.eigenvalues)),
+      control_(model.manifold.control_points().data(),
+               model.manifold.control_points().data() + model.manifold.control_points().size()) {
+  msg_.model_id = 0;
+  msg_.version = version;
+  msg_.created_ns = dds_time();
+  msg_.learned_frames = learned_frames;
+  msg_.dt = dt;
+  msg_.dim = model.subspace.dim();
+  msg_.k = model.subspace.k();
+  msg_.theta = model.subspace.theta;
+  Borrow(&msg_.mean, mean_);
+  Borrow(&msg_.basis, basis_);
+  Borrow(&msg_.eigenvalues, eigenvalues_);
+  msg_.knots = model.manifold.knots();
+  Borrow(&msg_.control_points, control_);
+  msg_.period_s = model.manifold.period();
+  msg_.fit_rms = model.manifold.fit_rms();
+  msg_.reference_pose = ToMsg(reference_pose);
+}
+
+Result<AppearanceModel> FromMsg(const nrmc_model_AppearanceModel& m) {
+  if (m.dim < 2 || m.dim > 2000000 || m.dim % 2 != 0)
+    return Status::InvalidArgument("model: dim " + std::to_string(m.dim) + " is not an even number >= 2");
+  if (m.k < 1 || m.k > m.dim) return Status::InvalidArgument("model: k " + std::to_string(m.k) + " not in [1, dim]");
+  if (m.knots < 4 || m.knots > 100000) return Status::InvalidArgument("model: knots " + std::to_string(m.knots));
+  Subspace subspace;
+  NRMC_ASSIGN_OR_RETURN(subspace.mean, FromSequence(m.mean, m.dim, "model mean"));
+  NRMC_ASSIGN_OR_RETURN(Eigen::VectorXd basis, FromSequence(m.basis, m.dim * m.k, "model basis"));
+  NRMC_ASSIGN_OR_RETURN(subspace.eigenvalues, FromSequence(m.eigenvalues, -1, "model eigenvalues"));
+  if (subspace.eigenvalues.size() < m.k) return Status::InvalidArgument("model: fewer eigenvalues than k");
+  NRMC_ASSIGN_OR_RETURN(Eigen::VectorXd control, FromSequence(m.control_points, m.k * m.knots, "model control points"));
+  subspace.basis = Eigen::Map<const Eigen::MatrixXd>(basis.data(), m.dim, m.k);
+  if (!(subspace.basis.transpose() * subspace.basis).isApprox(Eigen::MatrixXd::Identity(m.k, m.k), 1e-6))
+    return Status::InvalidArgument("model: basis is not orthonormal");
+  if (!(m.theta > 0 && m.theta <= 1)) return Status::InvalidArgument("model: theta not in (0, 1]");
+  subspace.theta = m.theta;
+  auto manifold = Manifold::FromControlPoints(Eigen::Map<const Eigen::MatrixXd>(control.data(), m.k, m.knots),
+                                              m.period_s, m.fit_rms);
+  if (!manifold.ok()) return manifold.status().WithContext("model");
+  return AppearanceModel{std::move(subspace), std::move(manifold).value()};
+}
+
+}  // namespace nrmc::runtime

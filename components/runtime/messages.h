@@ -1,0 +1,90 @@
+// Conversions between the IDL types (idl/*.idl) and the core library's
+// types, with every incoming sample checked: a received sample is hostile
+// until proven otherwise (sizes, finiteness, ranges), and a failed check is
+// an error naming the field, so the node drops it with a counted warning.
+//
+// Outgoing messages borrow their sequences' buffers from vectors the caller
+// keeps alive until the write returns (no copy, nothing for DDS to free).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/appearance_model.h"
+#include "core/camera.h"
+#include "core/status.h"
+#include "runtime/types.h"
+
+namespace nrmc::runtime {
+
+// Points a DDS sequence at `v`'s storage (borrowed: _release = false).
+template <typename Seq, typename V>
+void Borrow(Seq* seq, std::vector<V>& v) {
+  seq->_buffer = v.empty() ? nullptr : v.data();
+  seq->_length = static_cast<uint32_t>(v.size());
+  seq->_maximum = static_cast<uint32_t>(v.size());
+  seq->_release = false;
+}
+
+std::vector<double> ToVector(const Eigen::VectorXd& v);
+// A received double sequence; errors: non-finite entry, or length != expected (when >= 0).
+Result<Eigen::VectorXd> FromSequence(const dds_sequence_double& s, int expected_length, const char* field);
+
+nrmc_common_Pose ToMsg(const Pose& T_cw);
+// Errors: non-finite entries, a rotation that is not orthonormal (1e-6).
+Result<Pose> FromMsg(const nrmc_common_Pose& m);
+nrmc_common_Intrinsics ToMsg(const Intrinsics& k);
+Result<Intrinsics> FromMsg(const nrmc_common_Intrinsics& m);
+
+// The camera state in core types.
+struct CameraFrame {
+  uint64_t frame = 0;
+  double t = 0;
+  nrmc_common_RunPhase phase = nrmc_common_PHASE_LEARNING;
+  bool pose_jump = false;
+  Pose pose = Pose::Identity();
+  Intrinsics intrinsics;
+  Eigen::VectorXd depth;  // per point (may be empty when the source gives none)
+};
+// Errors as the parts; `points` >= 0 requires depth of that length.
+Result<CameraFrame> FromMsg(const nrmc_common_CameraState& m, int points);
+
+// Holds an outgoing camera state (the depth buffer).
+struct CameraStateMsg {
+  explicit CameraStateMsg(const CameraFrame& f);
+  nrmc_common_CameraState msg{};
+  std::vector<double> depth;
+};
+
+// A received feature frame.
+struct FeatureFrame {
+  nrmc_common_Stamps stamps{};
+  CameraFrame camera;
+  Eigen::Matrix2Xd px;            // by id
+  std::vector<bool> measured;
+  bool all_valid = true;
+  int unmeasured = 0;
+};
+// Errors: ids not 0..N-1 in order, N != expected (when > 0), non-finite
+// pixels, camera state errors.
+Result<FeatureFrame> FromMsg(const nrmc_vision_Features& m, int expected_points);
+
+// An outgoing appearance model.
+class ModelMsg {
+ public:
+  ModelMsg(const AppearanceModel& model, uint32_t version, uint64_t learned_frames, double dt,
+           const Pose& reference_pose);
+  const nrmc_model_AppearanceModel& msg() const { return msg_; }
+
+ private:
+  nrmc_model_AppearanceModel msg_{};
+  std::vector<double> mean_, basis_, eigenvalues_, control_;
+};
+
+// A received model, rebuilt bit-for-bit. Errors: inconsistent sizes, k > D,
+// non-finite values, a basis that is not orthonormal (1e-6), bad manifold.
+Result<AppearanceModel> FromMsg(const nrmc_model_AppearanceModel& m);
+
+}  // namespace nrmc::runtime

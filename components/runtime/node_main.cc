@@ -1,0 +1,57 @@
+#include "runtime/node_main.h"
+
+namespace nrmc::runtime {
+namespace {
+
+void PrintHelp(const NodeInfo& info) {
+  std::printf("usage: %s [--config FILE] [--domain N] [--print-config] [--help]\n\n%s\n\n", info.name, info.summary);
+  std::printf("  --config FILE   configuration, protobuf text format (message nrmc.config.%s,\n"
+              "                  idl/config.proto); every field has a default\n"
+              "  --domain N      DDS domain id, 0..%u (default 0)\n"
+              "  --print-config  print the effective configuration and exit\n\n",
+              info.config_type, kMaxDomainId);
+  std::printf("DDS: loopback only unless CYCLONEDDS_URI names another Cyclone configuration.\nPorts:\n");
+  for (const PortDoc& p : info.ports)
+    std::printf("  %-4s %-28s %-30s %s\n", p.direction, p.topic, p.type, p.qos.c_str());
+}
+
+}  // namespace
+
+int ParseNodeArgs(int argc, char** argv, const NodeInfo& info, NodeArgs* args, bool* print_config) {
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&](const char* flag) -> const char* {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "%s: %s needs a value (see --help)\n", info.name, flag);
+        return nullptr;
+      }
+      return argv[++i];
+    };
+    if (a == "--help" || a == "-h") {
+      PrintHelp(info);
+      return 0;
+    } else if (a == "--config") {
+      const char* v = value("--config");
+      if (!v) return 2;
+      args->config_path = v;
+    } else if (a == "--domain") {
+      const char* v = value("--domain");
+      if (!v) return 2;
+      char* end = nullptr;
+      const long d = std::strtol(v, &end, 10);
+      if (*v == '\0' || *end != '\0' || d < 0 || d > static_cast<long>(kMaxDomainId)) {
+        std::fprintf(stderr, "%s: --domain %s: not an integer in [0, %u]\n", info.name, v, kMaxDomainId);
+        return 2;
+      }
+      args->domain = static_cast<uint32_t>(d);
+    } else if (a == "--print-config") {
+      *print_config = true;
+    } else {
+      std::fprintf(stderr, "%s: unknown argument '%s' (see --help)\n", info.name, a.c_str());
+      return 2;
+    }
+  }
+  return -1;
+}
+
+}  // namespace nrmc::runtime

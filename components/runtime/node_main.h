@@ -1,0 +1,90 @@
+// The shared main() of the five processes: flags, configuration, signals,
+// participant, then the node's Run. A process's main.cc is one call:
+//
+//   return nrmc::runtime::NodeMain<CameraSimConfig>(argc, argv, kInfo, Validate, Run);
+//
+// Flags: --config FILE (protobuf text; defaults when absent), --domain N,
+// --print-config, --help (prints the ports). Exit codes: 0 done (also after
+// SIGINT/SIGTERM), 1 the node failed, 2 bad flags or configuration.
+#pragma once
+
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <google/protobuf/text_format.h>
+
+#include "config/config.h"
+#include "core/status.h"
+#include "runtime/loop.h"
+#include "runtime/participant.h"
+#include "runtime/qos.h"
+
+namespace nrmc::runtime {
+
+// A port as --help shows it.
+struct PortDoc {
+  const char* direction;  // "in" | "out"
+  const char* topic;
+  const char* type;
+  std::string qos;
+};
+
+struct NodeInfo {
+  const char* name;
+  const char* summary;
+  const char* config_type;
+  std::vector<PortDoc> ports;
+};
+
+struct NodeArgs {
+  std::string config_path;
+  uint32_t domain = 0;
+};
+
+// Parses the flags; returns the exit code to use now (help, error) or -1 to go on.
+int ParseNodeArgs(int argc, char** argv, const NodeInfo& info, NodeArgs* args, bool* print_config);
+
+template <typename Config>
+int NodeMain(int argc, char** argv, const NodeInfo& info,
+             Status (*validate)(const Config&, const std::string& source),
+             const std::function<Status(const Config&, const Participant&)>& run) {
+  NodeArgs args;
+  bool print_config = false;
+  if (int code = ParseNodeArgs(argc, argv, info, &args, &print_config); code >= 0) return code;
+  BlockShutdownSignals();
+  Config config;
+  const std::string source = args.config_path.empty() ? "<defaults>" : args.config_path;
+  if (!args.config_path.empty()) {
+    if (Status s = config::LoadTextConfig(args.config_path, &config); !s.ok()) {
+      std::fprintf(stderr, "%s: %s\n", info.name, s.message().c_str());
+      return 2;
+    }
+  }
+  if (Status s = validate(config, source); !s.ok()) {
+    std::fprintf(stderr, "%s: %s\n", info.name, s.message().c_str());
+    return 2;
+  }
+  if (print_config) {
+    std::string text;
+    google::protobuf::TextFormat::PrintToString(config, &text);
+    std::fputs(text.c_str(), stdout);
+    return 0;
+  }
+  auto participant = Participant::Create(args.domain, info.name);
+  if (!participant.ok()) {
+    std::fprintf(stderr, "%s: %s\n", info.name, participant.status().message().c_str());
+    return 1;
+  }
+  const Status s = run(config, *participant);
+  if (!s.ok()) {
+    std::fprintf(stderr, "%s: failed: %s\n", info.name, s.message().c_str());
+    return 1;
+  }
+  return 0;
+}
+
+}  // namespace nrmc::runtime

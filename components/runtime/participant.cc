@@ -1,0 +1,55 @@
+#include "runtime/participant.h"
+
+#include <cstdlib>
+#include <mutex>
+#include <set>
+
+#include "runtime/dds_error.h"
+#include "runtime/qos.h"
+
+namespace nrmc::runtime {
+
+const std::string& LoopbackConfigXml() {
+  static const std::string xml =
+      "<CycloneDDS><Domain id=\"any\">"
+      "<General><Interfaces><NetworkInterface address=\"127.0.0.1\"/></Interfaces>"
+      "<AllowMulticast>false</AllowMulticast></General>"
+      "<Discovery><ParticipantIndex>auto</ParticipantIndex>"
+      "<MaxAutoParticipantIndex>60</MaxAutoParticipantIndex>"
+      "<Peers><Peer address=\"127.0.0.1\"/></Peers></Discovery>"
+      "</Domain></CycloneDDS>";
+  return xml;
+}
+
+namespace {
+
+// Creates the domain with the loopback configuration once per process and
+// domain id (the domain entity lives until the process exits).
+Status EnsureDomain(uint32_t domain_id) {
+  const char* uri = std::getenv("CYCLONEDDS_URI");
+  if (uri != nullptr && *uri != '\0') return Status::Ok();  // the user's configuration
+  static std::mutex mu;
+  static std::set<uint32_t> created;
+  std::lock_guard<std::mutex> lock(mu);
+  if (created.count(domain_id)) return Status::Ok();
+  const dds_entity_t d = dds_create_domain(domain_id, LoopbackConfigXml().c_str());
+  if (d < 0 && d != DDS_RETCODE_PRECONDITION_NOT_MET) return DdsCheck(d, "dds_create_domain");
+  created.insert(domain_id);
+  return Status::Ok();
+}
+
+}  // namespace
+
+Result<Participant> Participant::Create(uint32_t domain_id, const std::string& name) {
+  if (domain_id > kMaxDomainId)
+    return Status::InvalidArgument("domain id " + std::to_string(domain_id) + " is out of range [0, " +
+                                   std::to_string(kMaxDomainId) + "]");
+  NRMC_RETURN_IF_ERROR(EnsureDomain(domain_id));
+  Qos qos(dds_create_qos());
+  dds_qset_entity_name(qos.get(), name.c_str());
+  const dds_entity_t p = dds_create_participant(domain_id, qos.get(), nullptr);
+  if (p < 0) return DdsCheck(p, "dds_create_participant");
+  return Participant(Entity(p), domain_id, name);
+}
+
+}  // namespace nrmc::runtime

@@ -1,0 +1,43 @@
+// The DDS domain and participant of a process.
+//
+// Unless CYCLONEDDS_URI is set, the domain is created with the project's
+// loopback configuration (DESIGN.md §5): 127.0.0.1 only, multicast off,
+// unicast discovery to 127.0.0.1, participant indices up to 60. The same
+// XML is deploy/cyclonedds-loopback.xml (a test checks they agree), so
+// ddsperf and tshark see the same configuration. A multi-host deploy
+// generates per-host files and sets CYCLONEDDS_URI.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "core/status.h"
+#include "runtime/entity.h"
+
+namespace nrmc::runtime {
+
+// The embedded loopback configuration (Cyclone XML).
+const std::string& LoopbackConfigXml();
+
+// Largest domain id whose ports fit (7400 + 250 d + 10 + 2 * 60 <= 65535).
+constexpr uint32_t kMaxDomainId = 230;
+
+class Participant {
+ public:
+  // Creates the participant on `domain_id`, named `name` (entity name, seen by tools).
+  // Errors: domain id out of range, any failing dds_* call (named).
+  static Result<Participant> Create(uint32_t domain_id, const std::string& name);
+
+  dds_entity_t get() const { return participant_.get(); }
+  uint32_t domain_id() const { return domain_id_; }
+  const std::string& name() const { return name_; }
+
+ private:
+  Participant(Entity p, uint32_t domain, std::string name)
+      : participant_(std::move(p)), domain_id_(domain), name_(std::move(name)) {}
+  Entity participant_;
+  uint32_t domain_id_ = 0;
+  std::string name_;
+};
+
+}  // namespace nrmc::runtime

@@ -1,0 +1,37 @@
+// Named QoS profiles: every topic of the graph uses one of these, so a
+// topic's QoS is stated once (in the node's port list) and matched by name.
+#pragma once
+
+#include <memory>
+#include <string>
+
+#include <dds/dds.h>
+
+namespace nrmc::runtime {
+
+enum class QosProfile {
+  kStream,          // reliable, keep-last `depth`: lockstep frames, features, predictions
+  kStreamLatest,    // best-effort, keep-last 1: realtime images (a late frame is worthless)
+  kState,           // reliable, keep-last 1: latest state (camera state, ground truth)
+  kLatched,         // reliable, transient-local, keep-last 1: the model (late joiners get it)
+  kCommand,         // reliable, keep-last 1, deadline: the twist (a stale command stops the camera)
+  kStatus,          // reliable, transient-local, keep-last 1, automatic liveliness: component status
+};
+
+struct QosParams {
+  int depth = 16;                 // kStream history depth
+  double deadline_s = 0;          // kCommand / kStream: > 0 sets a deadline
+  double liveliness_lease_s = 3;  // kStatus
+};
+
+struct QosDeleter {
+  void operator()(dds_qos_t* q) const { dds_delete_qos(q); }
+};
+using Qos = std::unique_ptr<dds_qos_t, QosDeleter>;
+
+Qos MakeQos(QosProfile profile, const QosParams& params = {});
+const char* QosProfileName(QosProfile profile);
+// A one-line description for docs and tools ("reliable, keep-last 1, transient-local").
+std::string DescribeQos(QosProfile profile, const QosParams& params = {});
+
+}  // namespace nrmc::runtime

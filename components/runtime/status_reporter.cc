@@ -1,0 +1,63 @@
+#include "runtime/status_reporter.h"
+
+#include <unistd.h>
+
+#include <cstdio>
+
+namespace nrmc::runtime {
+
+Port StatusPort() { return {topics::kStatus, QosProfile::kStatus, QosParams{}}; }
+
+Result<StatusReporter> StatusReporter::Create(const Participant& participant, const std::string& component) {
+  NRMC_ASSIGN_OR_RETURN(auto w, Writer<nrmc_system_ComponentStatus>::Create(participant, StatusPort()));
+  StatusReporter r(std::move(w), component);
+  NRMC_RETURN_IF_ERROR(r.Publish());
+  return r;
+}
+
+StatusReporter::StatusReporter(Writer<nrmc_system_ComponentStatus> w, std::string component)
+    : writer_(std::move(w)), component_(std::move(component)) {
+  char host[256] = "";
+  gethostname(host, sizeof(host) - 1);
+  host_ = host;
+}
+
+Status StatusReporter::Set(nrmc_system_ComponentState state, const std::string& detail, double progress) {
+  state_ = state;
+  detail_ = detail;
+  progress_ = progress;
+  return Publish();
+}
+
+Status StatusReporter::CountFrame() {
+  ++frames_;
+  if (dds_time() - last_publish_ns_ < DDS_MSECS(500)) return Status::Ok();
+  return Publish();
+}
+
+Status StatusReporter::Drop(const std::string& warning) {
+  ++dropped_;
+  last_warning_ = warning;
+  if (dropped_ <= 10 || dropped_ % 100 == 0)
+    std::fprintf(stderr, "warning: dropped sample #%llu: %s\n", static_cast<unsigned long long>(dropped_),
+                 warning.c_str());
+  return Publish();
+}
+
+Status StatusReporter::Publish() {
+  nrmc_system_ComponentStatus s{};
+  s.component = const_cast<char*>(component_.c_str());
+  s.pid = static_cast<int32_t>(getpid());
+  s.host = const_cast<char*>(host_.c_str());
+  s.state = state_;
+  s.detail = const_cast<char*>(detail_.c_str());
+  s.progress = progress_;
+  s.frames = frames_;
+  s.dropped = dropped_;
+  s.last_warning = const_cast<char*>(last_warning_.c_str());
+  s.stamp_ns = dds_time();
+  last_publish_ns_ = s.stamp_ns;
+  return writer_.Write(s);
+}
+
+}  // namespace nrmc::runtime

@@ -1,0 +1,262 @@
+#include "servo_controller/servo_controller_node.h"
+
+#include <cstdio>
+
+#include "config/config.h"
+#include "core/camera.h"
+
+namespace nrmc::servo_controller {
+namespace {
+using runtime::QosParams;
+using runtime::QosProfile;
+namespace topics = runtime::topics;
+
+uint8_t ModeCode(ControlMode m) {
+  switch (m) {
+    case ControlMode::kPassive: return 1;
+    case ControlMode::kFeedback: return 2;
+    case ControlMode::kPredictive: return 3;
+    case ControlMode::kOracle: return 4;
+  }
+  return 0;
+}
+}  // namespace
+
+Ports::Ports(const config::ServoControllerConfig& c) {
+  features = {topics::kFeatures, QosProfile::kStream, QosParams{256}};
+  prediction = {topics::kPrediction, QosProfile::kStream, QosParams{64}};
+  ground_truth = {topics::kGroundTruth, QosProfile::kStream, QosParams{64}};
+  QosParams command;
+  if (c.run().clock() == config::REALTIME) command.deadline_s = c.run().stale_twist_s();
+  twist = {topics::kTwist, QosProfile::kCommand, command};
+}
+
+runtime::NodeInfo Info() {
+  config::ServoControllerConfig c;
+  const Ports p(c);
+  return {"servo-controller",
+          "Image-based visual servoing with the predicted feed-forward (features + prediction -> twist).\n"
+          "Modes: passive, feedback, predictive, oracle (control.mode).",
+          "ServoControllerConfig",
+          {{"in", topics::kFeatures, "nrmc::vision::Features", runtime::DescribeQos(p.features.qos, p.features.params)},
+           {"in", topics::kPrediction, "nrmc::control::Prediction",
+            runtime::DescribeQos(p.prediction.qos, p.prediction.params) + " (predictive)"},
+           {"in", topics::kGroundTruth, "nrmc::camera::GroundTruth",
+            runtime::DescribeQos(p.ground_truth.qos, p.ground_truth.params) + " (oracle)"},
+           {"out", topics::kTwist, "nrmc::control::Twist", "reliable, keep-last 1; realtime: deadline = run.stale_twist_s"},
+           {"out", topics::kStatus, "nrmc::system::ComponentStatus", runtime::DescribeQos(QosProfile::kStatus)}}};
+}
+
+ServoControllerNode::ServoControllerNode(const config::ServoControllerConfig& config,
+                                         const runtime::Participant& participant)
+    : config_(config), participant_(participant), ports_(config), loop_(participant),
+      control_(config::ToCore(config.control())), mode_(control_.mode) {}
+
+Result<std::unique_ptr<ServoControllerNode>> ServoControllerNode::Create(
+    const config::ServoControllerConfig& config, const runtime::Participant& participant) {
+  std::unique_ptr<ServoControllerNode> node(new ServoControllerNode(config, participant));
+  NRMC_RETURN_IF_ERROR(node->Init());
+  return node;
+}
+
+Status ServoControllerNode::Init() {
+  NRMC_ASSIGN_OR_RETURN(auto status, runtime::StatusReporter::Create(participant_, "servo-controller"));
+  status_.emplace(std::move(status));
+  NRMC_ASSIGN_OR_RETURN(features_r_, runtime::Reader<nrmc_vision_Features>::Create(participant_, ports_.features));
+  NRMC_ASSIGN_OR_RETURN(twist_w_, runtime::Writer<nrmc_control_Twist>::Create(participant_, ports_.twist));
+  NRMC_RETURN_IF_ERROR(loop_.Watch(features_r_.get(), [this] { return OnFeatures(); }));
+  if (mode_ == ControlMode::kPredictive) {
+    NRMC_ASSIGN_OR_RETURN(prediction_r_, runtime::Reader<nrmc_control_Prediction>::Create(participant_, ports_.prediction));
+    NRMC_RETURN_IF_ERROR(loop_.Watch(prediction_r_.get(), [this] { return OnPrediction(); }));
+  } else if (mode_ == ControlMode::kOracle) {
+    NRMC_ASSIGN_OR_RETURN(truth_r_, runtime::Reader<nrmc_camera_GroundTruth>::Create(participant_, ports_.ground_truth));
+    NRMC_RETURN_IF_ERROR(loop_.Watch(truth_r_.get(), [this] { return OnTruth(); }));
+  }
+  return Status::Ok();
+}
+
+Status ServoControllerNode::OnFeatures() {
+  std::vector<runtime::FeatureFrame> frames;
+  const int64_t now = dds_time();
+  NRMC_RETURN_IF_ERROR(features_r_
+                           .Take([&](const nrmc_vision_Features& m, const dds_sample_info_t&) {
+                             auto f = runtime::FromMsg(m, points_);
+                             if (!f.ok()) {
+                               (void)status_->Drop("features frame " + std::to_string(m.state.frame) + ": " +
+                                                   f.status().message());
+                               return;
+                             }
+                             f->stamps.servo_in_ns = now;
+                             frames.push_back(std::move(f).value());
+                           })
+                           .status());
+  for (runtime::FeatureFrame& f : frames) {
+    if (points_ < 0) points_ = static_cast<int>(f.px.cols());
+    const int64_t k = static_cast<int64_t>(f.camera.frame);
+    if (k == last_frame_) {
+      NRMC_RETURN_IF_ERROR(Publish());  // a resend: the same twist
+      continue;
+    }
+    if (k < last_frame_) continue;
+    lost_feature_frames_ += static_cast<uint32_t>(f.unmeasured);
+    if (f.camera.phase != nrmc_common_PHASE_CANCELLING || !NeedsFeedforward()) {
+      NRMC_RETURN_IF_ERROR(Compute(f, nullptr));
+      continue;
+    }
+    features_[k] = std::move(f);
+  }
+  return TryCompute();
+}
+
+Status ServoControllerNode::OnPrediction() {
+  NRMC_RETURN_IF_ERROR(prediction_r_
+                           .Take([&](const nrmc_control_Prediction& p, const dds_sample_info_t&) {
+                             const int n2 = points_ > 0 ? 2 * points_ : -1;
+                             Feedforward ff;
+                             ff.stamps = p.stamps;
+                             if (p.usable) {
+                               auto v = runtime::FromSequence(p.feedforward, n2, "prediction feedforward");
+                               auto lead = p.object_lead._length == 0
+                                               ? Result<Eigen::VectorXd>(Eigen::VectorXd())
+                                               : runtime::FromSequence(p.object_lead, n2, "prediction object_lead");
+                               if (!v.ok() || !lead.ok()) {
+                                 (void)status_->Drop("prediction frame " + std::to_string(p.frame) + ": " +
+                                                     (v.ok() ? lead.status() : v.status()).message());
+                                 return;
+                               }
+                               ff.usable = true;
+                               ff.ff = std::move(v).value();
+                               ff.lead = std::move(lead).value();
+                             }
+                             feedforward_[static_cast<int64_t>(p.frame)] = std::move(ff);
+                           })
+                           .status());
+  return TryCompute();
+}
+
+Status ServoControllerNode::OnTruth() {
+  NRMC_RETURN_IF_ERROR(truth_r_
+                           .Take([&](const nrmc_camera_GroundTruth& g, const dds_sample_info_t&) {
+                             if (g.phase != nrmc_common_PHASE_CANCELLING) return;
+                             auto v = runtime::FromSequence(g.oracle_feedforward, points_ > 0 ? 2 * points_ : -1,
+                                                            "ground truth oracle_feedforward");
+                             if (!v.ok() || v->size() == 0) {
+                               (void)status_->Drop("ground truth frame " + std::to_string(g.frame) + ": " +
+                                                   (v.ok() ? std::string("no oracle feed-forward (camera_sim.publish_oracle)")
+                                                           : v.status().message()));
+                               return;
+                             }
+                             Feedforward ff;
+                             ff.usable = true;
+                             ff.ff = std::move(v).value();
+                             feedforward_[static_cast<int64_t>(g.frame)] = std::move(ff);
+                           })
+                           .status());
+  return TryCompute();
+}
+
+Status ServoControllerNode::TryCompute() {
+  while (!features_.empty()) {
+    auto f = features_.begin();
+    auto ff = feedforward_.find(f->first);
+    if (ff == feedforward_.end()) {
+      if (config_.run().clock() == config::REALTIME) {
+        // Realtime: do not wait longer than half a frame for the prediction.
+        loop_.SetTimer(f->second.stamps.servo_in_ns + static_cast<dds_duration_t>(0.5e9 / config_.run().rate_hz()),
+                       [this] { return OnPredictionTimeout(); });
+      }
+      break;
+    }
+    NRMC_RETURN_IF_ERROR(Compute(f->second, &ff->second));
+    features_.erase(f);
+  }
+  // Forget what can no longer be used.
+  while (!feedforward_.empty() && feedforward_.begin()->first <= last_frame_) feedforward_.erase(feedforward_.begin());
+  return Status::Ok();
+}
+
+Status ServoControllerNode::OnPredictionTimeout() {
+  if (features_.empty()) return Status::Ok();
+  auto f = features_.begin();
+  if (feedforward_.count(f->first)) return TryCompute();
+  Feedforward none;
+  NRMC_RETURN_IF_ERROR(Compute(f->second, &none));
+  features_.erase(f);
+  return TryCompute();
+}
+
+Status ServoControllerNode::Compute(const runtime::FeatureFrame& f, const Feedforward* ff) {
+  const int64_t k = static_cast<int64_t>(f.camera.frame);
+  out_ = nrmc_control_Twist{};
+  out_.stamps = f.stamps;
+  if (ff != nullptr && ff->stamps.predictor_out_ns > 0) {
+    out_.stamps.predictor_in_ns = ff->stamps.predictor_in_ns;
+    out_.stamps.predictor_out_ns = ff->stamps.predictor_out_ns;
+    out_.stamps.servo_in_ns = std::max(f.stamps.servo_in_ns, dds_time());  // both inputs here
+  }
+  out_.frame = f.camera.frame;
+  out_.t = f.camera.t;
+  out_.phase = f.camera.phase;
+  const bool cancelling = f.camera.phase == nrmc_common_PHASE_CANCELLING;
+  out_.mode = cancelling ? ModeCode(mode_) : 0;
+  if (cancelling && !f.all_valid) {
+    (void)status_->Drop("frame " + std::to_string(k) + ": a feature is lost; holding the camera");
+  } else if (cancelling) {
+    const Eigen::Matrix2Xd xy = PixelsToNormalized(f.camera.intrinsics, f.px);
+    if (!xy_desired_) {
+      xy_desired_ = xy;
+      std::printf("servo-controller: s_d captured at frame %lld (%s)\n", static_cast<long long>(k),
+                  ControlModeName(mode_));
+      std::fflush(stdout);
+    }
+    ControlInput in;
+    in.xy = xy;
+    in.xy_desired = *xy_desired_;
+    in.depth = f.camera.depth;
+    if (NeedsFeedforward()) {
+      if (ff != nullptr && ff->usable) {
+        in.feedforward = ff->ff;
+        if (ff->lead.size() > 0) in.object_lead = ff->lead;
+        out_.feedforward_used = true;
+      } else {
+        in.feedforward = Eigen::VectorXd::Zero(2 * f.px.cols());
+        ++feedforward_skipped_;
+      }
+    }
+    auto out = ComputeTwist(in, control_);
+    if (!out.ok()) {
+      (void)status_->Drop("frame " + std::to_string(k) + ": " + out.status().message());
+    } else {
+      for (int i = 0; i < 6; ++i) out_.velocity[i] = out->twist[i];
+      out_.limited = out->limited;
+      out_.error_norm = out->error_norm;
+      if (out->limited) ++limited_frames_;
+    }
+  }
+  out_.feedforward_skipped = feedforward_skipped_;
+  out_.limited_frames = limited_frames_;
+  out_.lost_feature_frames = lost_feature_frames_;
+  last_frame_ = k;
+  NRMC_RETURN_IF_ERROR(Publish());
+  return status_->CountFrame();
+}
+
+Status ServoControllerNode::Publish() {
+  out_.stamps.servo_out_ns = dds_time();
+  return twist_w_.Write(out_);
+}
+
+Status ServoControllerNode::Run() {
+  runtime::WhenReady(
+      &loop_,
+      [this] {
+        if (features_r_.Matched() == 0) return false;
+        if (mode_ == ControlMode::kPredictive) return prediction_r_.Matched() > 0;
+        if (mode_ == ControlMode::kOracle) return truth_r_.Matched() > 0;
+        return true;
+      },
+      [this] { return status_->Set(nrmc_system_STATE_READY, std::string("servoing, ") + ControlModeName(mode_)); });
+  return loop_.Run();
+}
+
+}  // namespace nrmc::servo_controller

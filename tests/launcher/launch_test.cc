@@ -1,0 +1,295 @@
+// nrmc-launch end to end with stand-in components: /bin/sh scripts named
+// camera-sim, feature-tracker, ... in a temporary bin dir. They record their
+// arguments and pids; camera-sim writes summary.json/summary.txt at the
+// summary_path of its configuration, as the real one does.
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+extern char** environ;
+
+namespace {
+
+namespace fs = std::filesystem;
+
+const char* const kComponents[] = {"camera-sim", "feature-tracker", "manifold-learner", "predictor",
+                                   "servo-controller"};
+
+std::string ReadFile(const fs::path& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+void WriteFile(const fs::path& path, const std::string& text) {
+  std::ofstream(path) << text;
+}
+
+// Every stand-in: records "$$" in <out>/pids and its argv in <out>/<name>.args
+// (the config is <out>/<name>.pbtxt, so <out> is dirname of $2).
+std::string Prologue(const std::string& name) {
+  return "#!/bin/sh\nout=$(dirname \"$2\")\necho $$ >> \"$out/pids\"\necho \"$*\" > \"$out/" + name +
+         ".args\"\necho \"uri=$CYCLONEDDS_URI\" >> \"$out/" + name + ".args\"\n";
+}
+
+constexpr const char* kCameraSim = R"sh(echo "camera-sim: rendering"
+sp=$(sed -n 's/^summary_path: "\(.*\)"$/\1/p' "$2")
+sleep 0.3
+printf '{"frames": 10}\n' > "$sp"
+printf 'frames: 10\nresidual motion: 0.1 px\n' > "${sp%.json}.txt"
+echo "camera-sim: done" >&2
+)sh";
+constexpr const char* kLearner = R"(echo "learning: period=1.0 progress=0.25"
+echo "learning: period=1.0 progress=0.50"
+echo "learning: period=1.0 progress=0.50"
+echo "learning: done progress=1.00"
+exec sleep 100
+)";
+constexpr const char* kIdle = "exec sleep 100\n";
+
+struct Launched {
+  int exit_code = -1;
+  std::string out, err;
+};
+
+class LaunchTest : public testing::Test {
+ protected:
+  void SetUp() override {
+    root_ = fs::path(testing::TempDir()) /
+            ("launch_" + std::string(testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(root_);
+    fs::create_directories(root_ / "bin");
+    for (const char* name : kComponents) {
+      const std::string body = std::string(name) == "camera-sim"         ? kCameraSim
+                               : std::string(name) == "manifold-learner" ? kLearner
+                                                                         : kIdle;
+      SetComponent(name, body);
+    }
+    WriteFile(root_ / "compose.pbtxt", R"(name: "e2e"
+domain_id: 3
+servo_controller { control { mode: FEEDBACK } }
+component { name: "feature-tracker" }
+component { name: "manifold-learner" }
+component { name: "predictor" restart { when: ON_FAILURE max_restarts: 1 backoff_s: 0.05 } }
+component { name: "servo-controller" }
+component { name: "camera-sim" start_delay_s: 0.1 }
+)");
+  }
+
+  void SetComponent(const std::string& name, const std::string& body) {
+    const fs::path path = root_ / "bin" / name;
+    WriteFile(path, Prologue(name) + body);
+    fs::permissions(path, fs::perms::owner_all);
+  }
+
+  // Runs nrmc-launch to completion with stdout/stderr captured.
+  Launched Launch(std::vector<std::string> args, const std::string& binary = NRMC_LAUNCH_BINARY,
+                  const std::string& cwd = "") {
+    Launched result;
+    const fs::path out_file = root_ / "stdout.txt", err_file = root_ / "stderr.txt";
+    posix_spawn_file_actions_t actions;
+    posix_spawn_file_actions_init(&actions);
+    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, out_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    if (!cwd.empty()) posix_spawn_file_actions_addchdir_np(&actions, cwd.c_str());
+    const pid_t pid = Spawn(binary, &args, &actions);
+    posix_spawn_file_actions_destroy(&actions);
+    result.exit_code = Wait(pid);
+    result.out = ReadFile(out_file);
+    result.err = ReadFile(err_file);
+    return result;
+  }
+
+  static pid_t Spawn(const std::string& binary, std::vector<std::string>* args, posix_spawn_file_actions_t* actions) {
+    args->insert(args->begin(), binary);
+    std::vector<char*> argv;
+    for (std::string& a : *args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    pid_t pid = -1;
+    EXPECT_EQ(posix_spawn(&pid, binary.c_str(), actions, nullptr, argv.data(), environ), 0);
+    return pid;
+  }
+
+  static int Wait(pid_t pid) {
+    int status = 0;
+    while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+    }
+    return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  }
+
+  std::vector<std::string> Args(std::vector<std::string> extra = {}) const {
+    std::vector<std::string> args = {(root_ / "compose.pbtxt").string(), "--out", out().string(), "--bin-dir",
+                                     (root_ / "bin").string()};
+    args.insert(args.end(), extra.begin(), extra.end());
+    return args;
+  }
+
+  fs::path out() const { return root_ / "out"; }
+
+  // Every stand-in that ran is gone (reaped by nrmc-launch before it exited).
+  void ExpectNoComponentRemains(const fs::path& out_dir) const {
+    std::ifstream pids(out_dir / "pids");
+    int count = 0;
+    for (pid_t pid; pids >> pid; ++count) {
+      errno = 0;
+      EXPECT_EQ(kill(pid, 0), -1) << "pid " << pid << " still exists";
+      EXPECT_EQ(errno, ESRCH);
+    }
+    EXPECT_GT(count, 0);
+  }
+
+  fs::path root_;
+};
+
+TEST_F(LaunchTest, RunsTheGraphAndPrintsTheSummary) {
+  WriteFile(root_ / "cyclone.xml", "<CycloneDDS/>\n");
+  const Launched r = Launch(Args({"--domain", "7", "--cyclone-config", (root_ / "cyclone.xml").string()}));
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("[camera-sim] camera-sim: rendering\n"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("[camera-sim] camera-sim: done\n"), std::string::npos) << r.out;  // stderr too
+  EXPECT_NE(r.out.find("[manifold-learner] learning: period=1.0 progress=0.25\n"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("launcher: learning 25%\n"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("launcher: learning 50%\n"), r.out.rfind("launcher: learning 50%\n")) << r.out;
+  EXPECT_NE(r.out.find("launcher: learning 100%\n"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("frames: 10\nresidual motion: 0.1 px\n"), std::string::npos) << r.out;
+  const std::string summary = fs::absolute(out() / "summary.json").lexically_normal().string();
+  EXPECT_NE(r.out.find("launcher: summary written to " + summary + "\n"), std::string::npos) << r.out;
+  EXPECT_TRUE(fs::exists(summary));
+  // Configs, arguments, environment, logs.
+  for (const char* name : kComponents) {
+    EXPECT_TRUE(fs::exists(out() / (std::string(name) + ".pbtxt"))) << name;
+    EXPECT_TRUE(fs::exists(out() / (std::string(name) + ".log"))) << name;
+    const std::string args = ReadFile(out() / (std::string(name) + ".args"));
+    EXPECT_NE(args.find("--config " + (out() / name).string() + ".pbtxt --domain 7\n"), std::string::npos) << args;
+    EXPECT_NE(args.find("uri=file://" + (root_ / "cyclone.xml").string()), std::string::npos) << args;
+  }
+  EXPECT_NE(ReadFile(out() / "camera-sim.pbtxt").find("summary_path: \"" + summary + "\""), std::string::npos);
+  EXPECT_NE(ReadFile(out() / "camera-sim.log").find("camera-sim: done\n"), std::string::npos);
+  // Compose order: camera-sim (last, with a delay) starts after the others.
+  EXPECT_LT(r.out.find("launcher: started servo-controller"), r.out.find("launcher: started camera-sim"));
+  ExpectNoComponentRemains(out());
+}
+
+TEST_F(LaunchTest, QuietHidesComponentOutputButKeepsTheLogs) {
+  const Launched r = Launch(Args({"--quiet"}));
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_EQ(r.out.find("[camera-sim]"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("launcher: learning 100%"), std::string::npos) << r.out;
+  EXPECT_NE(ReadFile(out() / "camera-sim.log").find("camera-sim: rendering"), std::string::npos);
+  EXPECT_NE(ReadFile(out() / "camera-sim.args").find("--domain 3\n"), std::string::npos);  // the compose's
+}
+
+TEST_F(LaunchTest, FailingComponentFailsTheRunAfterItsRestarts) {
+  SetComponent("predictor", "echo 'predictor: no model' >&2\nexit 2\n");
+  SetComponent("camera-sim", kIdle);
+  const Launched r = Launch(Args());
+  EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
+  EXPECT_NE(r.out.find("launcher: restarting predictor (1/1)\n"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("launcher: run failed: predictor exited with status 2 after 1 restart\n"), std::string::npos)
+      << r.out;
+  ExpectNoComponentRemains(out());
+}
+
+TEST_F(LaunchTest, TimeoutFailsTheRun) {
+  SetComponent("camera-sim", kIdle);
+  const Launched r = Launch(Args({"--timeout", "0.5"}));
+  EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
+  EXPECT_NE(r.out.find("launcher: run failed: timed out after 0.5 s"), std::string::npos) << r.out;
+  ExpectNoComponentRemains(out());
+}
+
+TEST_F(LaunchTest, SigintStopsEverythingWithExitCode130) {
+  SetComponent("camera-sim", kIdle);
+  std::vector<std::string> args = Args();
+  int pipe_fds[2];
+  ASSERT_EQ(pipe2(pipe_fds, O_CLOEXEC), 0);
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_adddup2(&actions, pipe_fds[1], STDOUT_FILENO);
+  const pid_t pid = Spawn(NRMC_LAUNCH_BINARY, &args, &actions);
+  posix_spawn_file_actions_destroy(&actions);
+  close(pipe_fds[1]);
+  FILE* out = fdopen(pipe_fds[0], "r");
+  std::string text;
+  char line[4096];
+  bool interrupted = false;
+  while (std::fgets(line, sizeof line, out) != nullptr) {
+    text += line;
+    if (!interrupted && text.find("launcher: started camera-sim") != std::string::npos) {
+      kill(pid, SIGINT);  // every component is running now
+      interrupted = true;
+    }
+  }
+  std::fclose(out);
+  EXPECT_EQ(Wait(pid), 130) << text;
+  EXPECT_TRUE(interrupted) << text;
+  EXPECT_NE(text.find("launcher: run failed: interrupted by SIGINT\n"), std::string::npos) << text;
+  ExpectNoComponentRemains(this->out());
+}
+
+TEST_F(LaunchTest, DefaultsFindExecutablesNextToTheLauncherAndNameTheOutputDir) {
+  fs::copy_file(NRMC_LAUNCH_BINARY, root_ / "bin" / "nrmc-launch");
+  fs::create_directories(root_ / "cwd");
+  const Launched r = Launch({(root_ / "compose.pbtxt").string()}, (root_ / "bin" / "nrmc-launch").string(),
+                            (root_ / "cwd").string());
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  std::vector<fs::path> runs;
+  for (const auto& entry : fs::directory_iterator(root_ / "cwd" / "out")) runs.push_back(entry.path());
+  ASSERT_EQ(runs.size(), 1u);
+  const std::string dir = runs[0].filename().string();
+  EXPECT_EQ(dir.rfind("run-e2e-", 0), 0u) << dir;
+  EXPECT_EQ(dir.size(), std::string("run-e2e-YYYYmmdd-HHMMSS").size()) << dir;
+  EXPECT_TRUE(fs::exists(runs[0] / "summary.json"));
+}
+
+TEST_F(LaunchTest, MissingExecutableIsASetupErrorNamingThePaths) {
+  fs::remove(root_ / "bin" / "predictor");
+  const Launched r = Launch(Args());
+  EXPECT_EQ(r.exit_code, 2) << r.out << r.err;
+  EXPECT_NE(r.err.find("no executable for predictor (tried " + (root_ / "bin" / "predictor").string()),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(out()));  // nothing written before the setup is known good
+}
+
+TEST_F(LaunchTest, InvalidComposeIsRejectedWithItsLocation) {
+  WriteFile(root_ / "compose.pbtxt", "name: \"e2e\"\ncomponent { name: \"camera-simulator\" }\n");
+  const Launched r = Launch(Args());
+  EXPECT_EQ(r.exit_code, 2) << r.out << r.err;
+  EXPECT_NE(r.err.find((root_ / "compose.pbtxt").string() + ":2"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("camera-simulator"), std::string::npos) << r.err;
+}
+
+TEST_F(LaunchTest, UsageAndHelp) {
+  Launched r = Launch({"--help"});
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE(r.out.find("usage: nrmc-launch COMPOSE.pbtxt"), std::string::npos) << r.out;
+  r = Launch({(root_ / "compose.pbtxt").string(), "--frobnicate"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("unknown option '--frobnicate'"), std::string::npos) << r.err;
+  r = Launch({});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("no compose file given"), std::string::npos) << r.err;
+  r = Launch({(root_ / "compose.pbtxt").string(), "--domain", "231"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--domain needs an integer in 0..230"), std::string::npos) << r.err;
+  r = Launch({(root_ / "compose.pbtxt").string(), "--timeout=-1"});
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("--timeout needs seconds >= 0"), std::string::npos) << r.err;
+}
+
+}  // namespace
