@@ -38,6 +38,17 @@ foreach(test_source IN LISTS NRMC_LAUNCHER_TESTS)
   gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
 endforeach()
 
+# tests/runtime: the DDS runtime (message checks, QoS profiles, the loopback
+# configuration, real endpoints on loopback; each endpoint test has its own domain).
+file(GLOB NRMC_RUNTIME_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/runtime/*_test.cc)
+foreach(test_source IN LISTS NRMC_RUNTIME_TESTS)
+  get_filename_component(test_name ${test_source} NAME_WE)
+  add_executable(${test_name} ${test_source})
+  target_link_libraries(${test_name} PRIVATE nrmc_runtime GTest::gtest_main)
+  target_compile_definitions(${test_name} PRIVATE NRMC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
+endforeach()
+
 if(NRMC_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_executable(nrmc-bench-core bench/core_bench.cc)

@@ -392,6 +392,8 @@ Status CameraSimNode::OnTick() {
   Vector6d v = Vector6d::Zero();
   if (latest_twist_ && (now - latest_twist_rx_ns_) * 1e-9 <= config_.run().stale_twist_s()) {
     for (int i = 0; i < 6; ++i) v[i] = latest_twist_->velocity[i];
+    if (PhaseOf(k_) == nrmc_common_PHASE_CANCELLING)
+      max_applied_age_ms_ = std::max(max_applied_age_ms_, (now - latest_twist_rx_ns_) * 1e-6);
   } else if (PhaseOf(k_) == nrmc_common_PHASE_CANCELLING) {
     ++stale_stops_;  // no fresh command: the camera stops
   }
@@ -432,6 +434,8 @@ Status CameraSimNode::Finish() {
   j.Add("twists_received", static_cast<double>(twists_received_));
   j.Add("frames_without_twist", static_cast<double>(frames_without_twist_));
   j.Add("stale_twist_stops", static_cast<double>(stale_stops_));
+  j.Add("max_applied_command_age_ms", max_applied_age_ms_);
+  j.Add("stale_twist_s", config_.run().stale_twist_s());
   j.Add("lockstep_resends", static_cast<double>(resends_));
   j.Add("deadline_missed", static_cast<double>(twist_r_.DeadlinesMissed()));
   j.Add("dropped_samples", static_cast<double>(status_->dropped()));

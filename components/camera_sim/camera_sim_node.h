@@ -108,6 +108,7 @@ class CameraSimNode {
   int metric_frames_ = 0, predicted_frames_ = 0;
   int64_t twists_received_ = 0, frames_without_twist_ = 0, stale_stops_ = 0, resends_ = 0;
   int64_t last_twist_frame_ = -1;
+  double max_applied_age_ms_ = 0;  // realtime: the oldest command ever applied
   HopLatencies latency_;
   std::string mode_ = "unknown";
 };
