@@ -49,6 +49,31 @@ foreach(test_source IN LISTS NRMC_RUNTIME_TESTS)
   gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
 endforeach()
 
+# tests/integration: the five executables and nrmc-launch end to end over DDS
+# (lockstep equivalence with the in-process driver, restarts, signals, CLI,
+# malformed samples). One gtest executable per *_test.cc; the tests find the
+# binaries through compile definitions. RUN_SERIAL: the machine has 2 cores
+# and the realtime runs are timing-sensitive. Run them with `ctest -L integration`.
+file(GLOB NRMC_INTEGRATION_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/integration/*_test.cc)
+foreach(test_source IN LISTS NRMC_INTEGRATION_TESTS)
+  get_filename_component(test_name ${test_source} NAME_WE)
+  set(test_target integration_${test_name})
+  add_executable(${test_target} ${test_source})
+  target_link_libraries(${test_target} PRIVATE nrmc_runtime nrmc_config nrmc_core GTest::gtest_main)
+  target_compile_definitions(${test_target} PRIVATE
+    NRMC_BUILD_DIR="${PROJECT_BINARY_DIR}"
+    NRMC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    NRMC_LAUNCH_BINARY="$<TARGET_FILE:nrmc-launch>"
+    NRMC_CAMERA_SIM_BINARY="$<TARGET_FILE:camera-sim>"
+    NRMC_FEATURE_TRACKER_BINARY="$<TARGET_FILE:feature-tracker>"
+    NRMC_MANIFOLD_LEARNER_BINARY="$<TARGET_FILE:manifold-learner>"
+    NRMC_PREDICTOR_BINARY="$<TARGET_FILE:predictor>"
+    NRMC_SERVO_CONTROLLER_BINARY="$<TARGET_FILE:servo-controller>")
+  add_dependencies(${test_target} camera-sim feature-tracker manifold-learner predictor servo-controller nrmc-launch)
+  gtest_discover_tests(${test_target} DISCOVERY_TIMEOUT 60
+    PROPERTIES TIMEOUT 300 LABELS integration RUN_SERIAL TRUE)
+endforeach()
+
 if(NRMC_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_executable(nrmc-bench-core bench/core_bench.cc)

@@ -8,6 +8,7 @@
 // A Loop is used from one thread; Stop() may be called from any thread.
 #pragma once
 
+#include <atomic>
 #include <functional>
 #include <vector>
 
@@ -51,7 +52,7 @@ class Loop {
   std::vector<std::pair<Entity, Handler>> conditions_;
   dds_time_t timer_at_ = DDS_NEVER;
   Handler timer_;
-  bool stop_requested_ = false;
+  std::atomic<bool> stop_requested_{false};
   Status init_status_;
 };
 

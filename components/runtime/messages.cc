@@ -145,12 +145,18 @@ Result<AppearanceModel> FromMsg(const nrmc_model_AppearanceModel& m) {
     return Status::InvalidArgument("model: dim " + std::to_string(m.dim) + " is not an even number >= 2");
   if (m.k < 1 || m.k > m.dim) return Status::InvalidArgument("model: k " + std::to_string(m.k) + " not in [1, dim]");
   if (m.knots < 4 || m.knots > 100000) return Status::InvalidArgument("model: knots " + std::to_string(m.knots));
+  // Sizes in 64 bits: a hostile dim x k must not wrap around the length checks.
+  constexpr int64_t kMaxEntries = int64_t{1} << 26;  // 512 MiB of doubles
+  const int64_t basis_len = int64_t{m.dim} * m.k, control_len = int64_t{m.k} * m.knots;
+  if (basis_len > kMaxEntries || control_len > kMaxEntries)
+    return Status::InvalidArgument("model: dim " + std::to_string(m.dim) + " x k " + std::to_string(m.k) + " x knots " +
+                                   std::to_string(m.knots) + " is too large");
   Subspace subspace;
   NRMC_ASSIGN_OR_RETURN(subspace.mean, FromSequence(m.mean, m.dim, "model mean"));
-  NRMC_ASSIGN_OR_RETURN(Eigen::VectorXd basis, FromSequence(m.basis, m.dim * m.k, "model basis"));
+  NRMC_ASSIGN_OR_RETURN(Eigen::VectorXd basis, FromSequence(m.basis, static_cast<int>(basis_len), "model basis"));
   NRMC_ASSIGN_OR_RETURN(subspace.eigenvalues, FromSequence(m.eigenvalues, -1, "model eigenvalues"));
   if (subspace.eigenvalues.size() < m.k) return Status::InvalidArgument("model: fewer eigenvalues than k");
-  NRMC_ASSIGN_OR_RETURN(Eigen::VectorXd control, FromSequence(m.control_points, m.k * m.knots, "model control points"));
+  NRMC_ASSIGN_OR_RETURN(Eigen::VectorXd control, FromSequence(m.control_points, static_cast<int>(control_len), "model control points"));
   subspace.basis = Eigen::Map<const Eigen::MatrixXd>(basis.data(), m.dim, m.k);
   if (!(subspace.basis.transpose() * subspace.basis).isApprox(Eigen::MatrixXd::Identity(m.k, m.k), 1e-6))
     return Status::InvalidArgument("model: basis is not orthonormal");
