@@ -17,23 +17,6 @@ using runtime::QosParams;
 using runtime::QosProfile;
 namespace topics = runtime::topics;
 
-double Rms(const Eigen::Matrix2Xd& a, const Eigen::Matrix2Xd& b) {
-  return std::sqrt((a - b).colwise().squaredNorm().mean());
-}
-
-// d/dt of the projections of points moving with vel_w, seen from a static camera T_cw.
-Eigen::VectorXd ProjectedVelocity(const Pose& T_cw, const Eigen::Matrix3Xd& p_w, const Eigen::Matrix3Xd& vel_w) {
-  const Eigen::Matrix3Xd p = ToCamera(T_cw, p_w);
-  const Eigen::Matrix3Xd v = T_cw.linear() * vel_w;
-  Eigen::Matrix2Xd xy_dot(2, p.cols());
-  for (Eigen::Index i = 0; i < p.cols(); ++i) {
-    const double z = p(2, i);
-    xy_dot(0, i) = (v(0, i) - p(0, i) / z * v(2, i)) / z;
-    xy_dot(1, i) = (v(1, i) - p(1, i) / z * v(2, i)) / z;
-  }
-  return Flatten(xy_dot);
-}
-
 double Percentile(std::vector<double> v, double q) {
   if (v.empty()) return 0;
   std::sort(v.begin(), v.end());
@@ -193,8 +176,8 @@ Status CameraSimNode::PublishFrame() {
     if (k_ == first_cancel_) px_desired_true_ = *px_true;
     auto px_passive = ProjectPixels(true_k_, T_start_, p_w);
     if (!px_passive.ok()) return px_passive.status().WithContext(where);
-    truth.residual_px = Rms(*px_true, px_desired_true_);
-    truth.passive_px = Rms(*px_passive, px_desired_true_);
+    truth.residual_px = RmsDistance(*px_true, px_desired_true_);
+    truth.passive_px = RmsDistance(*px_passive, px_desired_true_);
     result_.max_residual_px = std::max(result_.max_residual_px, truth.residual_px);
     if (t - first_cancel_ * dt >= config_.run().settle_seconds()) {
       sum_r2_ += truth.residual_px * truth.residual_px;
@@ -205,13 +188,7 @@ Status CameraSimNode::PublishFrame() {
       // The exact object feed-forward over the interval the twist acts on, ending at t + h.
       const double h = config_.run().horizon_s() > 0 ? config_.run().horizon_s() : dt;
       const double t1 = t + h, t0 = t1 - dt;
-      const int steps = std::max(1, static_cast<int>(std::lround((t1 - t0) / dt)));
-      Eigen::VectorXd v = Eigen::VectorXd::Zero(2 * motion_->size());
-      for (int i = 0; i < steps; ++i) {
-        const double tm = t0 + (i + 0.5) * (t1 - t0) / steps;
-        v += ProjectedVelocity(T_, motion_->Points(tm), motion_->Velocities(tm));
-      }
-      oracle = runtime::ToVector(v / steps);
+      oracle = runtime::ToVector(TrueFeatureVelocity(*motion_, T_, t0, t1, dt));
     }
   }
   runtime::Borrow(&truth.oracle_feedforward, oracle);
@@ -325,7 +302,7 @@ Status CameraSimNode::OnPrediction() {
     if (first_cancel_ < 0 || f < first_cancel_ || (f - first_cancel_) * dt < config_.run().settle_seconds()) continue;
     auto truth_next = ProjectPixels(true_k_, reference_pose_, motion_->Points((f + 1) * dt));
     if (!truth_next.ok()) continue;
-    const double e = Rms(NormalizedToPixels(true_k_, Unflatten(a)), *truth_next);
+    const double e = RmsDistance(NormalizedToPixels(true_k_, Unflatten(a)), *truth_next);
     sum_e2_ += e * e;
     ++predicted_frames_;
   }
@@ -408,12 +385,13 @@ Status CameraSimNode::OnTick() {
 Status CameraSimNode::Finish() {
   done_ = true;
   if (metric_frames_ == 0) return Status::InvalidArgument("no cancelling frames after settle_seconds");
-  // Let the last predictions arrive (they may trail the twists).
-  const dds_time_t until = dds_time() + DDS_MSECS(200);
-  while (dds_time() < until) {
-    NRMC_RETURN_IF_ERROR(OnPrediction());
-    dds_sleepfor(DDS_MSECS(10));
-  }
+  // The last predictions may trail the twists (different writers): keep the
+  // loop serving them for a moment, then write the summary.
+  loop_.SetTimer(dds_time() + DDS_MSECS(200), [this] { return WriteSummary(); });
+  return Status::Ok();
+}
+
+Status CameraSimNode::WriteSummary() {
   SimulationResult& r = result_;
   r.motion = motion_->kind();
   r.mode = mode_;
@@ -482,6 +460,7 @@ Status CameraSimNode::Finish() {
   runtime::CameraStateMsg state(frame);
   NRMC_RETURN_IF_ERROR(state_w_.Write(state.msg));
   NRMC_RETURN_IF_ERROR(status_->Set(nrmc_system_STATE_STOPPING, "run complete"));
+  summarized_ = true;
   loop_.Stop();
   return Status::Ok();
 }
@@ -523,7 +502,7 @@ Status CameraSimNode::Run() {
       });
   NRMC_RETURN_IF_ERROR(loop_.Run());
   if (!done_ && runtime::ShutdownSignal() != 0) std::printf("camera-sim: stopped by signal before the run ended\n");
-  return done_ ? Status::Ok() : Status::FailedPrecondition("stopped before the run ended");
+  return summarized_ ? Status::Ok() : Status::FailedPrecondition("stopped before the run ended");
 }
 
 }  // namespace nrmc::camera_sim

@@ -65,7 +65,8 @@ class CameraSimNode {
   Status OnTick();              // realtime timer
   Status OnResend();            // lockstep timer
   Status Advance(const Vector6d& twist);  // integrate, move to frame k_ + 1 (or wait / finish)
-  Status Finish();
+  Status Finish();               // the last frame is done: wait for stragglers, then WriteSummary
+  Status WriteSummary();
   nrmc_common_RunPhase PhaseOf(int64_t k) const;
   double Dt() const { return 1.0 / config_.run().rate_hz(); }
   bool Lockstep() const { return config_.run().clock() != config::REALTIME; }
@@ -96,7 +97,7 @@ class CameraSimNode {
   int64_t learn_frames_ = 0, cancel_frames_ = 0;
   int64_t k_ = 0;               // the frame being published / waited on
   int64_t first_cancel_ = -1;
-  bool waiting_for_model_ = false, have_model_ = false, done_ = false;
+  bool waiting_for_model_ = false, have_model_ = false, done_ = false, summarized_ = false;
   int64_t published_ns_ = 0, waiting_since_ns_ = 0;
   Eigen::Matrix2Xd px_desired_true_;
   // Latest twist (realtime).

@@ -12,24 +12,6 @@
 namespace nrmc {
 namespace {
 
-double Rms(const Eigen::Matrix2Xd& a, const Eigen::Matrix2Xd& b) {
-  return std::sqrt((a - b).colwise().squaredNorm().mean());
-}
-
-// Feature velocity (normalised units/s) of world points moving with velocity
-// `vel_w`, seen by a static camera T_cw: d/dt (X/Z, Y/Z).
-Eigen::VectorXd ProjectedVelocity(const Pose& T_cw, const Eigen::Matrix3Xd& p_w, const Eigen::Matrix3Xd& vel_w) {
-  const Eigen::Matrix3Xd p = ToCamera(T_cw, p_w);
-  const Eigen::Matrix3Xd v = T_cw.linear() * vel_w;
-  Eigen::Matrix2Xd xy_dot(2, p.cols());
-  for (Eigen::Index i = 0; i < p.cols(); ++i) {
-    const double z = p(2, i);
-    xy_dot(0, i) = (v(0, i) - p(0, i) / z * v(2, i)) / z;
-    xy_dot(1, i) = (v(1, i) - p(1, i) / z * v(2, i)) / z;
-  }
-  return Flatten(xy_dot);
-}
-
 // One run's state; the phases are its methods.
 class Loop {
  public:
@@ -112,14 +94,7 @@ Result<Eigen::MatrixXd> Loop::Learn(int frames) {
 
 Result<Eigen::VectorXd> Loop::ObjectVelocity(double t0, double t1, const Pose& T) const {
   if (c_.control.mode != ControlMode::kOracle) return predictor_->FeatureVelocity(t0, t1, T);
-  // Truth: the exact displacement, by the midpoint rule on the exact velocity.
-  const int steps = std::max(1, static_cast<int>(std::lround((t1 - t0) / dt_)));
-  Eigen::VectorXd v = Eigen::VectorXd::Zero(2 * motion_->size());
-  for (int i = 0; i < steps; ++i) {
-    const double tm = t0 + (i + 0.5) * (t1 - t0) / steps;
-    v += ProjectedVelocity(T, motion_->Points(tm), motion_->Velocities(tm));
-  }
-  return Eigen::VectorXd(v / steps);
+  return TrueFeatureVelocity(*motion_, T, t0, t1, dt_);
 }
 
 Status Loop::Cancel(int first, int frames) {
@@ -158,7 +133,7 @@ Status Loop::Cancel(int first, int frames) {
     double prediction_error = std::numeric_limits<double>::quiet_NaN();
     if (truth_next.ok()) {
       const Eigen::VectorXd predicted = predictor_->predictor().PredictAppearance(t + dt_);
-      prediction_error = Rms(NormalizedToPixels(c_.camera, Unflatten(predicted)), *truth_next);
+      prediction_error = RmsDistance(NormalizedToPixels(c_.camera, Unflatten(predicted)), *truth_next);
     }
     ControlInput in;
     in.xy = xy;
@@ -190,7 +165,7 @@ Status Loop::Cancel(int first, int frames) {
     const Vector6d applied = pending.front();
     pending.pop_front();
 
-    const double residual = Rms(*px_true, px_desired_true), passive = Rms(*px_passive, px_desired_true);
+    const double residual = RmsDistance(*px_true, px_desired_true), passive = RmsDistance(*px_passive, px_desired_true);
     r_.max_residual_px = std::max(r_.max_residual_px, residual);
     if (t - first * dt_ >= c_.settle_seconds) {
       sum_r2 += residual * residual;
@@ -239,6 +214,29 @@ Result<Learning> Loop::LearnOnly() {
 }
 
 }  // namespace
+
+double RmsDistance(const Eigen::Matrix2Xd& a, const Eigen::Matrix2Xd& b) {
+  return std::sqrt((a - b).colwise().squaredNorm().mean());
+}
+
+Eigen::VectorXd TrueFeatureVelocity(const MotionModel& motion, const Pose& T, double t0, double t1, double dt) {
+  const int steps = std::max(1, static_cast<int>(std::lround((t1 - t0) / dt)));
+  Eigen::VectorXd v = Eigen::VectorXd::Zero(2 * motion.size());
+  for (int i = 0; i < steps; ++i) {
+    const double tm = t0 + (i + 0.5) * (t1 - t0) / steps;
+    // d/dt (X/Z, Y/Z) of the points moving with their velocity, camera static.
+    const Eigen::Matrix3Xd p = ToCamera(T, motion.Points(tm));
+    const Eigen::Matrix3Xd vel = T.linear() * motion.Velocities(tm);
+    Eigen::Matrix2Xd xy_dot(2, p.cols());
+    for (Eigen::Index j = 0; j < p.cols(); ++j) {
+      const double z = p(2, j);
+      xy_dot(0, j) = (vel(0, j) - p(0, j) / z * vel(2, j)) / z;
+      xy_dot(1, j) = (vel(1, j) - p(1, j) / z * vel(2, j)) / z;
+    }
+    v += Flatten(xy_dot);
+  }
+  return Eigen::VectorXd(v / steps);
+}
 
 Status ValidateSimulationConfig(const SimulationConfig& c) {
   NRMC_RETURN_IF_ERROR(c.camera.Validate());

@@ -101,6 +101,13 @@ Result<Learning> LearnFromReference(const SimulationConfig& config);
 // (e.g. a feature lost for good, a point behind the camera), with the frame.
 Result<SimulationResult> RunSimulation(const SimulationConfig& config);
 
+// RMS over points of |a_i - b_i| (pixels in, pixels out).
+double RmsDistance(const Eigen::Matrix2Xd& a, const Eigen::Matrix2Xd& b);
+// The exact object-caused feature velocity (normalised units/s) averaged over
+// [t0, t1] seen from a camera held at T_cw: midpoint rule on the motion's exact
+// velocities, one step per dt. What the oracle mode feeds forward.
+Eigen::VectorXd TrueFeatureVelocity(const MotionModel& motion, const Pose& T_cw, double t0, double t1, double dt);
+
 // The summary as JSON (the keys the process graph's launcher also writes).
 JsonObject SummaryJson(const SimulationResult& result);
 // A readable multi-line summary.

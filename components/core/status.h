@@ -43,6 +43,7 @@ class Status {
 template <typename T>
 class Result {
  public:
+  using value_type = T;
   Result(T value) : value_(std::move(value)) {}                  // NOLINT: implicit by design
   Result(Status status) : status_(std::move(status)) { assert(!status_.ok()); }  // NOLINT
   bool ok() const { return value_.has_value(); }

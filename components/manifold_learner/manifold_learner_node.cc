@@ -54,28 +54,23 @@ Status ManifoldLearnerNode::Init() {
 Status ManifoldLearnerNode::OnFeatures() {
   bool learning_over = false;
   const int expected = appearances_.empty() ? -1 : static_cast<int>(appearances_.begin()->second.size() / 2);
-  NRMC_RETURN_IF_ERROR(features_r_
-                           .Take([&](const nrmc_vision_Features& m, const dds_sample_info_t&) {
-                             auto f = runtime::FromMsg(m, expected);
-                             if (!f.ok()) {
-                               (void)status_->Drop("features: " + f.status().message());
-                               return;
-                             }
-                             const int64_t k = static_cast<int64_t>(f->camera.frame);
-                             if (f->camera.phase != nrmc_common_PHASE_LEARNING || k >= learn_frames_) {
-                               learning_over = true;
-                               return;
-                             }
-                             if (learned_ || appearances_.count(k)) return;
-                             if (!f->all_valid) {
-                               (void)status_->Drop("features frame " + std::to_string(k) + ": a feature is lost");
-                               return;
-                             }
-                             if (!reference_pose_) reference_pose_ = f->camera.pose;
-                             appearances_[k] = Flatten(PixelsToNormalized(f->camera.intrinsics, f->px));
-                             (void)status_->CountFrame();
-                           })
-                           .status());
+  NRMC_ASSIGN_OR_RETURN(std::vector<runtime::FeatureFrame> frames,
+                        runtime::TakeFeatureFrames(features_r_, *status_, expected, nullptr));
+  for (const runtime::FeatureFrame& f : frames) {
+    const int64_t k = static_cast<int64_t>(f.camera.frame);
+    if (f.camera.phase != nrmc_common_PHASE_LEARNING || k >= learn_frames_) {
+      learning_over = true;
+      continue;
+    }
+    if (learned_ || appearances_.count(k)) continue;
+    if (!f.all_valid) {
+      NRMC_RETURN_IF_ERROR(status_->Drop("features frame " + std::to_string(k) + ": a feature is lost"));
+      continue;
+    }
+    if (!reference_pose_) reference_pose_ = f.camera.pose;
+    appearances_[k] = Flatten(PixelsToNormalized(f.camera.intrinsics, f.px));
+    NRMC_RETURN_IF_ERROR(status_->CountFrame());
+  }
   if (learned_) return Status::Ok();
   const int64_t n = static_cast<int64_t>(appearances_.size());
   while (next_progress_decile_ <= 10 && n * 10 >= next_progress_decile_ * learn_frames_) {

@@ -98,20 +98,8 @@ Status PredictorNode::OnModel() {
 }
 
 Status PredictorNode::OnFeatures() {
-  std::vector<runtime::FeatureFrame> frames;
-  const int64_t now = dds_time();
-  NRMC_RETURN_IF_ERROR(features_r_
-                           .Take([&](const nrmc_vision_Features& m, const dds_sample_info_t&) {
-                             auto f = runtime::FromMsg(m, points_);
-                             if (!f.ok()) {
-                               (void)status_->Drop("features frame " + std::to_string(m.state.frame) + ": " +
-                                                   f.status().message());
-                               return;
-                             }
-                             f->stamps.predictor_in_ns = now;
-                             frames.push_back(std::move(f).value());
-                           })
-                           .status());
+  NRMC_ASSIGN_OR_RETURN(std::vector<runtime::FeatureFrame> frames,
+                        runtime::TakeFeatureFrames(features_r_, *status_, points_, &nrmc_common_Stamps::predictor_in_ns));
   for (const runtime::FeatureFrame& f : frames) {
     if (points_ < 0) points_ = static_cast<int>(f.px.cols());
     if (f.camera.phase == nrmc_common_PHASE_CANCELLING) {

@@ -60,4 +60,15 @@ Status StatusReporter::Publish() {
   return writer_.Write(s);
 }
 
+Result<std::vector<FeatureFrame>> TakeFeatureFrames(Reader<nrmc_vision_Features>& reader, StatusReporter& status,
+                                                    int points, int64_t nrmc_common_Stamps::*stamp) {
+  const int64_t now = dds_time();
+  return TakeChecked(reader, status, "features", [&](const nrmc_vision_Features& m) -> Result<FeatureFrame> {
+    auto f = FromMsg(m, points);
+    if (!f.ok()) return f.status().WithContext("frame " + std::to_string(m.state.frame));
+    if (stamp != nullptr) f->stamps.*stamp = now;
+    return f;
+  });
+}
+
 }  // namespace nrmc::runtime

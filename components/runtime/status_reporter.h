@@ -5,9 +5,12 @@
 #pragma once
 
 #include <cstdint>
+#include <type_traits>
 #include <string>
+#include <vector>
 
 #include "core/status.h"
+#include "runtime/messages.h"
 #include "runtime/types.h"
 
 namespace nrmc::runtime {
@@ -39,5 +42,30 @@ class StatusReporter {
 
 // The status topic's port (used by writers and by tools that read it).
 Port StatusPort();
+
+// Takes every sample of `reader` and converts it with `convert` (sample ->
+// Result<Out>); a sample that fails is dropped with a counted warning
+// "<what>: <reason>" and the rest go on. Errors: only a failing dds_take.
+template <typename T, typename Convert>
+auto TakeChecked(Reader<T>& reader, StatusReporter& status, const std::string& what, Convert&& convert)
+    -> Result<std::vector<typename std::invoke_result_t<Convert, const T&>::value_type>> {
+  using Out = typename std::invoke_result_t<Convert, const T&>::value_type;
+  std::vector<Out> out;
+  auto taken = reader.Take([&](const T& sample, const dds_sample_info_t&) {
+    auto converted = convert(sample);
+    if (converted.ok()) {
+      out.push_back(std::move(converted).value());
+    } else {
+      (void)status.Drop(what + ": " + converted.status().message());
+    }
+  });
+  if (!taken.ok()) return taken.status();
+  return out;
+}
+
+// Feature frames from `reader` with their `stamp` (e.g. &Stamps::predictor_in_ns)
+// (if not null) set to the time they were taken; `points` > 0 requires that many points.
+Result<std::vector<FeatureFrame>> TakeFeatureFrames(Reader<nrmc_vision_Features>& reader, StatusReporter& status,
+                                                    int points, int64_t nrmc_common_Stamps::*stamp);
 
 }  // namespace nrmc::runtime

@@ -19,6 +19,7 @@
 #include <gtest/gtest.h>
 
 #include "process_util.h"
+#include "runtime/messages.h"
 #include "runtime/participant.h"
 #include "runtime/qos.h"
 #include "runtime/status_reporter.h"
