@@ -147,6 +147,7 @@ Status CameraSimNode::PublishFrame() {
   const double dt = Dt(), t = k_ * dt;
   const nrmc_common_RunPhase phase = PhaseOf(k_);
   const std::string where = "frame " + std::to_string(k_);
+  const bool first_send = k_ != last_published_frame_;  // a lockstep resend is not counted twice
   const Eigen::Matrix3Xd p_w = motion_->Points(t);
   auto px_true = ProjectPixels(true_k_, T_, p_w);
   if (!px_true.ok()) return px_true.status().WithContext(where);
@@ -179,7 +180,7 @@ Status CameraSimNode::PublishFrame() {
     truth.residual_px = RmsDistance(*px_true, px_desired_true_);
     truth.passive_px = RmsDistance(*px_passive, px_desired_true_);
     result_.max_residual_px = std::max(result_.max_residual_px, truth.residual_px);
-    if (t - first_cancel_ * dt >= config_.run().settle_seconds()) {
+    if (first_send && t - first_cancel_ * dt >= config_.run().settle_seconds()) {
       sum_r2_ += truth.residual_px * truth.residual_px;
       sum_p2_ += truth.passive_px * truth.passive_px;
       ++metric_frames_;
@@ -205,7 +206,10 @@ Status CameraSimNode::PublishFrame() {
   NRMC_RETURN_IF_ERROR(truth_w_.Write(truth));
   NRMC_RETURN_IF_ERROR(state_w_.Write(state.msg));
   NRMC_RETURN_IF_ERROR(image_w_.Write(img));
+  last_send_ns_ = img.stamps.capture_ns;
+  if (!first_send) return Status::Ok();
   published_ns_ = img.stamps.capture_ns;
+  last_published_frame_ = k_;
   return status_->CountFrame();
 }
 
@@ -341,19 +345,18 @@ Status CameraSimNode::Advance(const Vector6d& twist) {
 
 Status CameraSimNode::OnResend() {
   if (done_) return Status::Ok();
-  const double since = (dds_time() - published_ns_) * 1e-9;
+  const double since = (dds_time() - published_ns_) * 1e-9;  // since the frame's first send
+  const double since_last = (dds_time() - last_send_ns_) * 1e-9;
   if (!waiting_for_model_ && last_twist_frame_ < k_) {
     if (since > config_.run().lockstep_timeout_s())
       return Status::FailedPrecondition("lockstep: no twist for frame " + std::to_string(k_) + " after " +
                                         std::to_string(config_.run().lockstep_timeout_s()) + " s");
-    if (since > config_.run().lockstep_resend_s()) {
+    if (since_last > config_.run().lockstep_resend_s()) {
       ++resends_;
       std::printf("lockstep: no twist for frame %lld after %.1f s; sending it again\n", static_cast<long long>(k_),
                   since);
       std::fflush(stdout);
-      const int64_t keep = published_ns_;
       NRMC_RETURN_IF_ERROR(PublishFrame());
-      if (since < config_.run().lockstep_timeout_s()) published_ns_ = keep;  // the timeout runs from the first send
     }
   }
   if (waiting_for_model_ && (dds_time() - waiting_since_ns_) * 1e-9 > config_.run().model_timeout_s())

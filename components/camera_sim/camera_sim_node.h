@@ -98,7 +98,8 @@ class CameraSimNode {
   int64_t k_ = 0;               // the frame being published / waited on
   int64_t first_cancel_ = -1;
   bool waiting_for_model_ = false, have_model_ = false, done_ = false, summarized_ = false;
-  int64_t published_ns_ = 0, waiting_since_ns_ = 0;
+  int64_t published_ns_ = 0, last_send_ns_ = 0, waiting_since_ns_ = 0;  // first and latest send of frame k_
+  int64_t last_published_frame_ = -1;
   Eigen::Matrix2Xd px_desired_true_;
   // Latest twist (realtime).
   std::optional<nrmc_control_Twist> latest_twist_;

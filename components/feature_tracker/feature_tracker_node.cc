@@ -20,6 +20,7 @@ Ports::Ports(const config::FeatureTrackerConfig& c) {
                    : Port{topics::kImage, QosProfile::kStreamLatest};
   object_model = {topics::kObjectModel, QosProfile::kLatched};
   features = {topics::kFeatures, QosProfile::kStream, QosParams{256}};
+  desired = {topics::kDesiredFeatures, QosProfile::kLatched};
 }
 
 runtime::NodeInfo Info() {
@@ -31,6 +32,8 @@ runtime::NodeInfo Info() {
           {{"in", topics::kImage, "nrmc::camera::Image", "lockstep: reliable, keep-last 4; realtime: best-effort, keep-last 1"},
            {"in", topics::kObjectModel, "nrmc::camera::ObjectModel", runtime::DescribeQos(p.object_model.qos)},
            {"out", topics::kFeatures, "nrmc::vision::Features", runtime::DescribeQos(p.features.qos, p.features.params)},
+           {"out", topics::kDesiredFeatures, "nrmc::vision::Features",
+            runtime::DescribeQos(p.desired.qos) + " (the first cancelling frame = s_d)"},
            {"out", topics::kStatus, "nrmc::system::ComponentStatus", runtime::DescribeQos(QosProfile::kStatus)}}};
 }
 
@@ -53,6 +56,7 @@ Status FeatureTrackerNode::Init() {
   NRMC_ASSIGN_OR_RETURN(image_r_, runtime::Reader<nrmc_camera_Image>::Create(participant_, ports_.image));
   NRMC_ASSIGN_OR_RETURN(object_r_, runtime::Reader<nrmc_camera_ObjectModel>::Create(participant_, ports_.object_model));
   NRMC_ASSIGN_OR_RETURN(features_w_, runtime::Writer<nrmc_vision_Features>::Create(participant_, ports_.features));
+  NRMC_ASSIGN_OR_RETURN(desired_w_, runtime::Writer<nrmc_vision_Features>::Create(participant_, ports_.desired));
   NRMC_RETURN_IF_ERROR(loop_.Watch(object_r_.get(), [this] { return OnObjectModel(); }));
   NRMC_RETURN_IF_ERROR(loop_.Watch(image_r_.get(), [this] { return OnImage(); }));
   return Status::Ok();
@@ -153,6 +157,11 @@ Status FeatureTrackerNode::Process(Frame f) {
   runtime::Borrow(&out_.points, out_points_);
   last_frame_ = k;
   NRMC_RETURN_IF_ERROR(Publish());
+  if (f.camera.phase == nrmc_common_PHASE_CANCELLING && !desired_published_) {
+    // s_d, latched: a servo that restarts mid-run resumes the same target.
+    NRMC_RETURN_IF_ERROR(desired_w_.Write(out_));
+    desired_published_ = true;
+  }
   return status_->CountFrame();
 }
 

@@ -1,7 +1,8 @@
 // feature-tracker: image -> features. Detects the blobs (core/detect), keeps
 // their ids with the core tracker, and registers ids from the projection of
 // the partial 3-D model (the latched object-model topic) at the first frame
-// and whenever the camera jumps. A repeated frame (a lockstep resend) gets
+// and whenever the camera jumps. The first cancelling frame's features are
+// also latched on the desired-features topic (s_d). A repeated frame (a lockstep resend) gets
 // the same features again, so restarts do not disturb the tracker's state.
 // Single-threaded.
 #pragma once
@@ -23,7 +24,7 @@ namespace nrmc::feature_tracker {
 
 struct Ports {
   explicit Ports(const config::FeatureTrackerConfig& c);
-  runtime::Port image, object_model, features;
+  runtime::Port image, object_model, features, desired;
 };
 runtime::NodeInfo Info();
 
@@ -53,7 +54,8 @@ class FeatureTrackerNode {
   std::optional<runtime::StatusReporter> status_;
   runtime::Reader<nrmc_camera_Image> image_r_;
   runtime::Reader<nrmc_camera_ObjectModel> object_r_;
-  runtime::Writer<nrmc_vision_Features> features_w_;
+  runtime::Writer<nrmc_vision_Features> features_w_, desired_w_;
+  bool desired_published_ = false;
   TrackerOptions options_;
   DetectOptions detect_;
   FeatureTracker tracker_;

@@ -53,9 +53,8 @@ Status ManifoldLearnerNode::Init() {
 
 Status ManifoldLearnerNode::OnFeatures() {
   bool learning_over = false;
-  const int expected = appearances_.empty() ? -1 : static_cast<int>(appearances_.begin()->second.size() / 2);
   NRMC_ASSIGN_OR_RETURN(std::vector<runtime::FeatureFrame> frames,
-                        runtime::TakeFeatureFrames(features_r_, *status_, expected, nullptr));
+                        runtime::TakeFeatureFrames(features_r_, *status_, &points_, nullptr));
   for (const runtime::FeatureFrame& f : frames) {
     const int64_t k = static_cast<int64_t>(f.camera.frame);
     if (f.camera.phase != nrmc_common_PHASE_LEARNING || k >= learn_frames_) {

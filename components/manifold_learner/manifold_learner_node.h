@@ -49,6 +49,7 @@ class ManifoldLearnerNode {
   runtime::Reader<nrmc_vision_Features> features_r_;
   runtime::Writer<nrmc_model_AppearanceModel> model_w_;
   int64_t learn_frames_ = 0;
+  int points_ = -1;  // set by the first valid frame
   std::map<int64_t, Eigen::VectorXd> appearances_;  // by frame
   std::optional<Pose> reference_pose_;
   bool learned_ = false;

@@ -99,9 +99,8 @@ Status PredictorNode::OnModel() {
 
 Status PredictorNode::OnFeatures() {
   NRMC_ASSIGN_OR_RETURN(std::vector<runtime::FeatureFrame> frames,
-                        runtime::TakeFeatureFrames(features_r_, *status_, points_, &nrmc_common_Stamps::predictor_in_ns));
+                        runtime::TakeFeatureFrames(features_r_, *status_, &points_, &nrmc_common_Stamps::predictor_in_ns));
   for (const runtime::FeatureFrame& f : frames) {
-    if (points_ < 0) points_ = static_cast<int>(f.px.cols());
     if (f.camera.phase == nrmc_common_PHASE_CANCELLING) {
       if (!predictor_) {
         waiting_.push_back(f);

@@ -61,11 +61,12 @@ Status StatusReporter::Publish() {
 }
 
 Result<std::vector<FeatureFrame>> TakeFeatureFrames(Reader<nrmc_vision_Features>& reader, StatusReporter& status,
-                                                    int points, int64_t nrmc_common_Stamps::*stamp) {
+                                                    int* points, int64_t nrmc_common_Stamps::*stamp) {
   const int64_t now = dds_time();
   return TakeChecked(reader, status, "features", [&](const nrmc_vision_Features& m) -> Result<FeatureFrame> {
-    auto f = FromMsg(m, points);
+    auto f = FromMsg(m, *points);
     if (!f.ok()) return f.status().WithContext("frame " + std::to_string(m.state.frame));
+    if (*points <= 0) *points = static_cast<int>(f->px.cols());
     if (stamp != nullptr) f->stamps.*stamp = now;
     return f;
   });

@@ -64,8 +64,10 @@ auto TakeChecked(Reader<T>& reader, StatusReporter& status, const std::string& w
 }
 
 // Feature frames from `reader` with their `stamp` (e.g. &Stamps::predictor_in_ns)
-// (if not null) set to the time they were taken; `points` > 0 requires that many points.
+// (if not null) set to the time they were taken. *points > 0 requires that many
+// points; *points <= 0 is set by the first valid sample, so the rest of the
+// same batch is already held to it.
 Result<std::vector<FeatureFrame>> TakeFeatureFrames(Reader<nrmc_vision_Features>& reader, StatusReporter& status,
-                                                    int points, int64_t nrmc_common_Stamps::*stamp);
+                                                    int* points, int64_t nrmc_common_Stamps::*stamp);
 
 }  // namespace nrmc::runtime

@@ -26,6 +26,7 @@ inline constexpr const char* kCameraState = "nrmc/camera/state";
 inline constexpr const char* kGroundTruth = "nrmc/camera/ground_truth";
 inline constexpr const char* kObjectModel = "nrmc/camera/object_model";
 inline constexpr const char* kFeatures = "nrmc/vision/features";
+inline constexpr const char* kDesiredFeatures = "nrmc/vision/desired_features";  // s_d: the first cancelling frame
 inline constexpr const char* kModel = "nrmc/model/appearance";
 inline constexpr const char* kPrediction = "nrmc/control/prediction";
 inline constexpr const char* kTwist = "nrmc/control/twist";

@@ -26,6 +26,7 @@ Ports::Ports(const config::ServoControllerConfig& c) {
   features = {topics::kFeatures, QosProfile::kStream, QosParams{256}};
   prediction = {topics::kPrediction, QosProfile::kStream, QosParams{64}};
   ground_truth = {topics::kGroundTruth, QosProfile::kStream, QosParams{64}};
+  desired = {topics::kDesiredFeatures, QosProfile::kLatched};
   QosParams command;
   if (c.run().clock() == config::REALTIME) command.deadline_s = c.run().stale_twist_s();
   twist = {topics::kTwist, QosProfile::kCommand, command};
@@ -41,6 +42,7 @@ runtime::NodeInfo Info() {
           {{"in", topics::kFeatures, "nrmc::vision::Features", runtime::DescribeQos(p.features.qos, p.features.params)},
            {"in", topics::kPrediction, "nrmc::control::Prediction",
             runtime::DescribeQos(p.prediction.qos, p.prediction.params) + " (predictive)"},
+           {"in", topics::kDesiredFeatures, "nrmc::vision::Features", runtime::DescribeQos(p.desired.qos) + " (s_d after a restart)"},
            {"in", topics::kGroundTruth, "nrmc::camera::GroundTruth",
             runtime::DescribeQos(p.ground_truth.qos, p.ground_truth.params) + " (oracle)"},
            {"out", topics::kTwist, "nrmc::control::Twist", "reliable, keep-last 1; realtime: deadline = run.stale_twist_s"},
@@ -64,6 +66,8 @@ Status ServoControllerNode::Init() {
   status_.emplace(std::move(status));
   NRMC_ASSIGN_OR_RETURN(features_r_, runtime::Reader<nrmc_vision_Features>::Create(participant_, ports_.features));
   NRMC_ASSIGN_OR_RETURN(twist_w_, runtime::Writer<nrmc_control_Twist>::Create(participant_, ports_.twist));
+  NRMC_ASSIGN_OR_RETURN(desired_r_, runtime::Reader<nrmc_vision_Features>::Create(participant_, ports_.desired));
+  NRMC_RETURN_IF_ERROR(loop_.Watch(desired_r_.get(), [this] { return OnDesired(); }));
   NRMC_RETURN_IF_ERROR(loop_.Watch(features_r_.get(), [this] { return OnFeatures(); }));
   if (mode_ == ControlMode::kPredictive) {
     NRMC_ASSIGN_OR_RETURN(prediction_r_, runtime::Reader<nrmc_control_Prediction>::Create(participant_, ports_.prediction));
@@ -77,9 +81,8 @@ Status ServoControllerNode::Init() {
 
 Status ServoControllerNode::OnFeatures() {
   NRMC_ASSIGN_OR_RETURN(std::vector<runtime::FeatureFrame> frames,
-                        runtime::TakeFeatureFrames(features_r_, *status_, points_, &nrmc_common_Stamps::servo_in_ns));
+                        runtime::TakeFeatureFrames(features_r_, *status_, &points_, &nrmc_common_Stamps::servo_in_ns));
   for (runtime::FeatureFrame& f : frames) {
-    if (points_ < 0) points_ = static_cast<int>(f.px.cols());
     const int64_t k = static_cast<int64_t>(f.camera.frame);
     if (k == last_frame_) {
       NRMC_RETURN_IF_ERROR(Publish());  // a resend: the same twist
@@ -94,6 +97,20 @@ Status ServoControllerNode::OnFeatures() {
     features_[k] = std::move(f);
   }
   return TryCompute();
+}
+
+Status ServoControllerNode::OnDesired() {
+  NRMC_ASSIGN_OR_RETURN(std::vector<runtime::FeatureFrame> frames,
+                        runtime::TakeFeatureFrames(desired_r_, *status_, &points_, nullptr));
+  for (const runtime::FeatureFrame& f : frames) {
+    if (!xy_desired_) {
+      xy_desired_ = PixelsToNormalized(f.camera.intrinsics, f.px);
+      std::printf("servo-controller: s_d captured at frame %llu (the tracker's latched reference)\n",
+                  static_cast<unsigned long long>(f.camera.frame));
+      std::fflush(stdout);
+    }
+  }
+  return Status::Ok();
 }
 
 Status ServoControllerNode::OnPrediction() {
@@ -237,12 +254,9 @@ Status ServoControllerNode::Publish() {
 Status ServoControllerNode::Run() {
   runtime::WhenReady(
       &loop_,
-      [this] {
-        if (features_r_.Matched() == 0) return false;
-        if (mode_ == ControlMode::kPredictive) return prediction_r_.Matched() > 0;
-        if (mode_ == ControlMode::kOracle) return truth_r_.Matched() > 0;
-        return true;
-      },
+      // Features are enough: a prediction is first needed after learning, and a
+      // predictor may join late (it gets the model from the latched topic).
+      [this] { return features_r_.Matched() > 0 && (mode_ != ControlMode::kOracle || truth_r_.Matched() > 0); },
       [this] { return status_->Set(nrmc_system_STATE_READY, std::string("servoing, ") + ControlModeName(mode_)); });
   return loop_.Run();
 }

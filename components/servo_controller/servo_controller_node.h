@@ -1,8 +1,8 @@
 // servo-controller: features (+ prediction, or the oracle's truth) -> twist.
 //
 // The IBVS law of core/control: V = -lambda L+ (s - s_d) - L+ s_obj', with
-// s_d the features of the first cancelling frame (after a restart: of the
-// first frame this process sees). While not cancelling it commands a zero
+// s_d the features of the first cancelling frame, which the tracker also
+// keeps on a latched topic, so a restarted servo resumes the same target. While not cancelling it commands a zero
 // twist (hold), so a lockstep camera advances. In predictive mode a frame's
 // twist waits for that frame's prediction (lockstep: always; realtime: up to
 // half a frame, then feedback alone, counted); oracle mode waits for the
@@ -26,7 +26,7 @@ namespace nrmc::servo_controller {
 
 struct Ports {
   explicit Ports(const config::ServoControllerConfig& c);
-  runtime::Port features, prediction, ground_truth, twist;
+  runtime::Port features, prediction, ground_truth, twist, desired;
 };
 runtime::NodeInfo Info();
 
@@ -46,6 +46,7 @@ class ServoControllerNode {
   Status Init();
   Status OnFeatures();
   Status OnPrediction();
+  Status OnDesired();
   Status OnTruth();
   Status OnPredictionTimeout();
   Status TryCompute();
@@ -58,7 +59,7 @@ class ServoControllerNode {
   Ports ports_;
   runtime::Loop loop_;
   std::optional<runtime::StatusReporter> status_;
-  runtime::Reader<nrmc_vision_Features> features_r_;
+  runtime::Reader<nrmc_vision_Features> features_r_, desired_r_;
   runtime::Reader<nrmc_control_Prediction> prediction_r_;
   runtime::Reader<nrmc_camera_GroundTruth> truth_r_;
   runtime::Writer<nrmc_control_Twist> twist_w_;

@@ -7,6 +7,7 @@
 //   102 ThrobbingCompletes                    compose/throbbing.pbtxt
 //   103 WorkingPoseCancels                    compose/working-pose.pbtxt
 //   104 ControlModesOrderAsExpected           compose/oscillatory-{feedback,passive,oracle}.pbtxt
+//   105 CardiacMatchesInProcess               compose/cardiac.pbtxt
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -24,6 +25,7 @@ constexpr unsigned kDomainEquivalence = 101;
 constexpr unsigned kDomainThrobbing = 102;
 constexpr unsigned kDomainWorkingPose = 103;
 constexpr unsigned kDomainModes = 104;
+constexpr unsigned kDomainCardiac = 105;
 
 // The in-process result for a compose file.
 Result<SimulationResult> InProcess(const std::string& compose_path) {
@@ -75,8 +77,8 @@ TEST(GraphTest, LockstepOscillatoryMatchesInProcess) {
   ExpectWithin(ratio, ref->ratio, 0.1, "ratio");  // the criterion: |a - b| <= 0.1 b
   EXPECT_LT(ratio, 0.05);
   EXPECT_LT(ref->ratio, 0.05);
+  std::printf("[integration] k                    graph %g  in-process %d\n", Num(summary, "k"), ref->k);
   EXPECT_EQ(Num(summary, "k"), ref->k);
-  ExpectWithin(Num(summary, "k"), ref->k, 0.1, "k");
   ExpectWithin(Num(summary, "period_estimated_s"), ref->period_estimated_s, 0.1, "period_estimated_s");
   ExpectWithin(Num(summary, "prediction_rms_px"), ref->prediction_rms_px, 0.1, "prediction_rms_px");
   ExpectWithin(Num(summary, "passive_rms_px"), ref->passive_rms_px, 0.1, "passive_rms_px");
@@ -117,6 +119,23 @@ TEST(GraphTest, WorkingPoseCancels) {
   const double passive = Num(summary, "passive_rms_px");
   ExpectWithin(passive, ref->passive_rms_px, 0.1, "passive_rms_px");
   EXPECT_GT(std::abs(passive - 99.486), 0.5) << "working pose not applied?";
+}
+
+// Quasi-periodic motion (heart rate variability, respiration): cancels
+// partly (rho ~0.19), and the graph still reproduces the in-process run.
+TEST(GraphTest, CardiacMatchesInProcess) {
+  TempDir tmp;
+  ASSERT_TRUE(tmp.ok());
+  const std::string compose = ComposeFile("cardiac.pbtxt");
+  const std::string summary = LaunchOk(compose, kDomainCardiac, tmp);
+  ASSERT_FALSE(summary.empty());
+  const Result<SimulationResult> ref = InProcess(compose);
+  ASSERT_TRUE(ref.ok()) << ref.status().ToString();
+  const double ratio = Num(summary, "ratio");
+  ExpectWithin(ratio, ref->ratio, 0.1, "ratio (cardiac)");
+  EXPECT_LT(ratio, 0.5);
+  EXPECT_EQ(Num(summary, "k"), ref->k);
+  ExpectWithin(Num(summary, "period_estimated_s"), ref->period_estimated_s, 0.1, "period_estimated_s");
 }
 
 // The mode files: passive is 1 by construction, feedback lags (~0.30),

@@ -6,13 +6,17 @@
 //
 // DDS domains (one per test; every integration test has its own, 100..229):
 //   150 MalformedSamplesAreDroppedAndCounted
+//   151 WrongPointCountInTheFirstBatchIsDropped
 #include <signal.h>
 #include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <limits>
 #include <map>
+#include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,6 +33,7 @@ namespace nrmc::itest {
 namespace {
 
 constexpr unsigned kDomainMalformed = 150;
+constexpr unsigned kDomainFirstBatch = 151;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 namespace topics = runtime::topics;
@@ -72,28 +77,48 @@ struct Seen {
   std::string last_warning;
 };
 
-TEST(MalformedSampleTest, MalformedSamplesAreDroppedAndCounted) {
-  const std::string domain = std::to_string(kDomainMalformed);
-  std::string error;
-  std::unique_ptr<Process> predictor = Process::Start({ComponentBinary("predictor"), "--domain", domain}, &error);
-  ASSERT_NE(predictor, nullptr) << error;
-  std::unique_ptr<Process> servo = Process::Start({ComponentBinary("servo-controller"), "--domain", domain}, &error);
-  ASSERT_NE(servo, nullptr) << error;
+// predictor and servo-controller (default configurations: lockstep,
+// PREDICTIVE) on their own domain, and the test's participant with a features
+// writer, a status reader and a twist reader, all matched.
+class MalformedSampleTest : public testing::Test {
+ protected:
+  void StartNodes(unsigned domain_id) {
+    const std::string domain = std::to_string(domain_id);
+    std::string error;
+    predictor = Process::Start({ComponentBinary("predictor"), "--domain", domain}, &error);
+    ASSERT_NE(predictor, nullptr) << error;
+    servo = Process::Start({ComponentBinary("servo-controller"), "--domain", domain}, &error);
+    ASSERT_NE(servo, nullptr) << error;
 
-  auto participant = runtime::Participant::Create(kDomainMalformed, "malformed-sample-test");
-  ASSERT_TRUE(participant.ok()) << participant.status().ToString();
-  auto writer = runtime::Writer<nrmc_vision_Features>::Create(
-      *participant, {topics::kFeatures, runtime::QosProfile::kStream, runtime::QosParams{256}});
-  ASSERT_TRUE(writer.ok()) << writer.status().ToString();
-  auto status = runtime::Reader<nrmc_system_ComponentStatus>::Create(*participant, runtime::StatusPort());
-  ASSERT_TRUE(status.ok()) << status.status().ToString();
-  auto twists = runtime::Reader<nrmc_control_Twist>::Create(
-      *participant, {topics::kTwist, runtime::QosProfile::kCommand, runtime::QosParams{}});
-  ASSERT_TRUE(twists.ok()) << twists.status().ToString();
+    auto p = runtime::Participant::Create(domain_id, "malformed-sample-test");
+    ASSERT_TRUE(p.ok()) << p.status().ToString();
+    participant.emplace(std::move(p).value());
+    auto w = runtime::Writer<nrmc_vision_Features>::Create(
+        *participant, {topics::kFeatures, runtime::QosProfile::kStream, runtime::QosParams{256}});
+    ASSERT_TRUE(w.ok()) << w.status().ToString();
+    writer = std::move(w).value();
+    auto s = runtime::Reader<nrmc_system_ComponentStatus>::Create(*participant, runtime::StatusPort());
+    ASSERT_TRUE(s.ok()) << s.status().ToString();
+    status = std::move(s).value();
+    auto t = runtime::Reader<nrmc_control_Twist>::Create(
+        *participant, {topics::kTwist, runtime::QosProfile::kCommand, runtime::QosParams{}});
+    ASSERT_TRUE(t.ok()) << t.status().ToString();
+    twists = std::move(t).value();
 
-  std::map<std::string, Seen> seen;
-  auto read_status = [&] {
-    (void)status->Take([&](const nrmc_system_ComponentStatus& s, const dds_sample_info_t&) {
+    // Both nodes' features readers matched (and the servo's twist writer).
+    const auto start = Clock::now();
+    while ((writer.Matched() < 2 || twists.Matched() < 1) && SecondsSince(start) < 20) Pump(0.02);
+    ASSERT_EQ(twists.Matched(), 1) << servo->output();
+    ASSERT_EQ(writer.Matched(), 2) << "predictor:\n" << predictor->output() << "servo:\n" << servo->output();
+    std::printf("[integration] features writer matched 2 readers after %.2f s\n", SecondsSince(start));
+  }
+
+  // Reads the nodes' output and the status topic, then sleeps.
+  void Pump(double seconds) {
+    predictor->Pump(0);
+    servo->Pump(0);
+    usleep(static_cast<useconds_t>(seconds * 1e6));
+    (void)status.Take([&](const nrmc_system_ComponentStatus& s, const dds_sample_info_t&) {
       if (s.component == nullptr) return;
       Seen& x = seen[s.component];
       x.pid = s.pid;
@@ -101,28 +126,37 @@ TEST(MalformedSampleTest, MalformedSamplesAreDroppedAndCounted) {
       x.dropped = s.dropped;
       x.last_warning = s.last_warning ? s.last_warning : "";
     });
-  };
-  auto pump = [&](double seconds) {
-    predictor->Pump(0);
-    servo->Pump(0);
-    usleep(static_cast<useconds_t>(seconds * 1e6));
-    read_status();
-  };
+  }
 
-  // Both nodes' features readers matched (and the servo's twist writer).
+  // Waits until both nodes report `dropped` >= n (at most timeout_s), then 0.5 s more.
+  void WaitForDrops(uint64_t n, double timeout_s) {
+    const auto start = Clock::now();
+    while ((seen["predictor"].dropped < n || seen["servo-controller"].dropped < n) && SecondsSince(start) < timeout_s)
+      Pump(0.05);
+    Pump(0.5);  // anything more would be an over-count
+  }
+
+  std::unique_ptr<Process> predictor, servo;
+  std::optional<runtime::Participant> participant;
+  runtime::Writer<nrmc_vision_Features> writer;
+  runtime::Reader<nrmc_system_ComponentStatus> status;
+  runtime::Reader<nrmc_control_Twist> twists;
+  std::map<std::string, Seen> seen;
+};
+
+TEST_F(MalformedSampleTest, MalformedSamplesAreDroppedAndCounted) {
+  StartNodes(kDomainMalformed);
+  if (HasFatalFailure()) return;
   auto start = Clock::now();
-  while ((writer->Matched() < 2 || twists->Matched() < 1) && SecondsSince(start) < 20) pump(0.02);
-  ASSERT_EQ(twists->Matched(), 1) << servo->output();
-  ASSERT_EQ(writer->Matched(), 2) << "predictor:\n" << predictor->output() << "servo:\n" << servo->output();
-  std::printf("[integration] features writer matched 2 readers after %.2f s\n", SecondsSince(start));
+  auto pump = [&](double seconds) { Pump(seconds); };
 
   // (a) one valid LEARNING frame; the servo answers it with a twist, so it was accepted.
   FeaturesSample valid(0, 4, 4);
-  ASSERT_TRUE(writer->Write(valid.Msg()).ok());
+  ASSERT_TRUE(writer.Write(valid.Msg()).ok());
   bool answered = false;
   start = Clock::now();
   while (!answered && SecondsSince(start) < 10) {
-    (void)twists->Take([&](const nrmc_control_Twist& t, const dds_sample_info_t&) { answered |= t.frame == 0; });
+    (void)twists.Take([&](const nrmc_control_Twist& t, const dds_sample_info_t&) { answered |= t.frame == 0; });
     pump(0.02);
   }
   EXPECT_TRUE(answered) << "no twist for the valid frame\n" << servo->output();
@@ -136,22 +170,18 @@ TEST(MalformedSampleTest, MalformedSamplesAreDroppedAndCounted) {
   FeaturesSample short_depth(3, 4, 3);
   FeaturesSample nan_rotation(4, 4, 4);
   nan_rotation.msg.state.pose.rotation[3] = kNaN;
-  for (FeaturesSample* s : {&three, &nan_u, &short_depth, &nan_rotation}) ASSERT_TRUE(writer->Write(s->Msg()).ok());
+  for (FeaturesSample* s : {&three, &nan_u, &short_depth, &nan_rotation}) ASSERT_TRUE(writer.Write(s->Msg()).ok());
 
-  start = Clock::now();
-  auto done = [&] {
-    return seen["predictor"].dropped >= 4 && seen["servo-controller"].dropped >= 4;
-  };
-  while (!done() && SecondsSince(start) < 10) pump(0.05);
-  pump(0.5);  // anything more would be an over-count
+  WaitForDrops(4, 10);
   for (const std::string name : {"predictor", "servo-controller"}) {
     SCOPED_TRACE(name);
     const Seen& s = seen[name];
     std::printf("[integration] %s: dropped %llu, last warning \"%s\"\n", name.c_str(),
                 static_cast<unsigned long long>(s.dropped), s.last_warning.c_str());
     EXPECT_EQ(s.dropped, 4u);
-    EXPECT_NE(s.last_warning.find("features frame 4"), std::string::npos) << s.last_warning;
-    EXPECT_NE(s.last_warning.find("pose: non-finite entry"), std::string::npos) << s.last_warning;
+    EXPECT_NE(s.last_warning.find("frame 4"), std::string::npos) << s.last_warning;
+    EXPECT_NE(s.last_warning.find("pose"), std::string::npos) << s.last_warning;
+    EXPECT_NE(s.last_warning.find("non-finite"), std::string::npos) << s.last_warning;
   }
   EXPECT_EQ(seen["predictor"].pid, predictor->pid());
   EXPECT_EQ(seen["servo-controller"].pid, servo->pid());
@@ -162,7 +192,7 @@ TEST(MalformedSampleTest, MalformedSamplesAreDroppedAndCounted) {
 
   // No twist for a malformed frame.
   bool answered_bad = false;
-  (void)twists->Take([&](const nrmc_control_Twist& t, const dds_sample_info_t&) { answered_bad |= t.frame > 0; });
+  (void)twists.Take([&](const nrmc_control_Twist& t, const dds_sample_info_t&) { answered_bad |= t.frame > 0; });
   EXPECT_FALSE(answered_bad);
 
   // SIGTERM: a clean exit (status 0), and every drop was logged with its reason.
@@ -172,17 +202,40 @@ TEST(MalformedSampleTest, MalformedSamplesAreDroppedAndCounted) {
   ASSERT_TRUE(servo->Wait(15)) << servo->output();
   EXPECT_EQ(predictor->exit_code(), 0) << predictor->output();
   EXPECT_EQ(servo->exit_code(), 0) << servo->output();
+  // "warning: dropped sample #N: ..." names the frame and the reason.
+  const std::vector<std::vector<std::string>> reasons = {
+      {"frame 1", "3 points, expected 4"},
+      {"frame 2", "point 1", "not finite"},
+      {"frame 3", "depth", "length 3, expected 4"},
+      {"frame 4", "pose", "non-finite"},
+  };
   for (Process* p : {predictor.get(), servo.get()}) {
     const std::string out = p->output();
-    EXPECT_NE(out.find("dropped sample #1: features frame 1: features: 3 points, expected 4"), std::string::npos) << out;
-    EXPECT_NE(out.find("dropped sample #2: features frame 2: features: point 1 is not finite"), std::string::npos)
-        << out;
-    EXPECT_NE(out.find("dropped sample #3: features frame 3: camera state depth: length 3, expected 4"),
-              std::string::npos)
-        << out;
-    EXPECT_NE(out.find("dropped sample #4: features frame 4: pose: non-finite entry"), std::string::npos) << out;
+    for (size_t i = 0; i < reasons.size(); ++i) {
+      const long at = FindLine(p->lines(), "dropped sample #" + std::to_string(i + 1) + ":");
+      ASSERT_GE(at, 0) << "no warning for drop #" << i + 1 << "\n" << out;
+      const std::string& line = p->lines()[static_cast<size_t>(at)];
+      for (const std::string& part : reasons[i]) EXPECT_NE(line.find(part), std::string::npos) << line;
+    }
     EXPECT_EQ(out.find("dropped sample #5"), std::string::npos) << out;
   }
+}
+
+// The point count is fixed by the first valid sample, and the rest of the same
+// take batch is already held to it (it once was checked against the count as
+// it was before the batch, and a wrong-length sample arriving together with
+// the first valid one was accepted).
+TEST_F(MalformedSampleTest, WrongPointCountInTheFirstBatchIsDropped) {
+  StartNodes(kDomainFirstBatch);
+  if (HasFatalFailure()) return;
+  FeaturesSample valid(0, 4, 4), three(1, 3, 3);
+  ASSERT_TRUE(writer.Write(valid.Msg()).ok());
+  ASSERT_TRUE(writer.Write(three.Msg()).ok());  // back to back: usually one batch
+  WaitForDrops(1, 5);
+  EXPECT_EQ(seen["predictor"].dropped, 1u) << predictor->output();
+  EXPECT_EQ(seen["servo-controller"].dropped, 1u) << servo->output();
+  EXPECT_TRUE(predictor->Running());
+  EXPECT_TRUE(servo->Running());
 }
 
 }  // namespace

@@ -73,6 +73,15 @@ TEST(RestartTest, KillServoInRealtimeRestartsAndCameraStops) {
   EXPECT_GT(max_age, 0) << "no command was applied while cancelling";
   EXPECT_LE(max_age, stale_s * 1000) << "the camera moved on a stale command";
   EXPECT_NE(summary.find("\"clock\": \"realtime\""), std::string::npos);
+  // The restarted servo resumes the original target (s_d latched by the tracker):
+  // only the ~0.25 s without commands costs (measured 0.12; a new s_d gave 0.84-1.02).
+  const int restart_line = FindLine(lines, "launcher: restarting servo-controller (1/3)");
+  bool resumed = false;
+  for (size_t i = restart_line < 0 ? lines.size() : static_cast<size_t>(restart_line); i < lines.size(); ++i)
+    resumed = resumed || (lines[i].find("s_d captured at frame") != std::string::npos &&
+                          lines[i].find("latched reference") != std::string::npos);
+  EXPECT_TRUE(resumed) << "the restarted servo did not take s_d from the latched reference\n" << Tail(lines, 80);
+  EXPECT_LT(JsonNumber(summary, "ratio").value_or(1), 0.3);
 }
 
 }  // namespace
