@@ -162,6 +162,7 @@ Status CameraSimNode::PublishFrame() {
   frame.t = t;
   frame.phase = phase;
   frame.pose_jump = k_ == first_cancel_ && !working_pose_.isApprox(reference_pose_, 1e-12);
+  frame.cancel_start = first_cancel_;
   frame.pose = T_;
   frame.intrinsics = calibrated_k_;
   frame.depth = *depth;

@@ -71,6 +71,7 @@ Result<CameraFrame> FromMsg(const nrmc_common_CameraState& m, int points) {
     return Status::InvalidArgument("camera state: unknown phase " + std::to_string(static_cast<int>(m.phase)));
   f.phase = m.phase;
   f.pose_jump = m.pose_jump;
+  f.cancel_start = m.cancel_start;
   NRMC_ASSIGN_OR_RETURN(f.pose, FromMsg(m.pose));
   NRMC_ASSIGN_OR_RETURN(f.intrinsics, FromMsg(m.intrinsics));
   NRMC_ASSIGN_OR_RETURN(f.depth, FromSequence(m.depth, points, "camera state depth"));
@@ -84,6 +85,7 @@ CameraStateMsg::CameraStateMsg(const CameraFrame& f) : depth(ToVector(f.depth)) 
   msg.t = f.t;
   msg.phase = f.phase;
   msg.pose_jump = f.pose_jump;
+  msg.cancel_start = f.cancel_start;
   msg.pose = ToMsg(f.pose);
   msg.intrinsics = ToMsg(f.intrinsics);
   Borrow(&msg.depth, depth);

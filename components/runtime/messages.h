@@ -44,6 +44,7 @@ struct CameraFrame {
   double t = 0;
   nrmc_common_RunPhase phase = nrmc_common_PHASE_LEARNING;
   bool pose_jump = false;
+  int64_t cancel_start = -1;  // the first cancelling frame, -1 before
   Pose pose = Pose::Identity();
   Intrinsics intrinsics;
   Eigen::VectorXd depth;  // per point (may be empty when the source gives none)

@@ -208,34 +208,46 @@ Status ServoControllerNode::Compute(const runtime::FeatureFrame& f, const Feedfo
     (void)status_->Drop("frame " + std::to_string(k) + ": a feature is lost; holding the camera");
   } else if (cancelling) {
     const Eigen::Matrix2Xd xy = PixelsToNormalized(f.camera.intrinsics, f.px);
-    if (!xy_desired_) {
+    if (!xy_desired_ && k != f.camera.cancel_start) NRMC_RETURN_IF_ERROR(OnDesired());
+    if (!xy_desired_ && k != f.camera.cancel_start) {
+      // Started after cancelling began: s_d is the tracker's latched reference; hold until it is here.
+      if (!waiting_for_desired_logged_) {
+        std::printf("servo-controller: cancelling since frame %lld; holding until s_d arrives on %s\n",
+                    static_cast<long long>(f.camera.cancel_start), runtime::topics::kDesiredFeatures);
+        std::fflush(stdout);
+        waiting_for_desired_logged_ = true;
+      }
+      out_.mode = 0;
+    } else if (!xy_desired_) {
       xy_desired_ = xy;
       std::printf("servo-controller: s_d captured at frame %lld (%s)\n", static_cast<long long>(k),
                   ControlModeName(mode_));
       std::fflush(stdout);
     }
-    ControlInput in;
-    in.xy = xy;
-    in.xy_desired = *xy_desired_;
-    in.depth = f.camera.depth;
-    if (NeedsFeedforward()) {
-      if (ff != nullptr && ff->usable) {
-        in.feedforward = ff->ff;
-        if (ff->lead.size() > 0) in.object_lead = ff->lead;
-        out_.feedforward_used = true;
-      } else {
-        in.feedforward = Eigen::VectorXd::Zero(2 * f.px.cols());
-        ++feedforward_skipped_;
+    if (xy_desired_) {
+      ControlInput in;
+      in.xy = xy;
+      in.xy_desired = *xy_desired_;
+      in.depth = f.camera.depth;
+      if (NeedsFeedforward()) {
+        if (ff != nullptr && ff->usable) {
+          in.feedforward = ff->ff;
+          if (ff->lead.size() > 0) in.object_lead = ff->lead;
+          out_.feedforward_used = true;
+        } else {
+          in.feedforward = Eigen::VectorXd::Zero(2 * f.px.cols());
+          ++feedforward_skipped_;
+        }
       }
-    }
-    auto out = ComputeTwist(in, control_);
-    if (!out.ok()) {
-      (void)status_->Drop("frame " + std::to_string(k) + ": " + out.status().message());
-    } else {
-      for (int i = 0; i < 6; ++i) out_.velocity[i] = out->twist[i];
-      out_.limited = out->limited;
-      out_.error_norm = out->error_norm;
-      if (out->limited) ++limited_frames_;
+      auto out = ComputeTwist(in, control_);
+      if (!out.ok()) {
+        (void)status_->Drop("frame " + std::to_string(k) + ": " + out.status().message());
+      } else {
+        for (int i = 0; i < 6; ++i) out_.velocity[i] = out->twist[i];
+        out_.limited = out->limited;
+        out_.error_norm = out->error_norm;
+        if (out->limited) ++limited_frames_;
+      }
     }
   }
   out_.feedforward_skipped = feedforward_skipped_;

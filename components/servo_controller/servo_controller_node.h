@@ -68,6 +68,7 @@ class ServoControllerNode {
   std::map<int64_t, runtime::FeatureFrame> features_;  // frames waiting for their feed-forward
   std::map<int64_t, Feedforward> feedforward_;
   std::optional<Eigen::Matrix2Xd> xy_desired_;
+  bool waiting_for_desired_logged_ = false;
   int points_ = -1;
   int64_t last_frame_ = -1;
   uint32_t feedforward_skipped_ = 0, limited_frames_ = 0, lost_feature_frames_ = 0;
