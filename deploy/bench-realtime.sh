@@ -48,8 +48,8 @@ for rate in "${rates[@]}"; do
   grep -E "rho =|clock realtime" "$run/summary.txt"
   grep -E "^    [a-z_]+ +p50" "$run/summary.txt"
   frames=$(grep -o '"cancel_frames": [0-9]*' "$run/summary.json" | grep -o '[0-9]*$')
-  missing=$(grep -o '"frames_without_twist": [0-9.e+]*' "$run/summary.json" | grep -o '[0-9.e+]*$')
-  echo "  frames dropped (no twist): $missing of $frames cancelling frames"
+  dropped=$(grep -o '"frames_dropped": [0-9.e+]*' "$run/summary.json" | grep -o '[0-9.e+]*$')
+  echo "  frames dropped (their twist never came): $dropped of $frames cancelling frames"
   echo "  ddsperf one-way latency at ${rate} Hz, same configuration (p50 / p99, us):"
   for spec in "image:307400" "features:400" "prediction:300" "twist:200"; do
     name=${spec%%:*}; size=${spec##*:}

@@ -238,7 +238,10 @@ Status CameraSimNode::OnTwist() {
     result_.feedforward_skipped = static_cast<int>(t.feedforward_skipped);
     result_.lost_feature_frames = static_cast<int>(t.lost_feature_frames);
     if (t.mode != 0) mode_ = ModeName(t.mode);
-    if (PhaseOf(f) == nrmc_common_PHASE_CANCELLING) latency_.Add(t.stamps, now);
+    if (PhaseOf(f) == nrmc_common_PHASE_CANCELLING) {
+      latency_.Add(t.stamps, now);
+      ++cancel_twists_;
+    }
     if (!Lockstep()) {
       latest_twist_ = t;
       latest_twist_rx_ns_ = now;
@@ -415,6 +418,7 @@ Status CameraSimNode::WriteSummary() {
   j.Add("seed", static_cast<double>(config_.run().seed()));
   j.Add("twists_received", static_cast<double>(twists_received_));
   j.Add("frames_without_twist", static_cast<double>(frames_without_twist_));
+  j.Add("frames_dropped", static_cast<double>(cancel_frames_ - cancel_twists_));
   j.Add("stale_twist_stops", static_cast<double>(stale_stops_));
   j.Add("max_applied_command_age_ms", max_applied_age_ms_);
   j.Add("stale_twist_s", config_.run().stale_twist_s());
@@ -436,11 +440,11 @@ Status CameraSimNode::WriteSummary() {
   j.Add("latency_ms", lat);
   char extra[320];
   std::snprintf(extra, sizeof(extra),
-                "  clock %s at %g Hz: %lld twists, %lld cancelling frames without a twist, %lld stale-command stops,"
-                " %lld resends\n  latency per hop (cancelling frames):\n",
+                "  clock %s at %g Hz: %lld twists; cancelling frames: %lld dropped (no twist ever), %lld ticks before"
+                " their twist, %lld stale-command stops; %lld resends\n  latency per hop (cancelling frames):\n",
                 Lockstep() ? "lockstep" : "realtime", config_.run().rate_hz(), static_cast<long long>(twists_received_),
-                static_cast<long long>(frames_without_twist_), static_cast<long long>(stale_stops_),
-                static_cast<long long>(resends_));
+                static_cast<long long>(cancel_frames_ - cancel_twists_), static_cast<long long>(frames_without_twist_),
+                static_cast<long long>(stale_stops_), static_cast<long long>(resends_));
   const std::string text = SummaryText(r) + extra + lat_text;
   std::fputs(text.c_str(), stdout);
   std::fflush(stdout);

@@ -108,7 +108,10 @@ class CameraSimNode {
   SimulationResult result_;
   double sum_r2_ = 0, sum_p2_ = 0, sum_e2_ = 0;
   int metric_frames_ = 0, predicted_frames_ = 0;
-  int64_t twists_received_ = 0, frames_without_twist_ = 0, stale_stops_ = 0, resends_ = 0;
+  int64_t cancel_twists_ = 0;  // distinct cancelling frames whose twist arrived
+  int64_t twists_received_ = 0,
+          frames_without_twist_ = 0,  // realtime: ticks at which the twist for the frame had not come yet
+          stale_stops_ = 0, resends_ = 0;
   int64_t last_twist_frame_ = -1;
   double max_applied_age_ms_ = 0;  // realtime: the oldest command ever applied
   HopLatencies latency_;
