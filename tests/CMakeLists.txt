@@ -1,66 +1,57 @@
 include(GoogleTest)
-# One test executable per *_test.cc under tests/core (mirrors components/core).
-file(GLOB NRMC_CORE_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/core/*_test.cc)
-foreach(test_source IN LISTS NRMC_CORE_TESTS)
-  get_filename_component(test_name ${test_source} NAME_WE)
-  add_executable(${test_name} ${test_source})
-  target_link_libraries(${test_name} PRIVATE nrmc_core nrmc::opencv_calib3d GTest::gtest_main)
-  gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
-endforeach()
 
+# nrmc_add_tests(DIR LIBS ... [PREFIX p] [TIMEOUT s] [LABEL l] [SERIAL] [DEFINES ...] [DEPENDS ...]):
+# one GoogleTest executable per DIR/*_test.cc (mirroring components/), linked
+# with LIBS and registered with ctest.
+function(nrmc_add_tests dir)
+  cmake_parse_arguments(T "SERIAL" "PREFIX;TIMEOUT;LABEL" "LIBS;DEFINES;DEPENDS" ${ARGN})
+  if(NOT T_TIMEOUT)
+    set(T_TIMEOUT 600)
+  endif()
+  set(properties TIMEOUT ${T_TIMEOUT})
+  if(T_LABEL)
+    list(APPEND properties LABELS ${T_LABEL})
+  endif()
+  if(T_SERIAL)
+    list(APPEND properties RUN_SERIAL TRUE)
+  endif()
+  file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*_test.cc)
+  foreach(source IN LISTS sources)
+    get_filename_component(name ${source} NAME_WE)
+    set(target ${T_PREFIX}${name})
+    add_executable(${target} ${source})
+    target_link_libraries(${target} PRIVATE ${T_LIBS} GTest::gtest_main)
+    if(T_DEFINES)
+      target_compile_definitions(${target} PRIVATE ${T_DEFINES})
+    endif()
+    if(T_DEPENDS)
+      add_dependencies(${target} ${T_DEPENDS})
+    endif()
+    gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES ${properties})
+  endforeach()
+endfunction()
+
+# tests/core: the mathematics.
+nrmc_add_tests(core LIBS nrmc_core nrmc::opencv_calib3d)
 # tests/experiment: the experiment library (plots, reduced suites).
-file(GLOB NRMC_EXPERIMENT_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/experiment/*_test.cc)
-foreach(test_source IN LISTS NRMC_EXPERIMENT_TESTS)
-  get_filename_component(test_name ${test_source} NAME_WE)
-  add_executable(${test_name} ${test_source})
-  target_link_libraries(${test_name} PRIVATE nrmc_experiment GTest::gtest_main)
-  gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
-endforeach()
-
+nrmc_add_tests(experiment LIBS nrmc_experiment TIMEOUT 900)
 # tests/config: configuration files (parsing, ranges, compose rules, conversions).
-file(GLOB NRMC_CONFIG_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/config/*_test.cc)
-foreach(test_source IN LISTS NRMC_CONFIG_TESTS)
-  get_filename_component(test_name ${test_source} NAME_WE)
-  add_executable(${test_name} ${test_source})
-  target_link_libraries(${test_name} PRIVATE nrmc_config GTest::gtest_main)
-  gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
-endforeach()
-
+nrmc_add_tests(config LIBS nrmc_config)
 # tests/launcher: the supervisor (sh children) and nrmc-launch end to end
 # (stand-in shell executables); the tests find nrmc-launch via NRMC_LAUNCH_BINARY.
-file(GLOB NRMC_LAUNCHER_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/launcher/*_test.cc)
-foreach(test_source IN LISTS NRMC_LAUNCHER_TESTS)
-  get_filename_component(test_name ${test_source} NAME_WE)
-  add_executable(${test_name} ${test_source})
-  target_link_libraries(${test_name} PRIVATE nrmc_launcher GTest::gtest_main)
-  target_compile_definitions(${test_name} PRIVATE NRMC_LAUNCH_BINARY="$<TARGET_FILE:nrmc-launch>")
-  add_dependencies(${test_name} nrmc-launch)
-  gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
-endforeach()
-
+nrmc_add_tests(launcher LIBS nrmc_launcher TIMEOUT 120
+  DEFINES NRMC_LAUNCH_BINARY="$<TARGET_FILE:nrmc-launch>" DEPENDS nrmc-launch)
 # tests/runtime: the DDS runtime (message checks, QoS profiles, the loopback
 # configuration, real endpoints on loopback; each endpoint test has its own domain).
-file(GLOB NRMC_RUNTIME_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/runtime/*_test.cc)
-foreach(test_source IN LISTS NRMC_RUNTIME_TESTS)
-  get_filename_component(test_name ${test_source} NAME_WE)
-  add_executable(${test_name} ${test_source})
-  target_link_libraries(${test_name} PRIVATE nrmc_runtime GTest::gtest_main)
-  target_compile_definitions(${test_name} PRIVATE NRMC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-  gtest_discover_tests(${test_name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 120)
-endforeach()
-
+nrmc_add_tests(runtime LIBS nrmc_runtime TIMEOUT 120 DEFINES NRMC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # tests/integration: the five executables and nrmc-launch end to end over DDS
 # (lockstep equivalence with the in-process driver, restarts, signals, CLI,
-# malformed samples). One gtest executable per *_test.cc; the tests find the
-# binaries through compile definitions. RUN_SERIAL: the machine has 2 cores
-# and the realtime runs are timing-sensitive. Run them with `ctest -L integration`.
-file(GLOB NRMC_INTEGRATION_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/integration/*_test.cc)
-foreach(test_source IN LISTS NRMC_INTEGRATION_TESTS)
-  get_filename_component(test_name ${test_source} NAME_WE)
-  set(test_target integration_${test_name})
-  add_executable(${test_target} ${test_source})
-  target_link_libraries(${test_target} PRIVATE nrmc_runtime nrmc_config nrmc_core GTest::gtest_main)
-  target_compile_definitions(${test_target} PRIVATE
+# malformed samples); the tests find the binaries through compile definitions.
+# SERIAL: the machine has 2 cores and the realtime runs are timing-sensitive.
+# Run them alone with `ctest -L integration`.
+nrmc_add_tests(integration PREFIX integration_ LIBS nrmc_runtime nrmc_config nrmc_core TIMEOUT 300
+  LABEL integration SERIAL
+  DEFINES
     NRMC_BUILD_DIR="${PROJECT_BINARY_DIR}"
     NRMC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     NRMC_LAUNCH_BINARY="$<TARGET_FILE:nrmc-launch>"
@@ -68,11 +59,8 @@ foreach(test_source IN LISTS NRMC_INTEGRATION_TESTS)
     NRMC_FEATURE_TRACKER_BINARY="$<TARGET_FILE:feature-tracker>"
     NRMC_MANIFOLD_LEARNER_BINARY="$<TARGET_FILE:manifold-learner>"
     NRMC_PREDICTOR_BINARY="$<TARGET_FILE:predictor>"
-    NRMC_SERVO_CONTROLLER_BINARY="$<TARGET_FILE:servo-controller>")
-  add_dependencies(${test_target} camera-sim feature-tracker manifold-learner predictor servo-controller nrmc-launch)
-  gtest_discover_tests(${test_target} DISCOVERY_TIMEOUT 60
-    PROPERTIES TIMEOUT 300 LABELS integration RUN_SERIAL TRUE)
-endforeach()
+    NRMC_SERVO_CONTROLLER_BINARY="$<TARGET_FILE:servo-controller>"
+  DEPENDS camera-sim feature-tracker manifold-learner predictor servo-controller nrmc-launch)
 
 if(NRMC_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
