@@ -1,0 +1,171 @@
+#include "core/incremental_pca.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include <Eigen/QR>
+#include <Eigen/SVD>
+
+#include "core/camera.h"
+
+namespace nrmc {
+namespace {
+
+// Number of leading (descending) singular values above tol * sigma_max and > 0.
+int NumericalRank(const Eigen::VectorXd& sigma, double tol, double scale) {
+  int r = 0;
+  const double threshold = tol * scale;
+  while (r < sigma.size() && sigma(r) > threshold && sigma(r) > 0) ++r;
+  return r;
+}
+
+// Thin QR re-orthonormalisation keeping each column's direction (sign of R_ii).
+void Reorthonormalise(Eigen::MatrixXd* u) {
+  const Eigen::Index k = u->cols();
+  if (k == 0) return;
+  Eigen::HouseholderQR<Eigen::MatrixXd> qr(*u);
+  Eigen::MatrixXd q = qr.householderQ() * Eigen::MatrixXd::Identity(u->rows(), k);
+  const Eigen::MatrixXd& packed = qr.matrixQR();
+  for (Eigen::Index j = 0; j < k; ++j)
+    if (packed(j, j) < 0) q.col(j) *= -1.0;
+  *u = std::move(q);
+}
+
+}  // namespace
+
+IncrementalPca::IncrementalPca(int dim, IncrementalPcaOptions options)
+    : dim_(dim),
+      options_(options),
+      mean_(Eigen::VectorXd::Zero(std::max(dim, 0))),
+      basis_(Eigen::MatrixXd::Zero(std::max(dim, 0), 0)),
+      sigma_(Eigen::VectorXd::Zero(0)) {}
+
+Status IncrementalPca::ValidateOptions() const {
+  if (dim_ < 1) return Status::InvalidArgument("incremental PCA: dim = " + std::to_string(dim_) + " must be >= 1");
+  if (!(options_.forgetting > 0 && options_.forgetting <= 1))
+    return Status::InvalidArgument("incremental PCA: forgetting = " + std::to_string(options_.forgetting) +
+                                   " is outside (0, 1]");
+  if (options_.max_rank < 0) return Status::InvalidArgument("incremental PCA: max_rank must be >= 0");
+  if (!(options_.rank_tolerance >= 0) || !std::isfinite(options_.rank_tolerance))
+    return Status::InvalidArgument("incremental PCA: rank_tolerance must be finite and >= 0");
+  return Status::Ok();
+}
+
+Status IncrementalPca::Update(const Eigen::MatrixXd& batch) {
+  NRMC_RETURN_IF_ERROR(ValidateOptions());
+  if (batch.rows() != dim_)
+    return Status::InvalidArgument("incremental PCA: batch has " + std::to_string(batch.rows()) +
+                                   " rows, expected " + std::to_string(dim_));
+  if (batch.cols() < 1) return Status::InvalidArgument("incremental PCA: empty batch (no columns)");
+  NRMC_RETURN_IF_ERROR(CheckFinite(batch, "incremental PCA batch"));
+
+  const double f = options_.forgetting;
+  const double tol = options_.rank_tolerance;
+  const double m = static_cast<double>(batch.cols());
+  const Eigen::VectorXd mean_b = batch.rowwise().mean();
+  const int max_rank = options_.max_rank > 0 ? options_.max_rank : dim_;
+
+  Eigen::MatrixXd new_basis;
+  Eigen::VectorXd new_sigma;
+  double new_count;
+  Eigen::VectorXd new_mean;
+
+  if (count_ == 0) {
+    // First batch: thin SVD of the mean-centred batch.
+    new_count = m;
+    new_mean = mean_b;
+    const Eigen::MatrixXd centred = batch.colwise() - mean_b;
+    Eigen::BDCSVD<Eigen::MatrixXd> svd(centred, Eigen::ComputeThinU);
+    const Eigen::VectorXd& s = svd.singularValues();
+    const int keep = std::min(NumericalRank(s, tol, s.size() > 0 ? s(0) : 0.0), max_rank);
+    new_sigma = s.head(keep);
+    new_basis = svd.matrixU().leftCols(keep);
+  } else {
+    const double fn = f * count_;
+    new_count = fn + m;
+    new_mean = (fn * mean_ + m * mean_b) / new_count;
+
+    // B^ = [B - mu_B 1^T, sqrt(f n m / (f n + m)) (mu_B - mu_A)].
+    Eigen::MatrixXd b_hat(dim_, batch.cols() + 1);
+    b_hat.leftCols(batch.cols()) = batch.colwise() - mean_b;
+    b_hat.col(batch.cols()) = std::sqrt(fn * m / (fn + m)) * (mean_b - mean_);
+
+    // Projection onto span(U) and the residual, with one re-projection pass so
+    // that B^ = U C + res holds and res is orthogonal to U to rounding.
+    const Eigen::MatrixXd& u = basis_;
+    Eigen::MatrixXd c = u.transpose() * b_hat;
+    Eigen::MatrixXd res = b_hat - u * c;
+    const Eigen::MatrixXd c2 = u.transpose() * res;
+    res -= u * c2;
+    c += c2;
+
+    // B~ = orth(res): left singular vectors above tol * scale.
+    const double scale = std::max(sigma_.size() > 0 ? f * sigma_(0) : 0.0, b_hat.norm());
+    Eigen::MatrixXd q(dim_, 0);
+    if (res.cols() > 0 && res.norm() > tol * scale) {
+      Eigen::BDCSVD<Eigen::MatrixXd> rsvd(res, Eigen::ComputeThinU);
+      const int p = std::min<int>(NumericalRank(rsvd.singularValues(), tol, scale), dim_ - u.cols());
+      if (p > 0) {
+        q = rsvd.matrixU().leftCols(p);
+        q -= u * (u.transpose() * q);  // orthogonal to U even for small residual singular values
+        Reorthonormalise(&q);
+      }
+    }
+    const Eigen::Index r = u.cols();
+    const Eigen::Index p = q.cols();
+
+    // R = [[f S, C], [0, B~^T res]].
+    Eigen::MatrixXd big_r = Eigen::MatrixXd::Zero(r + p, r + b_hat.cols());
+    big_r.topLeftCorner(r, r) = (f * sigma_).asDiagonal();
+    big_r.topRightCorner(r, b_hat.cols()) = c;
+    if (p > 0) big_r.bottomRightCorner(p, b_hat.cols()) = q.transpose() * res;
+
+    Eigen::BDCSVD<Eigen::MatrixXd> svd(big_r, Eigen::ComputeThinU);
+    const Eigen::VectorXd& s = svd.singularValues();
+    const int keep = std::min(NumericalRank(s, tol, s.size() > 0 ? s(0) : 0.0), max_rank);
+    new_sigma = s.head(keep);
+    Eigen::MatrixXd uq(dim_, r + p);
+    uq << u, q;
+    new_basis = uq * svd.matrixU().leftCols(keep);
+  }
+
+  // Fight drift: re-orthonormalise when the columns have lost orthonormality.
+  const Eigen::Index k = new_basis.cols();
+  if (k > 0 && (new_basis.transpose() * new_basis - Eigen::MatrixXd::Identity(k, k)).norm() > 1e-10)
+    Reorthonormalise(&new_basis);
+  FixBasisSigns(&new_basis);
+
+  count_ = new_count;
+  mean_ = std::move(new_mean);
+  basis_ = std::move(new_basis);
+  sigma_ = std::move(new_sigma);
+  return Status::Ok();
+}
+
+Eigen::VectorXd IncrementalPca::Eigenvalues() const {
+  if (count_ <= 1) return Eigen::VectorXd::Zero(0);
+  return sigma_.array().square() / (count_ - 1);
+}
+
+Result<Subspace> IncrementalPca::ToSubspace(double theta) const {
+  if (!(theta > 0 && theta <= 1))
+    return Status::InvalidArgument("incremental PCA: theta = " + std::to_string(theta) + " is outside (0, 1]");
+  if (count_ <= 1)
+    return Status::FailedPrecondition("incremental PCA: at least 2 samples are needed (count = " +
+                                      std::to_string(count_) + ")");
+  Subspace s;
+  s.theta = theta;
+  s.mean = mean_;
+  s.eigenvalues = Eigenvalues();
+  const double total = s.eigenvalues.sum();
+  if (!(total > 1e-300)) return Status::FailedPrecondition("incremental PCA: the samples have no variance");
+  const int n = static_cast<int>(s.eigenvalues.size());
+  int k = 0;
+  double kept = 0;
+  while (k < n && kept / total < theta * (1 - 1e-12)) kept += s.eigenvalues(k++);
+  s.basis = basis_.leftCols(k);  // signs already fixed
+  return s;
+}
+
+}  // namespace nrmc
