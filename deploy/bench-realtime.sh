@@ -5,7 +5,7 @@
 # latencies (p50/p99, ms), then measures ddsperf's one-way latency (half the
 # round trip) for the same payload sizes at the same rate, on the same Cyclone
 # configuration (deploy/cyclonedds-loopback.xml) in the same run.
-#   bash deploy/bench-realtime.sh [RATE_HZ...]      (env: CANCEL_S=10 LEARN_S=5 DOMAIN=150)
+#   bash deploy/bench-realtime.sh [RATE_HZ...]      (env: CANCEL_S=10 LEARN_S=5 DOMAIN=150 WINDOW_PX=0)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 rates=("$@")
@@ -33,15 +33,18 @@ ddsperf_oneway() {
   wait "$pong" 2>/dev/null || true
 }
 
+window=${WINDOW_PX:-0}
 for rate in "${rates[@]}"; do
   compose="$out/oscillatory-${rate}hz.pbtxt"
   sed -e "s/clock: LOCKSTEP/clock: REALTIME/" -e "s/rate_hz: 100/rate_hz: $rate/" \
       -e "s/learn_seconds: 10/learn_seconds: $learn_s/" -e "s/cancel_seconds: 20/cancel_seconds: $cancel_s/" \
       -e "s/name: \"oscillatory\"/name: \"bench-${rate}hz\"/" compose/oscillatory.pbtxt > "$compose"
+  # WINDOW_PX > 0: the tracker detects in windows around the features (detect.window_px).
+  [ "$window" -gt 0 ] && printf 'feature_tracker { detect { window_px: %d } }\n' "$window" >> "$compose"
   run="$out/run-${rate}hz"
   rm -rf "$run"
   echo
-  echo "== realtime ${rate} Hz: learn ${learn_s} s, cancel ${cancel_s} s =="
+  echo "== realtime ${rate} Hz: learn ${learn_s} s, cancel ${cancel_s} s, detection window ${window} px (0: whole image) =="
   if ! build/components/launcher/nrmc-launch "$compose" --domain "$domain" --out "$run" --quiet >"$run.log" 2>&1; then
     echo "run failed; see $run.log"; tail -5 "$run.log"; continue
   fi

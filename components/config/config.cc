@@ -311,6 +311,9 @@ Status FeatureTrackerRules(const FeatureTrackerConfig& c, const Run& run, const 
     return loc.Error(field, "max_area_px = " + std::to_string(c.detect().max_area_px()) +
                                 " must be >= min_area_px = " + std::to_string(c.detect().min_area_px()));
   }
+  if (c.detect().window_px() > 0 && c.detect().window_px() < 4)
+    return loc.Error(s + "detect.window_px", "window_px = " + std::to_string(c.detect().window_px()) +
+                                                 " must be 0 (whole image) or >= 4");
   return Status::Ok();
 }
 

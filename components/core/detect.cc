@@ -174,4 +174,68 @@ Result<std::vector<Detection>> DetectBlobs(const cv::Mat& image, const DetectOpt
   return detections;
 }
 
+Result<std::vector<Detection>> DetectBlobsNear(const cv::Mat& image, const std::vector<Eigen::Vector2d>& centers_px,
+                                               int half_px, const DetectOptions& options) {
+  NRMC_RETURN_IF_ERROR(ValidateImage(image));
+  NRMC_RETURN_IF_ERROR(ValidateOptions(options));
+  if (half_px < 4) return Status::InvalidArgument("detection window half-size " + std::to_string(half_px) + " < 4 px");
+  const cv::Rect frame(0, 0, image.cols, image.rows);
+  std::vector<cv::Rect> windows;
+  for (const Eigen::Vector2d& c : centers_px) {
+    if (!c.allFinite()) return Status::InvalidArgument("detection window centre is not finite");
+    const cv::Rect w = cv::Rect(static_cast<int>(std::lround(c.x())) - half_px,
+                                static_cast<int>(std::lround(c.y())) - half_px, 2 * half_px + 1, 2 * half_px + 1) &
+                       frame;
+    if (w.area() > 0) windows.push_back(w);
+  }
+  double background = options.background;
+  if (background < 0) {
+    std::array<int64_t, 256> hist{};
+    int64_t total = 0;
+    for (const cv::Rect& w : windows)
+      for (int v = w.y; v < w.y + w.height; ++v) {
+        const uint8_t* row = image.ptr<uint8_t>(v);
+        for (int u = w.x; u < w.x + w.width; ++u) ++hist[row[u]];
+        total += w.width;
+      }
+    int64_t count = 0;
+    background = 255;
+    for (int g = 0; g < 256; ++g)
+      if ((count += hist[g]) >= (total + 1) / 2) {
+        background = g;
+        break;
+      }
+  }
+  std::vector<Detection> detections;
+  for (const cv::Rect& w : windows) {
+    const cv::Mat roi = image(w);
+    cv::Mat mask, labels, stats, centroids;
+    cv::compare(roi, cv::Scalar(background + options.threshold), mask, cv::CMP_GT);
+    const int n = cv::connectedComponentsWithStats(mask, labels, stats, centroids, 8, CV_32S);
+    const Scene scene{roi, labels, background};
+    for (int label = 1; label < n; ++label) {
+      const int area = stats.at<int>(label, cv::CC_STAT_AREA);
+      if (area < options.min_area_px || area > options.max_area_px) continue;
+      // The measurement reaches a disc (and the box margin) beyond the component: it must fit.
+      const int reach = std::max(kBoxMarginPx, static_cast<int>(std::ceil(kDiscScale * std::sqrt(area / std::numbers::pi) +
+                                                                          kDiscMarginPx))) + 1;
+      const int x = stats.at<int>(label, cv::CC_STAT_LEFT), y = stats.at<int>(label, cv::CC_STAT_TOP);
+      const int bw = stats.at<int>(label, cv::CC_STAT_WIDTH), bh = stats.at<int>(label, cv::CC_STAT_HEIGHT);
+      auto too_close = [&](int lo, int hi, int size, int origin, int frame_size) {
+        // Closeness to a window edge that is not also the image's edge.
+        const bool low_edge_is_frame = origin == 0, high_edge_is_frame = origin + size == frame_size;
+        return (!low_edge_is_frame && lo < reach) || (!high_edge_is_frame && hi > size - 1 - reach);
+      };
+      if (too_close(x, x + bw - 1, w.width, w.x, image.cols) || too_close(y, y + bh - 1, w.height, w.y, image.rows))
+        continue;
+      Detection d = MeasureComponent(scene, label, stats);
+      d.center_px += Eigen::Vector2d(w.x, w.y);
+      bool seen = false;
+      for (const Detection& e : detections) seen = seen || (e.center_px - d.center_px).norm() < 1.0;
+      if (!seen) detections.push_back(d);
+    }
+  }
+  return detections;
+}
+
 }  // namespace nrmc

@@ -31,4 +31,14 @@ struct Detection {
 // type, bad options.
 Result<std::vector<Detection>> DetectBlobs(const cv::Mat& image, const DetectOptions& options);
 
+// Detects blobs only inside square windows of half-size `half_px` around
+// `centers_px` (e.g. the tracker's last positions): the same measurement as
+// DetectBlobs for a blob wholly inside a window, at a cost proportional to the
+// windows' area instead of the image's. A component closer to a window's edge
+// than its measurement disc is skipped (it would be truncated); a blob seen in
+// two overlapping windows is reported once. With options.background < 0 the
+// background is the median over the windows. Errors: as DetectBlobs, half_px < 4.
+Result<std::vector<Detection>> DetectBlobsNear(const cv::Mat& image, const std::vector<Eigen::Vector2d>& centers_px,
+                                               int half_px, const DetectOptions& options);
+
 }  // namespace nrmc

@@ -126,7 +126,11 @@ Status FeatureTrackerNode::Process(Frame f) {
     return Status::Ok();
   }
   if (f.camera.pose_jump) tracker_ = FeatureTracker(options_);
-  auto detections = DetectBlobs(f.image, detect_);
+  const int window = config_.detect().window_px();
+  std::vector<Eigen::Vector2d> around;
+  if (window > 0 && tracker_.initialized() && !f.camera.pose_jump)
+    for (const nrmc_vision_Feature& p : out_points_) around.emplace_back(p.u, p.v);
+  auto detections = around.empty() ? DetectBlobs(f.image, detect_) : DetectBlobsNear(f.image, around, window, detect_);
   if (!detections.ok()) return status_->Drop("frame " + std::to_string(k) + ": " + detections.status().message());
   if (!tracker_.initialized()) {
     auto model_px = ProjectPixels(f.camera.intrinsics, f.camera.pose, object_points_);

@@ -8,6 +8,7 @@
 //   103 WorkingPoseCancels                    compose/working-pose.pbtxt
 //   104 ControlModesOrderAsExpected           compose/oscillatory-{feedback,passive,oracle}.pbtxt
 //   105 CardiacMatchesInProcess               compose/cardiac.pbtxt
+//   106 WindowedDetectionMatchesFullFrame     tests/integration/data/oscillatory-windowed.pbtxt
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -26,6 +27,7 @@ constexpr unsigned kDomainThrobbing = 102;
 constexpr unsigned kDomainWorkingPose = 103;
 constexpr unsigned kDomainModes = 104;
 constexpr unsigned kDomainCardiac = 105;
+constexpr unsigned kDomainWindowed = 106;
 
 // The in-process result for a compose file.
 Result<SimulationResult> InProcess(const std::string& compose_path) {
@@ -136,6 +138,21 @@ TEST(GraphTest, CardiacMatchesInProcess) {
   EXPECT_LT(ratio, 0.5);
   EXPECT_EQ(Num(summary, "k"), ref->k);
   ExpectWithin(Num(summary, "period_estimated_s"), ref->period_estimated_s, 0.1, "period_estimated_s");
+}
+
+// Detection in windows around the features (the 1 kHz lever) measures the
+// same centroids as the whole image (to rounding): the run's rho equals the
+// in-process full-frame rho to 1e-4 relative (measured 5e-7).
+TEST(GraphTest, WindowedDetectionMatchesFullFrame) {
+  TempDir tmp;
+  ASSERT_TRUE(tmp.ok());
+  const std::string compose = DataFile("oscillatory-windowed.pbtxt");
+  const std::string summary = LaunchOk(compose, kDomainWindowed, tmp);
+  ASSERT_FALSE(summary.empty());
+  const Result<SimulationResult> ref = InProcess(ComposeFile("oscillatory.pbtxt"));
+  ASSERT_TRUE(ref.ok()) << ref.status().ToString();
+  ExpectWithin(Num(summary, "ratio"), ref->ratio, 1e-4, "ratio (windowed)");
+  ExpectWithin(Num(summary, "prediction_rms_px"), ref->prediction_rms_px, 1e-4, "prediction (windowed)");
 }
 
 // The mode files: passive is 1 by construction, feedback lags (~0.30),
