@@ -173,7 +173,7 @@ Status CameraSimNode::PublishFrame() {
   truth.frame = frame.frame;
   truth.t = t;
   truth.phase = phase;
-  std::vector<double> oracle;
+  std::vector<double> oracle, oracle_lead;
   if (phase == nrmc_common_PHASE_CANCELLING) {
     if (k_ == first_cancel_) px_desired_true_ = *px_true;
     auto px_passive = ProjectPixels(true_k_, T_start_, p_w);
@@ -188,12 +188,14 @@ Status CameraSimNode::PublishFrame() {
     }
     if (config_.publish_oracle()) {
       // The exact object feed-forward over the interval the twist acts on, ending at t + h.
-      const double h = config_.run().horizon_s() > 0 ? config_.run().horizon_s() : dt;
+      const double h = config::Horizon(config_.run());
       const double t1 = t + h, t0 = t1 - dt;
+      if (t0 > t + 0.5 * dt) oracle_lead = runtime::ToVector(TrueFeatureVelocity(*motion_, T_, t, t0, dt) * (t0 - t));
       oracle = runtime::ToVector(TrueFeatureVelocity(*motion_, T_, t0, t1, dt));
     }
   }
   runtime::Borrow(&truth.oracle_feedforward, oracle);
+  runtime::Borrow(&truth.oracle_lead, oracle_lead);
 
   nrmc_camera_Image img{};
   img.stamps.capture_ns = dds_time();
@@ -318,7 +320,15 @@ Status CameraSimNode::OnPrediction() {
 }
 
 Status CameraSimNode::Advance(const Vector6d& twist) {
-  if (PhaseOf(k_) == nrmc_common_PHASE_CANCELLING) T_ = IntegrateTwist(T_, twist, Dt());
+  if (PhaseOf(k_) == nrmc_common_PHASE_CANCELLING) {
+    // An actuation delay: the twist acts delay_frames frames later (zeros first).
+    if (static_cast<int>(in_flight_.size()) != config_.run().delay_frames())
+      in_flight_.assign(static_cast<size_t>(config_.run().delay_frames()), Vector6d::Zero());
+    in_flight_.push_back(twist);
+    const Vector6d applied = in_flight_.front();
+    in_flight_.pop_front();
+    T_ = IntegrateTwist(T_, applied, Dt());
+  }
   ++k_;
   if (first_cancel_ >= 0 && k_ >= first_cancel_ + cancel_frames_) return Finish();
   if (first_cancel_ < 0 && k_ >= learn_frames_) {

@@ -16,6 +16,7 @@
 // Single-threaded (one Loop).
 #pragma once
 
+#include <deque>
 #include <map>
 #include <memory>
 #include <optional>
@@ -102,6 +103,7 @@ class CameraSimNode {
   int64_t last_published_frame_ = -1;
   Eigen::Matrix2Xd px_desired_true_;
   // Latest twist (realtime).
+  std::deque<Vector6d> in_flight_;  // delay_frames twists not yet acting
   std::optional<nrmc_control_Twist> latest_twist_;
   int64_t latest_twist_rx_ns_ = 0;
   // Metrics.

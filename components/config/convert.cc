@@ -9,6 +9,11 @@
 #include "config/config.h"
 
 namespace nrmc::config {
+
+double Horizon(const Run& run) {
+  return run.horizon_s() > 0 ? run.horizon_s() : (1 + run.delay_frames()) / run.rate_hz();
+}
+
 namespace {
 
 Eigen::Vector3d ToEigen(const Vec3& v) { return Eigen::Vector3d(v.x(), v.y(), v.z()); }
@@ -178,7 +183,7 @@ Result<::nrmc::SimulationConfig> ToSimulationConfig(const Compose& compose) {
   s.depth = ToCore(sim.depth());
   s.intrinsics_error = run.intrinsics_error();
   s.horizon_s = run.horizon_s();
-  s.delay_frames = 0;
+  s.delay_frames = run.delay_frames();
   return s;
 }
 

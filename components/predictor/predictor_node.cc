@@ -120,7 +120,7 @@ Status PredictorNode::Process(const runtime::FeatureFrame& f) {
   if (k == last_frame_) return Publish();  // a resend: the same answer
   if (k < last_frame_) return Status::Ok();
   const double dt = 1.0 / config_.run().rate_hz(), t = f.camera.t;
-  const double h = config_.run().horizon_s() > 0 ? config_.run().horizon_s() : dt;
+  const double h = config::Horizon(config_.run());
   const Pose& T = f.camera.pose;
   const Eigen::Matrix2Xd xy = PixelsToNormalized(f.camera.intrinsics, f.px);
   out_ = nrmc_control_Prediction{};

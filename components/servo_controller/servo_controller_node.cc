@@ -151,9 +151,19 @@ Status ServoControllerNode::OnTruth() {
                                                            : v.status().message()));
                                return;
                              }
+                             auto lead = g.oracle_lead._length == 0
+                                             ? Result<Eigen::VectorXd>(Eigen::VectorXd())
+                                             : runtime::FromSequence(g.oracle_lead, static_cast<int>(v->size()),
+                                                                     "ground truth oracle_lead");
+                             if (!lead.ok()) {
+                               (void)status_->Drop("ground truth frame " + std::to_string(g.frame) + ": " +
+                                                   lead.status().message());
+                               return;
+                             }
                              Feedforward ff;
                              ff.usable = true;
                              ff.ff = std::move(v).value();
+                             ff.lead = std::move(lead).value();
                              feedforward_[static_cast<int64_t>(g.frame)] = std::move(ff);
                            })
                            .status());
@@ -229,6 +239,12 @@ Status ServoControllerNode::Compute(const runtime::FeatureFrame& f, const Feedfo
       in.xy = xy;
       in.xy_desired = *xy_desired_;
       in.depth = f.camera.depth;
+      // With an actuation delay, the twists still in flight move the camera
+      // before this one acts: take the error where the features will be.
+      const double dt = 1.0 / config_.run().rate_hz();
+      if (static_cast<int>(in_flight_.size()) != config_.run().delay_frames())
+        in_flight_.assign(static_cast<size_t>(config_.run().delay_frames()), Vector6d::Zero());
+      for (const Vector6d& v : in_flight_) in.committed += v * dt;
       if (NeedsFeedforward()) {
         if (ff != nullptr && ff->usable) {
           in.feedforward = ff->ff;
@@ -245,6 +261,10 @@ Status ServoControllerNode::Compute(const runtime::FeatureFrame& f, const Feedfo
       } else {
         for (int i = 0; i < 6; ++i) out_.velocity[i] = out->twist[i];
         out_.limited = out->limited;
+        if (!in_flight_.empty()) {
+          in_flight_.push_back(out->twist);
+          in_flight_.pop_front();
+        }
         out_.error_norm = out->error_norm;
         if (out->limited) ++limited_frames_;
       }

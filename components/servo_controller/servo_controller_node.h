@@ -10,6 +10,7 @@
 // Single-threaded.
 #pragma once
 
+#include <deque>
 #include <map>
 #include <memory>
 #include <optional>
@@ -68,6 +69,7 @@ class ServoControllerNode {
   std::map<int64_t, runtime::FeatureFrame> features_;  // frames waiting for their feed-forward
   std::map<int64_t, Feedforward> feedforward_;
   std::optional<Eigen::Matrix2Xd> xy_desired_;
+  std::deque<Vector6d> in_flight_;  // the last delay_frames twists (not acting yet)
   bool waiting_for_desired_logged_ = false;
   int points_ = -1;
   int64_t last_frame_ = -1;

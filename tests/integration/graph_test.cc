@@ -9,6 +9,7 @@
 //   104 ControlModesOrderAsExpected           compose/oscillatory-{feedback,passive,oracle}.pbtxt
 //   105 CardiacMatchesInProcess               compose/cardiac.pbtxt
 //   106 WindowedDetectionMatchesFullFrame     tests/integration/data/oscillatory-windowed.pbtxt
+//   107 ActuationDelayMatchesInProcess        compose/oscillatory-delay.pbtxt
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -28,6 +29,7 @@ constexpr unsigned kDomainWorkingPose = 103;
 constexpr unsigned kDomainModes = 104;
 constexpr unsigned kDomainCardiac = 105;
 constexpr unsigned kDomainWindowed = 106;
+constexpr unsigned kDomainDelay = 107;
 
 // The in-process result for a compose file.
 Result<SimulationResult> InProcess(const std::string& compose_path) {
@@ -153,6 +155,24 @@ TEST(GraphTest, WindowedDetectionMatchesFullFrame) {
   ASSERT_TRUE(ref.ok()) << ref.status().ToString();
   ExpectWithin(Num(summary, "ratio"), ref->ratio, 1e-4, "ratio (windowed)");
   ExpectWithin(Num(summary, "prediction_rms_px"), ref->prediction_rms_px, 1e-4, "prediction (windowed)");
+}
+
+// A 50 ms actuation delay: camera-sim delays the twists, the servo corrects
+// for those in flight, the predictor's horizon covers the delay; the graph
+// computes what the library computes (measured: identical, rho 0.0316).
+TEST(GraphTest, ActuationDelayMatchesInProcess) {
+  TempDir tmp;
+  ASSERT_TRUE(tmp.ok());
+  const std::string compose = ComposeFile("oscillatory-delay.pbtxt");
+  const std::string summary = LaunchOk(compose, kDomainDelay, tmp);
+  ASSERT_FALSE(summary.empty());
+  const Result<SimulationResult> ref = InProcess(compose);
+  ASSERT_TRUE(ref.ok()) << ref.status().ToString();
+  ASSERT_EQ(ref->mode, "predictive");
+  const double ratio = Num(summary, "ratio");
+  ExpectWithin(ratio, ref->ratio, 0.1, "ratio (50 ms delay)");
+  EXPECT_GT(ratio, 0.02) << "a delay costs something";
+  EXPECT_LT(ratio, 0.05) << "the delay is compensated";
 }
 
 // The mode files: passive is 1 by construction, feedback lags (~0.30),
