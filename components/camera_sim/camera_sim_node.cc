@@ -17,23 +17,24 @@ using runtime::QosParams;
 using runtime::QosProfile;
 namespace topics = runtime::topics;
 
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
+// p50, p90, p99 (linear interpolation) and max of latency samples.
+struct Quantiles {
+  double p50 = 0, p90 = 0, p99 = 0, max = 0;
+};
+Quantiles Summarize(std::vector<double> v) {
+  Quantiles q;
+  if (v.empty()) return q;
   std::sort(v.begin(), v.end());
-  const double pos = q * (v.size() - 1);
-  const size_t i = static_cast<size_t>(pos);
-  const double f = pos - i;
-  return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
-}
-
-const char* ModeName(uint8_t mode) {
-  switch (mode) {
-    case 1: return "passive";
-    case 2: return "feedback";
-    case 3: return "predictive";
-    case 4: return "oracle";
-  }
-  return "hold";
+  auto at = [&](double f) {
+    const double pos = f * (v.size() - 1);
+    const size_t i = static_cast<size_t>(pos);
+    return i + 1 < v.size() ? v[i] * (1 - (pos - i)) + v[i + 1] * (pos - i) : v[i];
+  };
+  q.p50 = at(0.5);
+  q.p90 = at(0.9);
+  q.p99 = at(0.99);
+  q.max = v.back();
+  return q;
 }
 
 }  // namespace
@@ -114,6 +115,7 @@ Status CameraSimNode::Init() {
   NRMC_ASSIGN_OR_RETURN(DepthEstimator d, DepthEstimator::Make(config::ToCore(config_.depth()), mean_shape_));
   depth_.emplace(std::move(d));
   learn_frames_ = std::lround(run.learn_seconds() * run.rate_hz());
+  in_flight_.assign(static_cast<size_t>(run.delay_frames()), Vector6d::Zero());
   cancel_frames_ = std::lround(run.cancel_seconds() * run.rate_hz());
 
   NRMC_ASSIGN_OR_RETURN(auto status, runtime::StatusReporter::Create(participant_, "camera-sim"));
@@ -146,16 +148,16 @@ nrmc_common_RunPhase CameraSimNode::PhaseOf(int64_t k) const {
 Status CameraSimNode::PublishFrame() {
   const double dt = Dt(), t = k_ * dt;
   const nrmc_common_RunPhase phase = PhaseOf(k_);
-  const std::string where = "frame " + std::to_string(k_);
+  auto where = [this] { return "frame " + std::to_string(k_); };  // only built on an error
   const bool first_send = k_ != last_published_frame_;  // a lockstep resend is not counted twice
   const Eigen::Matrix3Xd p_w = motion_->Points(t);
   auto px_true = ProjectPixels(true_k_, T_, p_w);
-  if (!px_true.ok()) return px_true.status().WithContext(where);
+  if (!px_true.ok()) return px_true.status().WithContext(where());
   std::vector<Eigen::Vector2d> centres(px_true->cols());
   for (Eigen::Index i = 0; i < px_true->cols(); ++i) centres[i] = px_true->col(i);
   NRMC_ASSIGN_OR_RETURN(cv::Mat image, RenderBlobs(centres, render_, Mix64(config_.run().seed()) ^ Mix64(k_)));
   auto depth = depth_->Depths(T_, p_w, static_cast<uint64_t>(k_));
-  if (!depth.ok()) return depth.status().WithContext(where);
+  if (!depth.ok()) return depth.status().WithContext(where());
 
   runtime::CameraFrame frame;
   frame.frame = static_cast<uint64_t>(k_);
@@ -177,7 +179,7 @@ Status CameraSimNode::PublishFrame() {
   if (phase == nrmc_common_PHASE_CANCELLING) {
     if (k_ == first_cancel_) px_desired_true_ = *px_true;
     auto px_passive = ProjectPixels(true_k_, T_start_, p_w);
-    if (!px_passive.ok()) return px_passive.status().WithContext(where);
+    if (!px_passive.ok()) return px_passive.status().WithContext(where());
     truth.residual_px = RmsDistance(*px_true, px_desired_true_);
     truth.passive_px = RmsDistance(*px_passive, px_desired_true_);
     result_.max_residual_px = std::max(result_.max_residual_px, truth.residual_px);
@@ -217,20 +219,16 @@ Status CameraSimNode::PublishFrame() {
 }
 
 Status CameraSimNode::OnTwist() {
-  std::vector<nrmc_control_Twist> twists;
   const int64_t now = dds_time();
-  NRMC_RETURN_IF_ERROR(twist_r_
-                           .Take([&](const nrmc_control_Twist& t, const dds_sample_info_t&) {
-                             bool finite = std::isfinite(t.t);
-                             for (double v : t.velocity) finite = finite && std::isfinite(v);
-                             if (!finite) {
-                               (void)status_->Drop("twist for frame " + std::to_string(t.frame) +
-                                                   ": non-finite value");
-                               return;
-                             }
-                             twists.push_back(t);
-                           })
-                           .status());
+  NRMC_ASSIGN_OR_RETURN(std::vector<nrmc_control_Twist> twists,
+                        runtime::TakeChecked(twist_r_, *status_, "twist", [](const nrmc_control_Twist& t) {
+                          bool finite = std::isfinite(t.t);
+                          for (double v : t.velocity) finite = finite && std::isfinite(v);
+                          if (!finite)
+                            return Result<nrmc_control_Twist>(Status::InvalidArgument(
+                                "frame " + std::to_string(t.frame) + ": non-finite value"));
+                          return Result<nrmc_control_Twist>(t);
+                        }));
   for (const nrmc_control_Twist& t : twists) {
     const int64_t f = static_cast<int64_t>(t.frame);
     if (f <= last_twist_frame_) continue;  // a resend's duplicate, or out of order
@@ -239,7 +237,7 @@ Status CameraSimNode::OnTwist() {
     result_.limited_frames = static_cast<int>(t.limited_frames);
     result_.feedforward_skipped = static_cast<int>(t.feedforward_skipped);
     result_.lost_feature_frames = static_cast<int>(t.lost_feature_frames);
-    if (t.mode != 0) mode_ = ModeName(t.mode);
+    if (t.mode != 0) mode_ = runtime::TwistModeName(t.mode);
     if (PhaseOf(f) == nrmc_common_PHASE_CANCELLING) {
       latency_.Add(t.stamps, now);
       ++cancel_twists_;
@@ -257,18 +255,10 @@ Status CameraSimNode::OnTwist() {
 }
 
 Status CameraSimNode::OnModel() {
-  std::optional<AppearanceModel> model;
-  NRMC_RETURN_IF_ERROR(model_r_
-                           .Take([&](const nrmc_model_AppearanceModel& m, const dds_sample_info_t&) {
-                             auto decoded = runtime::FromMsg(m);
-                             if (!decoded.ok()) {
-                               (void)status_->Drop("model: " + decoded.status().message());
-                               return;
-                             }
-                             model.emplace(std::move(decoded).value());
-                           })
-                           .status());
-  if (!model) return Status::Ok();
+  NRMC_ASSIGN_OR_RETURN(std::vector<runtime::ModelSample> models,
+                        runtime::TakeChecked(model_r_, *status_, "model", runtime::FromModelMsg));
+  if (models.empty()) return Status::Ok();
+  const AppearanceModel* model = &models.back().model;
   const Subspace& s = model->subspace;
   result_.k = s.k();
   result_.energy_kept = s.EnergyFraction(s.k());
@@ -292,23 +282,22 @@ Status CameraSimNode::OnModel() {
 }
 
 Status CameraSimNode::OnPrediction() {
-  std::vector<std::pair<int64_t, Eigen::VectorXd>> preds;
   const int n = motion_->size();
-  NRMC_RETURN_IF_ERROR(prediction_r_
-                           .Take([&](const nrmc_control_Prediction& p, const dds_sample_info_t&) {
-                             if (p.predicted_reference._length == 0) return;  // no prediction yet
-                             auto a = runtime::FromSequence(p.predicted_reference, 2 * n, "predicted_reference");
-                             if (!a.ok()) {
-                               (void)status_->Drop("prediction: " + a.status().message());
-                               return;
-                             }
-                             preds.emplace_back(static_cast<int64_t>(p.frame), std::move(a).value());
-                             result_.rejected_observations = static_cast<int>(p.rejected_observations);
-                             result_.reacquisitions = static_cast<int>(p.reacquisitions);
-                           })
-                           .status());
+  using Predicted = std::pair<int64_t, Eigen::VectorXd>;  // frame, reference appearance (empty: none yet)
+  NRMC_ASSIGN_OR_RETURN(std::vector<Predicted> preds,
+                        runtime::TakeChecked(prediction_r_, *status_, "prediction",
+                                             [&](const nrmc_control_Prediction& p) -> Result<Predicted> {
+                                               if (p.predicted_reference._length == 0) return Predicted{};
+                                               NRMC_ASSIGN_OR_RETURN(Eigen::VectorXd a,
+                                                                     runtime::FromSequence(p.predicted_reference, 2 * n,
+                                                                                           "predicted_reference"));
+                                               result_.rejected_observations = static_cast<int>(p.rejected_observations);
+                                               result_.reacquisitions = static_cast<int>(p.reacquisitions);
+                                               return Predicted{static_cast<int64_t>(p.frame), std::move(a)};
+                                             }));
   const double dt = Dt();
   for (const auto& [f, a] : preds) {
+    if (a.size() == 0) continue;
     if (first_cancel_ < 0 || f < first_cancel_ || (f - first_cancel_) * dt < config_.run().settle_seconds()) continue;
     auto truth_next = ProjectPixels(true_k_, reference_pose_, motion_->Points((f + 1) * dt));
     if (!truth_next.ok()) continue;
@@ -321,9 +310,7 @@ Status CameraSimNode::OnPrediction() {
 
 Status CameraSimNode::Advance(const Vector6d& twist) {
   if (PhaseOf(k_) == nrmc_common_PHASE_CANCELLING) {
-    // An actuation delay: the twist acts delay_frames frames later (zeros first).
-    if (static_cast<int>(in_flight_.size()) != config_.run().delay_frames())
-      in_flight_.assign(static_cast<size_t>(config_.run().delay_frames()), Vector6d::Zero());
+    // An actuation delay: the twist acts delay_frames frames later (zeros first, see Init).
     in_flight_.push_back(twist);
     const Vector6d applied = in_flight_.front();
     in_flight_.pop_front();
@@ -438,13 +425,12 @@ Status CameraSimNode::WriteSummary() {
   JsonObject lat;
   std::string lat_text;
   for (const auto& [hop, v] : latency_.ms) {
+    const Quantiles q = Summarize(v);
     JsonObject h;
-    h.Add("count", static_cast<int>(v.size())).Add("p50", Percentile(v, 0.5)).Add("p90", Percentile(v, 0.9));
-    h.Add("p99", Percentile(v, 0.99)).Add("max", v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()));
+    h.Add("count", static_cast<int>(v.size())).Add("p50", q.p50).Add("p90", q.p90).Add("p99", q.p99).Add("max", q.max);
     lat.Add(hop, h);
     char line[160];
-    std::snprintf(line, sizeof(line), "    %-22s p50 %8.3f  p99 %8.3f  max %8.3f ms\n", hop.c_str(), Percentile(v, 0.5),
-                  Percentile(v, 0.99), v.empty() ? 0.0 : *std::max_element(v.begin(), v.end()));
+    std::snprintf(line, sizeof(line), "    %-22s p50 %8.3f  p99 %8.3f  max %8.3f ms\n", hop.c_str(), q.p50, q.p99, q.max);
     lat_text += line;
   }
   j.Add("latency_ms", lat);

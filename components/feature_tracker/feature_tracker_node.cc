@@ -63,21 +63,17 @@ Status FeatureTrackerNode::Init() {
 }
 
 Status FeatureTrackerNode::OnObjectModel() {
-  NRMC_RETURN_IF_ERROR(object_r_
-                           .Take([&](const nrmc_camera_ObjectModel& m, const dds_sample_info_t&) {
+  NRMC_ASSIGN_OR_RETURN(
+      std::vector<Eigen::Matrix3Xd> models,
+      runtime::TakeChecked(object_r_, *status_, "object model",
+                           [](const nrmc_camera_ObjectModel& m) -> Result<Eigen::Matrix3Xd> {
                              const uint32_t n = m.points_w._length;
-                             if (n == 0 || n % 3 != 0) {
-                               (void)status_->Drop("object model: length " + std::to_string(n) + " is not 3N");
-                               return;
-                             }
-                             auto v = runtime::FromSequence(m.points_w, -1, "object model points_w");
-                             if (!v.ok()) {
-                               (void)status_->Drop(v.status().message());
-                               return;
-                             }
-                             object_points_ = Eigen::Map<const Eigen::Matrix3Xd>(v->data(), 3, n / 3);
-                           })
-                           .status());
+                             if (n == 0 || n % 3 != 0)
+                               return Status::InvalidArgument("length " + std::to_string(n) + " is not 3N");
+                             NRMC_ASSIGN_OR_RETURN(Eigen::VectorXd v, runtime::FromSequence(m.points_w, -1, "points_w"));
+                             return Eigen::Matrix3Xd(Eigen::Map<const Eigen::Matrix3Xd>(v.data(), 3, n / 3));
+                           }));
+  if (!models.empty()) object_points_ = std::move(models.back());
   if (object_points_.cols() > 0 && pending_) {
     Frame f = std::move(*pending_);
     pending_.reset();
@@ -87,32 +83,27 @@ Status FeatureTrackerNode::OnObjectModel() {
 }
 
 Status FeatureTrackerNode::OnImage() {
-  std::vector<Frame> frames;
   const int64_t now = dds_time();
-  NRMC_RETURN_IF_ERROR(image_r_
-                           .Take([&](const nrmc_camera_Image& m, const dds_sample_info_t&) {
-                             auto camera = runtime::FromMsg(m.state, -1);
-                             std::string why;
-                             if (!camera.ok()) why = camera.status().message();
-                             else if (m.width == 0 || m.height == 0 || m.width > 16384 || m.height > 16384)
-                               why = "image size " + std::to_string(m.width) + "x" + std::to_string(m.height);
-                             else if (m.pixels._length != m.width * m.height || m.pixels._buffer == nullptr)
-                               why = "image: " + std::to_string(m.pixels._length) + " bytes for " +
-                                     std::to_string(m.width) + "x" + std::to_string(m.height);
-                             if (!why.empty()) {
-                               (void)status_->Drop("image frame " + std::to_string(m.state.frame) + ": " + why);
-                               return;
-                             }
-                             Frame f;
-                             f.stamps = m.stamps;
-                             f.stamps.tracker_in_ns = now;
-                             f.camera = std::move(camera).value();
-                             f.image = cv::Mat(static_cast<int>(m.height), static_cast<int>(m.width), CV_8UC1,
-                                               m.pixels._buffer)
-                                           .clone();
-                             frames.push_back(std::move(f));
-                           })
-                           .status());
+  NRMC_ASSIGN_OR_RETURN(
+      std::vector<Frame> frames,
+      runtime::TakeChecked(image_r_, *status_, "image", [&](const nrmc_camera_Image& m) -> Result<Frame> {
+        const std::string where = "frame " + std::to_string(m.state.frame);
+        auto camera = runtime::FromMsg(m.state, -1);
+        if (!camera.ok()) return camera.status().WithContext(where);
+        if (m.width == 0 || m.height == 0 || m.width > 16384 || m.height > 16384)
+          return Status::InvalidArgument(where + ": image size " + std::to_string(m.width) + "x" +
+                                         std::to_string(m.height));
+        if (m.pixels._length != m.width * m.height || m.pixels._buffer == nullptr)
+          return Status::InvalidArgument(where + ": " + std::to_string(m.pixels._length) + " bytes for " +
+                                         std::to_string(m.width) + "x" + std::to_string(m.height));
+        Frame f;
+        f.stamps = m.stamps;
+        f.stamps.tracker_in_ns = now;
+        f.camera = std::move(camera).value();
+        // The loaned buffer is returned after the take: keep a copy.
+        f.image = cv::Mat(static_cast<int>(m.height), static_cast<int>(m.width), CV_8UC1, m.pixels._buffer).clone();
+        return f;
+      }));
   for (Frame& f : frames) NRMC_RETURN_IF_ERROR(Process(std::move(f)));
   return Status::Ok();
 }

@@ -54,31 +54,22 @@ Status PredictorNode::Init() {
 }
 
 Status PredictorNode::OnModel() {
-  std::optional<AppearanceModel> model;
-  uint32_t version = 0;
-  Pose reference = Pose::Identity();
-  NRMC_RETURN_IF_ERROR(model_r_
-                           .Take([&](const nrmc_model_AppearanceModel& m, const dds_sample_info_t&) {
-                             auto decoded = runtime::FromMsg(m);
-                             auto pose = runtime::FromMsg(m.reference_pose);
-                             if (!decoded.ok() || !pose.ok()) {
-                               (void)status_->Drop("model: " + (decoded.ok() ? pose.status() : decoded.status()).message());
-                               return;
-                             }
-                             if (points_ > 0 && m.dim != 2 * points_) {
-                               (void)status_->Drop("model: dim " + std::to_string(m.dim) + " for " +
-                                                   std::to_string(points_) + " points");
-                               return;
-                             }
-                             if (m.version <= version || m.version <= model_version_) return;
-                             model.emplace(std::move(decoded).value());
-                             version = m.version;
-                             reference = *pose;
-                           })
-                           .status());
-  if (!model) return Status::Ok();
+  NRMC_ASSIGN_OR_RETURN(std::vector<runtime::ModelSample> models,
+                        runtime::TakeChecked(model_r_, *status_, "model", [&](const nrmc_model_AppearanceModel& m) {
+                          if (points_ > 0 && m.dim != 2 * points_)
+                            return Result<runtime::ModelSample>(Status::InvalidArgument(
+                                "dim " + std::to_string(m.dim) + " for " + std::to_string(points_) + " points"));
+                          return runtime::FromModelMsg(m);
+                        }));
+  // The newest version wins; older or repeated versions are ignored.
+  runtime::ModelSample* newest = nullptr;
+  for (runtime::ModelSample& m : models)
+    if (m.version > model_version_ && (newest == nullptr || m.version > newest->version)) newest = &m;
+  if (newest == nullptr) return Status::Ok();
+  const uint32_t version = newest->version;
+  const Pose reference = newest->reference_pose;
   // Swapped between frames: the loop runs one handler at a time.
-  model_ = std::make_unique<AppearanceModel>(std::move(*model));
+  model_ = std::make_unique<AppearanceModel>(std::move(newest->model));
   model_version_ = version;
   points_ = model_->subspace.dim() / 2;
   predictor_ = std::make_unique<ViewPredictor>(model_.get(), config::ToCore(config_.phase()), reference);

@@ -170,4 +170,40 @@ Result<AppearanceModel> FromMsg(const nrmc_model_AppearanceModel& m) {
   return AppearanceModel{std::move(subspace), std::move(manifold).value()};
 }
 
+Result<ModelSample> FromModelMsg(const nrmc_model_AppearanceModel& m) {
+  NRMC_ASSIGN_OR_RETURN(Pose pose, FromMsg(m.reference_pose));
+  NRMC_ASSIGN_OR_RETURN(AppearanceModel model, FromMsg(m));
+  return ModelSample{m.version, pose, std::move(model)};
+}
+
+Result<Feedforward> FeedforwardFromMsg(const dds_sequence_double& velocity, const dds_sequence_double& lead, int n2,
+                                       const char* what) {
+  Feedforward f;
+  NRMC_ASSIGN_OR_RETURN(f.velocity, FromSequence(velocity, n2, what));
+  if (lead._length > 0) {
+    NRMC_ASSIGN_OR_RETURN(f.lead, FromSequence(lead, static_cast<int>(f.velocity.size()), (std::string(what) + " lead").c_str()));
+  }
+  return f;
+}
+
+uint8_t TwistModeCode(ControlMode mode) {
+  switch (mode) {
+    case ControlMode::kPassive: return 1;
+    case ControlMode::kFeedback: return 2;
+    case ControlMode::kPredictive: return 3;
+    case ControlMode::kOracle: return 4;
+  }
+  return 0;
+}
+
+const char* TwistModeName(uint8_t code) {
+  switch (code) {
+    case 1: return ControlModeName(ControlMode::kPassive);
+    case 2: return ControlModeName(ControlMode::kFeedback);
+    case 3: return ControlModeName(ControlMode::kPredictive);
+    case 4: return ControlModeName(ControlMode::kOracle);
+  }
+  return "hold";
+}
+
 }  // namespace nrmc::runtime

@@ -14,6 +14,7 @@
 
 #include "core/appearance_model.h"
 #include "core/camera.h"
+#include "core/control.h"
 #include "core/status.h"
 #include "runtime/types.h"
 
@@ -87,5 +88,25 @@ class ModelMsg {
 // A received model, rebuilt bit-for-bit. Errors: inconsistent sizes, k > D,
 // non-finite values, a basis that is not orthonormal (1e-6), bad manifold.
 Result<AppearanceModel> FromMsg(const nrmc_model_AppearanceModel& m);
+
+// A received model with its header (version, the pose it was learned from).
+struct ModelSample {
+  uint32_t version = 0;
+  Pose reference_pose;
+  AppearanceModel model;
+};
+Result<ModelSample> FromModelMsg(const nrmc_model_AppearanceModel& m);
+
+// A received feed-forward (prediction or oracle): s_obj' with `n2` entries
+// (any length when n2 < 0) and the object lead, of the same length or empty.
+struct Feedforward {
+  Eigen::VectorXd velocity, lead;
+};
+Result<Feedforward> FeedforwardFromMsg(const dds_sequence_double& velocity, const dds_sequence_double& lead, int n2,
+                                       const char* what);
+
+// The control mode as the twist carries it (0: hold, not cancelling).
+uint8_t TwistModeCode(ControlMode mode);
+const char* TwistModeName(uint8_t code);
 
 }  // namespace nrmc::runtime

@@ -11,15 +11,6 @@ using runtime::QosParams;
 using runtime::QosProfile;
 namespace topics = runtime::topics;
 
-uint8_t ModeCode(ControlMode m) {
-  switch (m) {
-    case ControlMode::kPassive: return 1;
-    case ControlMode::kFeedback: return 2;
-    case ControlMode::kPredictive: return 3;
-    case ControlMode::kOracle: return 4;
-  }
-  return 0;
-}
 }  // namespace
 
 Ports::Ports(const config::ServoControllerConfig& c) {
@@ -52,7 +43,8 @@ runtime::NodeInfo Info() {
 ServoControllerNode::ServoControllerNode(const config::ServoControllerConfig& config,
                                          const runtime::Participant& participant)
     : config_(config), participant_(participant), ports_(config), loop_(participant),
-      control_(config::ToCore(config.control())), mode_(control_.mode) {}
+      control_(config::ToCore(config.control())), mode_(control_.mode),
+      in_flight_(static_cast<size_t>(config.run().delay_frames()), Vector6d::Zero()) {}
 
 Result<std::unique_ptr<ServoControllerNode>> ServoControllerNode::Create(
     const config::ServoControllerConfig& config, const runtime::Participant& participant) {
@@ -114,59 +106,47 @@ Status ServoControllerNode::OnDesired() {
 }
 
 Status ServoControllerNode::OnPrediction() {
-  NRMC_RETURN_IF_ERROR(prediction_r_
-                           .Take([&](const nrmc_control_Prediction& p, const dds_sample_info_t&) {
-                             const int n2 = points_ > 0 ? 2 * points_ : -1;
-                             Feedforward ff;
-                             ff.stamps = p.stamps;
-                             if (p.usable) {
-                               auto v = runtime::FromSequence(p.feedforward, n2, "prediction feedforward");
-                               auto lead = p.object_lead._length == 0
-                                               ? Result<Eigen::VectorXd>(Eigen::VectorXd())
-                                               : runtime::FromSequence(p.object_lead, n2, "prediction object_lead");
-                               if (!v.ok() || !lead.ok()) {
-                                 (void)status_->Drop("prediction frame " + std::to_string(p.frame) + ": " +
-                                                     (v.ok() ? lead.status() : v.status()).message());
-                                 return;
-                               }
-                               ff.usable = true;
-                               ff.ff = std::move(v).value();
-                               ff.lead = std::move(lead).value();
-                             }
-                             feedforward_[static_cast<int64_t>(p.frame)] = std::move(ff);
-                           })
-                           .status());
+  const int n2 = points_ > 0 ? 2 * points_ : -1;
+  using Entry = std::pair<int64_t, Feedforward>;
+  NRMC_ASSIGN_OR_RETURN(std::vector<Entry> entries,
+                        runtime::TakeChecked(prediction_r_, *status_, "prediction",
+                                             [&](const nrmc_control_Prediction& p) -> Result<Entry> {
+                                               Feedforward ff;
+                                               ff.stamps = p.stamps;
+                                               if (p.usable) {
+                                                 auto v = runtime::FeedforwardFromMsg(p.feedforward, p.object_lead, n2,
+                                                                                      "prediction feedforward");
+                                                 if (!v.ok()) return v.status().WithContext("frame " + std::to_string(p.frame));
+                                                 ff.usable = true;
+                                                 ff.ff = std::move(v->velocity);
+                                                 ff.lead = std::move(v->lead);
+                                               }
+                                               return Entry{static_cast<int64_t>(p.frame), std::move(ff)};
+                                             }));
+  for (Entry& e : entries) feedforward_[e.first] = std::move(e.second);
   return TryCompute();
 }
 
 Status ServoControllerNode::OnTruth() {
-  NRMC_RETURN_IF_ERROR(truth_r_
-                           .Take([&](const nrmc_camera_GroundTruth& g, const dds_sample_info_t&) {
-                             if (g.phase != nrmc_common_PHASE_CANCELLING) return;
-                             auto v = runtime::FromSequence(g.oracle_feedforward, points_ > 0 ? 2 * points_ : -1,
-                                                            "ground truth oracle_feedforward");
-                             if (!v.ok() || v->size() == 0) {
-                               (void)status_->Drop("ground truth frame " + std::to_string(g.frame) + ": " +
-                                                   (v.ok() ? std::string("no oracle feed-forward (camera_sim.publish_oracle)")
-                                                           : v.status().message()));
-                               return;
-                             }
-                             auto lead = g.oracle_lead._length == 0
-                                             ? Result<Eigen::VectorXd>(Eigen::VectorXd())
-                                             : runtime::FromSequence(g.oracle_lead, static_cast<int>(v->size()),
-                                                                     "ground truth oracle_lead");
-                             if (!lead.ok()) {
-                               (void)status_->Drop("ground truth frame " + std::to_string(g.frame) + ": " +
-                                                   lead.status().message());
-                               return;
-                             }
-                             Feedforward ff;
-                             ff.usable = true;
-                             ff.ff = std::move(v).value();
-                             ff.lead = std::move(lead).value();
-                             feedforward_[static_cast<int64_t>(g.frame)] = std::move(ff);
-                           })
-                           .status());
+  const int n2 = points_ > 0 ? 2 * points_ : -1;
+  using Entry = std::pair<int64_t, Feedforward>;  // frame -1: not cancelling
+  NRMC_ASSIGN_OR_RETURN(
+      std::vector<Entry> entries,
+      runtime::TakeChecked(truth_r_, *status_, "ground truth", [&](const nrmc_camera_GroundTruth& g) -> Result<Entry> {
+        if (g.phase != nrmc_common_PHASE_CANCELLING) return Entry{-1, Feedforward{}};
+        const std::string where = "frame " + std::to_string(g.frame);
+        if (g.oracle_feedforward._length == 0)
+          return Status::InvalidArgument(where + ": no oracle feed-forward (camera_sim.publish_oracle)");
+        auto v = runtime::FeedforwardFromMsg(g.oracle_feedforward, g.oracle_lead, n2, "oracle_feedforward");
+        if (!v.ok()) return v.status().WithContext(where);
+        Feedforward ff;
+        ff.usable = true;
+        ff.ff = std::move(v->velocity);
+        ff.lead = std::move(v->lead);
+        return Entry{static_cast<int64_t>(g.frame), std::move(ff)};
+      }));
+  for (Entry& e : entries)
+    if (e.first >= 0) feedforward_[e.first] = std::move(e.second);
   return TryCompute();
 }
 
@@ -213,7 +193,7 @@ Status ServoControllerNode::Compute(const runtime::FeatureFrame& f, const Feedfo
   out_.t = f.camera.t;
   out_.phase = f.camera.phase;
   const bool cancelling = f.camera.phase == nrmc_common_PHASE_CANCELLING;
-  out_.mode = cancelling ? ModeCode(mode_) : 0;
+  out_.mode = cancelling ? runtime::TwistModeCode(mode_) : 0;
   if (cancelling && !f.all_valid) {
     (void)status_->Drop("frame " + std::to_string(k) + ": a feature is lost; holding the camera");
   } else if (cancelling) {
@@ -242,8 +222,6 @@ Status ServoControllerNode::Compute(const runtime::FeatureFrame& f, const Feedfo
       // With an actuation delay, the twists still in flight move the camera
       // before this one acts: take the error where the features will be.
       const double dt = 1.0 / config_.run().rate_hz();
-      if (static_cast<int>(in_flight_.size()) != config_.run().delay_frames())
-        in_flight_.assign(static_cast<size_t>(config_.run().delay_frames()), Vector6d::Zero());
       for (const Vector6d& v : in_flight_) in.committed += v * dt;
       if (NeedsFeedforward()) {
         if (ff != nullptr && ff->usable) {
