@@ -70,12 +70,14 @@ Status IncrementalPca::Update(const Eigen::MatrixXd& batch) {
   Eigen::VectorXd new_sigma;
   double new_count;
   Eigen::VectorXd new_mean;
+  double new_total;
 
   if (count_ == 0) {
     // First batch: thin SVD of the mean-centred batch.
     new_count = m;
     new_mean = mean_b;
     const Eigen::MatrixXd centred = batch.colwise() - mean_b;
+    new_total = centred.squaredNorm();
     Eigen::BDCSVD<Eigen::MatrixXd> svd(centred, Eigen::ComputeThinU);
     const Eigen::VectorXd& s = svd.singularValues();
     const int keep = std::min(NumericalRank(s, tol, s.size() > 0 ? s(0) : 0.0), max_rank);
@@ -90,6 +92,11 @@ Status IncrementalPca::Update(const Eigen::MatrixXd& batch) {
     Eigen::MatrixXd b_hat(dim_, batch.cols() + 1);
     b_hat.leftCols(batch.cols()) = batch.colwise() - mean_b;
     b_hat.col(batch.cols()) = std::sqrt(fn * m / (fn + m)) * (mean_b - mean_);
+    // trace(W') = f trace(W) + ||B^||_F^2, whatever the truncation below keeps.
+    new_total = f * total_scatter_ + b_hat.squaredNorm();
+    // The past scatter decays by f like the count and the mean's weight (see
+    // the header: memory m / (1 - f)), so S decays by sqrt(f).
+    const double sqrt_f = std::sqrt(f);
 
     // Projection onto span(U) and the residual, with one re-projection pass so
     // that B^ = U C + res holds and res is orthogonal to U to rounding.
@@ -101,7 +108,7 @@ Status IncrementalPca::Update(const Eigen::MatrixXd& batch) {
     c += c2;
 
     // B~ = orth(res): left singular vectors above tol * scale.
-    const double scale = std::max(sigma_.size() > 0 ? f * sigma_(0) : 0.0, b_hat.norm());
+    const double scale = std::max(sigma_.size() > 0 ? sqrt_f * sigma_(0) : 0.0, b_hat.norm());
     Eigen::MatrixXd q(dim_, 0);
     if (res.cols() > 0 && res.norm() > tol * scale) {
       Eigen::BDCSVD<Eigen::MatrixXd> rsvd(res, Eigen::ComputeThinU);
@@ -115,9 +122,9 @@ Status IncrementalPca::Update(const Eigen::MatrixXd& batch) {
     const Eigen::Index r = u.cols();
     const Eigen::Index p = q.cols();
 
-    // R = [[f S, C], [0, B~^T res]].
+    // R = [[sqrt(f) S, C], [0, B~^T res]].
     Eigen::MatrixXd big_r = Eigen::MatrixXd::Zero(r + p, r + b_hat.cols());
-    big_r.topLeftCorner(r, r) = (f * sigma_).asDiagonal();
+    big_r.topLeftCorner(r, r) = (sqrt_f * sigma_).asDiagonal();
     big_r.topRightCorner(r, b_hat.cols()) = c;
     if (p > 0) big_r.bottomRightCorner(p, b_hat.cols()) = q.transpose() * res;
 
@@ -140,7 +147,39 @@ Status IncrementalPca::Update(const Eigen::MatrixXd& batch) {
   mean_ = std::move(new_mean);
   basis_ = std::move(new_basis);
   sigma_ = std::move(new_sigma);
+  total_scatter_ = new_total;
   return Status::Ok();
+}
+
+IncrementalPcaState IncrementalPca::state() const { return {count_, mean_, basis_, sigma_, total_scatter_}; }
+
+Result<IncrementalPca> IncrementalPca::FromState(int dim, IncrementalPcaOptions options, IncrementalPcaState st) {
+  IncrementalPca pca(dim, options);
+  NRMC_RETURN_IF_ERROR(pca.ValidateOptions());
+  const auto bad = [](const std::string& what) {
+    return Status::InvalidArgument("incremental PCA state: " + what);
+  };
+  if (!(st.count >= 0) || !std::isfinite(st.count)) return bad("count = " + std::to_string(st.count));
+  if (st.mean.size() != dim) return bad("mean has " + std::to_string(st.mean.size()) + " entries, expected " +
+                                        std::to_string(dim));
+  if (st.basis.rows() != dim || st.basis.cols() != st.sigma.size() || st.basis.cols() > dim)
+    return bad("basis is " + std::to_string(st.basis.rows()) + " x " + std::to_string(st.basis.cols()) +
+               " for dim " + std::to_string(dim) + " and " + std::to_string(st.sigma.size()) + " singular values");
+  NRMC_RETURN_IF_ERROR(CheckFinite(st.mean, "incremental PCA state mean"));
+  NRMC_RETURN_IF_ERROR(CheckFinite(st.basis, "incremental PCA state basis"));
+  NRMC_RETURN_IF_ERROR(CheckFinite(st.sigma, "incremental PCA state sigma"));
+  const Eigen::Index r = st.basis.cols();
+  if (r > 0 && (st.basis.transpose() * st.basis - Eigen::MatrixXd::Identity(r, r)).norm() > 1e-8)
+    return bad("basis is not orthonormal");
+  for (Eigen::Index i = 0; i < r; ++i)
+    if (st.sigma(i) < 0 || (i > 0 && st.sigma(i) > st.sigma(i - 1))) return bad("sigma is not descending and >= 0");
+  if (!(st.total_scatter >= 0) || !std::isfinite(st.total_scatter)) return bad("total_scatter is not finite >= 0");
+  pca.count_ = st.count;
+  pca.mean_ = std::move(st.mean);
+  pca.basis_ = std::move(st.basis);
+  pca.sigma_ = std::move(st.sigma);
+  pca.total_scatter_ = st.total_scatter;
+  return pca;
 }
 
 Eigen::VectorXd IncrementalPca::Eigenvalues() const {
@@ -148,24 +187,27 @@ Eigen::VectorXd IncrementalPca::Eigenvalues() const {
   return sigma_.array().square() / (count_ - 1);
 }
 
-Result<Subspace> IncrementalPca::ToSubspace(double theta) const {
-  if (!(theta > 0 && theta <= 1))
-    return Status::InvalidArgument("incremental PCA: theta = " + std::to_string(theta) + " is outside (0, 1]");
+double IncrementalPca::TotalVariance() const {
+  if (count_ <= 1) return 0;
+  return std::max(total_scatter_, sigma_.squaredNorm()) / (count_ - 1);
+}
+
+Result<Subspace> IncrementalPca::ToSubspace(const PcaOptions& options) const {
+  NRMC_RETURN_IF_ERROR(ValidatePcaOptions(options));
   if (count_ <= 1)
     return Status::FailedPrecondition("incremental PCA: at least 2 samples are needed (count = " +
                                       std::to_string(count_) + ")");
   Subspace s;
-  s.theta = theta;
+  s.theta = options.theta;
   s.mean = mean_;
   s.eigenvalues = Eigenvalues();
-  const double total = s.eigenvalues.sum();
+  const double total = TotalVariance();
   if (!(total > 1e-300)) return Status::FailedPrecondition("incremental PCA: the samples have no variance");
-  const int n = static_cast<int>(s.eigenvalues.size());
-  int k = 0;
-  double kept = 0;
-  while (k < n && kept / total < theta * (1 - 1e-12)) kept += s.eigenvalues(k++);
+  const int k = SelectPcaRank(s.eigenvalues, total, count_, dim_, options);
   s.basis = basis_.leftCols(k);  // signs already fixed
   return s;
 }
+
+Result<Subspace> IncrementalPca::ToSubspace(double theta) const { return ToSubspace(PcaOptions{theta}); }
 
 }  // namespace nrmc

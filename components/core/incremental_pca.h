@@ -1,40 +1,51 @@
 // Incremental PCA: the sequential Karhunen-Loeve update with a running mean
 // (Ross, Lim, Lin & Yang 2008, "Incremental Learning for Robust Visual
-// Tracking", IJCV 77, Sec. 3.1-3.2 / Alg. 1).
+// Tracking", IJCV 77, Sec. 3.1-3.2 / Alg. 1), with exponential forgetting.
 //
-// State: mean mu (D), orthonormal basis U (D x r), singular values S (r,
-// descending) and the effective sample count n. U diag(S)^2 U^T is the scatter
-// sum_j (a_j - mu)(a_j - mu)^T of everything seen (weighted, see below). A batch B
-// (D x m, mean mu_B) is merged as
+// State: weighted count n, mean mu (D), orthonormal basis U (D x r), singular
+// values S (r, descending) and the total scatter t. Every sample a_j carries
+// the weight w_j = f^(number of updates after the one that brought it), and
+//   n = sum_j w_j,  mu = sum_j w_j a_j / n,
+//   U diag(S)^2 U^T = W = sum_j w_j (a_j - mu)(a_j - mu)^T  (the weighted scatter),
+//   t = trace(W)  (also the part max_rank discarded).
+// A batch B (D x m, mean mu_B) is merged as
 //   n'   = f n + m,  mu' = (f n mu + m mu_B) / n',
 //   B^   = [B - mu_B 1^T,  sqrt(f n m / (f n + m)) (mu_B - mu)],
 //   B~   = orth(B^ - U U^T B^)  (columns with singular value <= tol * scale dropped),
-//   R    = [[f diag(S), U^T B^], [0, B~^T (B^ - U U^T B^)]] = U_R S_R V_R^T,
+//   R    = [[sqrt(f) diag(S), U^T B^], [0, B~^T (B^ - U U^T B^)]] = U_R S_R V_R^T,
 //   U'   = [U B~] U_R,  S' = S_R  (dropped below tol * S_R(0), truncated to max_rank),
+//   t'   = f t + ||B^||_F^2,
 // then U' is re-orthonormalised (thin QR) when ||U'^T U' - I||_F > 1e-10 and its
 // column signs are fixed with FixBasisSigns (largest-magnitude entry positive).
-// The first Update is the thin SVD of the mean-centred batch.
+// The first Update is the thin SVD of the mean-centred batch (t = ||B - mu_B 1^T||_F^2).
+// This is exact algebra: W' = f W + (B - mu_B 1^T)(B - mu_B 1^T)^T + f n m / n' d d^T
+// with d = mu_B - mu, so without max_rank truncation the state is the
+// eigen-decomposition of the weighted scatter, up to rounding; with f = 1 that
+// is batch PCA (FitPca) of all columns seen: same mean, same S, eigenvalues
+// S^2 / (n - 1).
 //
-// With f = 1 and no truncation the result equals batch PCA (FitPca) of all
-// columns seen, up to rounding: same mean, same S, eigenvalues S^2 / (n - 1).
+// Forgetting convention (f < 1): per update the past count, the past mean's
+// weight and the past *scatter* are all multiplied by f (S by sqrt(f)). Ross et
+// al. multiply S by f, so their scatter decays by f^2 and forgets twice as
+// fast as the mean and the count (memory m / (1 - f^2) samples against
+// m / (1 - f)) and Eigenvalues() under-estimate a stationary variance by
+// ~1 / (1 + f). Our issue asks for the memory m / (1 - f) for the subspace, the
+// same as the mean's: with sqrt(f)
+//   * count n converges to m / (1 - f) (constant batch size m; e.g. f = 0.9,
+//     m = 10: 100 samples), and so do the memories of the mean and the scatter;
+//   * the weight of a distribution left j updates ago is f^j in all three;
+//   * Eigenvalues() = S^2 / (n - 1) estimates a stationary variance without the
+//     1 / (1 + f) bias (the exact weighted Bessel correction would divide by
+//     n - sum_j w_j^2 / n instead of n - 1: an O(1 / n) difference).
+// Forgetting is applied per Update call, so the memory in samples depends on
+// the batch sizes used.
 //
-// Forgetting convention (f < 1), as in Ross et al.: per update the past count
-// and the past mean weight are multiplied by f, while the past singular values
-// are multiplied by f, i.e. the past *scatter* by f^2. Hence
-//   * count n converges to m / (1 - f) (the "effective memory" in samples,
-//     for a constant batch size m; e.g. f = 0.9, m = 10: 100 samples),
-//   * the scatter's memory is shorter: m / (1 - f^2) samples (f = 0.9, m = 10:
-//     ~52.6), so Eigenvalues() = S^2 / (n - 1) under-estimates the variance of
-//     a stationary distribution by about (1 - f) / (1 - f^2) = 1 / (1 + f).
-//   They are exact sample-covariance eigenvalues only for f = 1.
-//   Forgetting is applied per Update call, so the memory in samples depends on
-//   the batch sizes used.
-//
-// Rank: r <= min(D, floor of samples seen) and r <= max_rank when max_rank > 0.
-// With max_rank, the discarded tail is lost for good: Eigenvalues() and
-// ToSubspace()'s energy criterion then only know the kept r components (the
-// "total variance" is the kept variance), and the update itself is the usual
-// truncated (approximate) sequential KL.
+// Rank: r <= min(D, samples seen) and r <= max_rank when max_rank > 0. With
+// max_rank the discarded components are gone from U and S for good and the
+// update is the usual truncated sequential KL: exact when what it discards is
+// zero (exactly low-rank data), approximate otherwise. t keeps their
+// variance: ToSubspace's energy criterion is relative to the total variance
+// t / (n - 1), as FitPca's is, not to the kept part only.
 //
 // Thread-compatible: const methods may run concurrently; Update needs exclusive access.
 #pragma once
@@ -47,9 +58,19 @@
 namespace nrmc {
 
 struct IncrementalPcaOptions {
-  double forgetting = 1.0;        // f in (0, 1]: weight of the past per update batch (Ross et al. 2008)
+  double forgetting = 1.0;        // f in (0, 1]: weight of the past (count, mean, scatter) per Update
   int max_rank = 0;               // keep at most this many components (0: min(D, M))
   double rank_tolerance = 1e-12;  // singular values below tol * sigma_max are dropped
+};
+
+// Everything an IncrementalPca knows, for persistence (the model store) and
+// for resuming updates after a restart.
+struct IncrementalPcaState {
+  double count = 0;           // effective sample count n
+  Eigen::VectorXd mean;       // D
+  Eigen::MatrixXd basis;      // D x r, orthonormal
+  Eigen::VectorXd sigma;      // r, descending
+  double total_scatter = 0;   // weighted total scatter (kept + discarded), see total_scatter()
 };
 
 class IncrementalPca {
@@ -71,16 +92,34 @@ class IncrementalPca {
   int rank() const { return static_cast<int>(sigma_.size()); }
   const IncrementalPcaOptions& options() const { return options_; }
 
+  // A copy of the state; FromState(dim, options, state()) continues identically.
+  IncrementalPcaState state() const;
+  // Rebuilds an IncrementalPca from a state. Errors: invalid options, sizes
+  // that disagree with dim, non-finite values, a non-orthonormal basis
+  // (||U^T U - I||_F > 1e-8), sigma not descending or negative, count < 0.
+  static Result<IncrementalPca> FromState(int dim, IncrementalPcaOptions options, IncrementalPcaState state);
+  // The weighted total scatter of everything seen, including what max_rank
+  // discarded (sum of sigma^2 when nothing was discarded).
+  double total_scatter() const { return total_scatter_; }
+  // total_scatter / (n - 1), the denominator of the energy criterion; never
+  // below the kept variance (a state whose total_scatter was not recorded
+  // counts as having discarded nothing). 0 while n <= 1.
+  double TotalVariance() const;
+
   // sigma_i^2 / (n - 1) for the r kept components, descending, like FitPca's
   // (FitPca also lists the numerically zero ones; here components below the
   // rank tolerance are dropped). Empty while n <= 1.
   Eigen::VectorXd Eigenvalues() const;
 
-  // A Subspace as FitPca(theta) would return it: the smallest k with
-  // sum_{i<=k} lambda_i / sum_i lambda_i >= theta, where the total is over the
-  // kept r components (with max_rank the discarded tail is unknown, so the
-  // energy is relative to the kept variance). eigenvalues = Eigenvalues().
-  // Errors: theta outside (0, 1], fewer than 2 samples, no variance.
+  // A Subspace selected by FitPca's rank rule (SelectPcaRank: theta, residual
+  // floor with its noise guard, max_k) with the total variance TotalVariance()
+  // and M = n; k <= rank(). eigenvalues = Eigenvalues() (the kept ones only, so
+  // the result's EnergyFraction is relative to the kept variance; divide by
+  // TotalVariance() for FitPca's). The components not kept (max_rank, rank
+  // tolerance) count in the noise guard as sharing the discarded variance
+  // evenly. Errors: invalid options, fewer than 2 samples, no variance.
+  Result<Subspace> ToSubspace(const PcaOptions& options) const;
+  // ToSubspace(PcaOptions{theta}): the energy criterion alone.
   Result<Subspace> ToSubspace(double theta) const;
 
  private:
@@ -92,6 +131,7 @@ class IncrementalPca {
   Eigen::VectorXd mean_;
   Eigen::MatrixXd basis_;
   Eigen::VectorXd sigma_;
+  double total_scatter_ = 0;
 };
 
 }  // namespace nrmc

@@ -9,7 +9,8 @@
 // and throws away ~9 px of appearance. The floor never buys components that
 // are noise: with noise_floor_factor > 0, a component whose eigenvalue is below
 // noise_floor_factor x the median eigenvalue of those theta did not need (an
-// estimate of the isotropic noise level) is not added for the floor. Basis signs are
+// estimate of the isotropic noise level) is not added for the floor; max_k caps k.
+// That rule is SelectPcaRank, shared with IncrementalPca::ToSubspace. Basis signs are
 // fixed (the entry of largest magnitude of each basis vector is positive) so
 // coordinates are reproducible. Immutable after fitting; thread-compatible.
 #pragma once
@@ -48,6 +49,20 @@ struct PcaOptions {
 // Fits the subspace to the columns of `data` (D x M). Errors: empty training
 // set, fewer than 2 frames, non-finite values, theta outside (0, 1], no variance.
 Result<Subspace> FitPca(const Eigen::MatrixXd& data, const PcaOptions& options = {});
+
+// Checks theta in (0, 1], max_k >= 0 and max_residual_rms finite >= 0 (the
+// errors FitPca reports).
+Status ValidatePcaOptions(const PcaOptions& options);
+
+// The rank rule above, shared by FitPca and IncrementalPca::ToSubspace so that
+// both select k identically: `eigenvalues` descending (the leading ones: the
+// rest of the variance is discarded whatever k), `total_variance` > 0 the sum
+// over all of them including any not listed, `samples` the (effective) sample
+// count M > 1 and `dim` = D. When fewer than min(D, M) eigenvalues are listed,
+// the noise guard's median counts the missing ones as sharing the unlisted
+// variance evenly. Returns k in [0, eigenvalues.size()]; `options` must be valid.
+int SelectPcaRank(const Eigen::VectorXd& eigenvalues, double total_variance, double samples, int dim,
+                  const PcaOptions& options);
 
 // Flips each column's sign so its largest-magnitude entry is positive.
 void FixBasisSigns(Eigen::MatrixXd* basis);

@@ -1,8 +1,15 @@
-// PCA: analytic cases, the theta criterion, the paper's k <= 3 for oscillatory motion, bad input.
+// PCA: analytic cases, the theta criterion, the paper's k <= 3 for oscillatory motion, bad input,
+// the shared rank rule (SelectPcaRank) against the rule FitPca had inline before it was factored out.
 #include "core/subspace.h"
 
+#include <algorithm>
 #include <cmath>
+#include <functional>
+#include <iostream>
+#include <random>
+#include <vector>
 
+#include <Eigen/SVD>
 #include <gtest/gtest.h>
 
 #include "core/camera.h"
@@ -107,6 +114,144 @@ TEST(SubspaceTest, BadInputGivesClearErrors) {
   auto constant = FitPca(Eigen::MatrixXd::Ones(8, 10));
   ASSERT_FALSE(constant.ok());
   EXPECT_NE(constant.status().message().find("no variance"), std::string::npos);
+}
+
+// FitPca's rank rule exactly as it was inline in FitPca before SelectPcaRank
+// (same types, same arithmetic order): the lockstep equivalence tests compare
+// exact numbers, so the factored rule must give the same k everywhere.
+int InlineRuleBeforeRefactor(const Eigen::VectorXd& eigenvalues, Eigen::Index cols, Eigen::Index rows,
+                             const PcaOptions& options) {
+  const double total = eigenvalues.sum();
+  const double to_point_ms = static_cast<double>(cols - 1) / cols / (rows / 2.0);
+  const double max_discarded = options.max_residual_rms * options.max_residual_rms / to_point_ms;
+  const int n = static_cast<int>(eigenvalues.size());
+  int k = 0;
+  double kept = 0;
+  while (k < n && kept / total < options.theta * (1 - 1e-12)) kept += eigenvalues(k++);
+  if (options.max_residual_rms > 0) {
+    double noise_level = 0;
+    if (options.noise_floor_factor > 0 && k < n) {
+      std::vector<double> rest(eigenvalues.data() + k, eigenvalues.data() + n);
+      std::nth_element(rest.begin(), rest.begin() + rest.size() / 2, rest.end());
+      noise_level = options.noise_floor_factor * rest[rest.size() / 2];
+    }
+    while (k < n && total - kept > max_discarded && eigenvalues(k) > noise_level) kept += eigenvalues(k++);
+  }
+  if (options.max_k > 0) k = std::min(k, options.max_k);
+  return k;
+}
+
+TEST(SubspaceTest, SelectPcaRankIsFitPcasRule) {
+  std::mt19937_64 rng(2024);
+  std::uniform_real_distribution<double> unit(0.0, 1.0);
+  std::uniform_int_distribution<int> size(2, 60);
+  const double thetas[] = {0.5, 0.9, 0.99, 0.999, 1.0};
+  const double floors[] = {0, 1e-5, 2.5e-5, 1e-3};
+  const double guards[] = {0, 10};
+  const int caps[] = {0, 2, 5};
+  int cases = 0, floor_added = 0;
+  for (int trial = 0; trial < 400; ++trial) {
+    // A descending spectrum: a few strong modes, a noise plateau, repeated values.
+    const int n = size(rng);
+    Eigen::VectorXd ev(n);
+    for (int i = 0; i < n; ++i) ev(i) = i < 4 ? std::pow(10.0, -2 * i * unit(rng)) : 1e-9 * (1 + unit(rng));
+    if (n > 3 && trial % 3 == 0) ev(2) = ev(3);
+    std::sort(ev.data(), ev.data() + n, std::greater<double>());
+    // FitPca lists min(D, M) eigenvalues: M = n frames (D >= n) or D = n (M >= D).
+    const Eigen::Index extra = static_cast<Eigen::Index>(unit(rng) * 2000);
+    const bool wide = n % 2 == 0 && trial % 2 == 0;
+    const Eigen::Index cols = wide ? n + extra : n;
+    const Eigen::Index rows = wide ? n : n + (n % 2) + 2 * extra;
+    for (double theta : thetas) {
+      const int k_theta = SelectPcaRank(ev, ev.sum(), static_cast<double>(cols), static_cast<int>(rows), {theta, 0, 0, 0});
+      for (double floor : floors)
+        for (double guard : guards)
+          for (int cap : caps) {
+            const PcaOptions options{theta, floor, guard, cap};
+            const int k = SelectPcaRank(ev, ev.sum(), static_cast<double>(cols), static_cast<int>(rows), options);
+            ASSERT_EQ(k, InlineRuleBeforeRefactor(ev, cols, rows, options))
+                << "trial " << trial << " theta " << theta << " floor " << floor << " guard " << guard;
+            if (cap == 0 && k > k_theta) ++floor_added;
+            ++cases;
+          }
+    }
+  }
+  EXPECT_GT(floor_added, 100);  // the floor and its guard were exercised
+  std::cout << "SelectPcaRank == inline rule on " << cases << " cases (" << floor_added
+            << " where the floor added components)\n";
+
+  // And FitPca's k is SelectPcaRank of its own eigenvalues; its whole output
+  // is bit-for-bit what FitPca computed with the rule inline.
+  auto motion = MakeMotion(MotionConfig{}, ObjectConfig{});
+  ASSERT_TRUE(motion.ok());
+  Eigen::MatrixXd data(8, 500);
+  for (int j = 0; j < 500; ++j) {
+    auto xy = ProjectNormalized(ToCamera(Pose::Identity(), (*motion)->Points(j * 0.01)));
+    ASSERT_TRUE(xy.ok());
+    data.col(j) = Flatten(*xy);
+    for (int i = 0; i < 8; ++i) data(i, j) += 1e-5 * std::sin(12.9898 * (i + 8 * j));  // deterministic jitter
+  }
+  for (const PcaOptions& options : {PcaOptions{0.99, 0, 0, 0}, PcaOptions{0.99, 2.5e-5, 10.0, 0},
+                                    PcaOptions{0.99, 2.5e-5, 0, 0}, PcaOptions{0.9, 0, 0, 1}}) {
+    auto s = FitPca(data, options);
+    ASSERT_TRUE(s.ok());
+    EXPECT_EQ(s->k(), SelectPcaRank(s->eigenvalues, s->eigenvalues.sum(), 500, 8, options));
+    // FitPca before the refactor: mean, thin SVD, eigenvalues, inline rule, signs.
+    const Eigen::VectorXd mean = data.rowwise().mean();
+    const Eigen::MatrixXd centred = data.colwise() - mean;
+    Eigen::BDCSVD<Eigen::MatrixXd> svd(centred, Eigen::ComputeThinU);
+    const Eigen::VectorXd sigma = svd.singularValues();
+    const Eigen::VectorXd eigenvalues = sigma.array().square() / static_cast<double>(data.cols() - 1);
+    Eigen::MatrixXd basis = svd.matrixU().leftCols(InlineRuleBeforeRefactor(eigenvalues, 500, 8, options));
+    FixBasisSigns(&basis);
+    EXPECT_EQ(s->mean, mean);
+    EXPECT_EQ(s->eigenvalues, eigenvalues);
+    EXPECT_EQ(s->basis, basis);
+  }
+}
+
+// The rule on a spectrum known by hand, including a total larger than the
+// listed eigenvalues (a discarded tail, as IncrementalPca with max_rank has).
+TEST(SubspaceTest, SelectPcaRankByHand) {
+  Eigen::VectorXd ev(5);
+  ev << 50, 30, 15, 4, 1;  // sum 100
+  EXPECT_EQ(SelectPcaRank(ev, 100, 1000, 10, {0.5, 0, 0, 0}), 1);
+  EXPECT_EQ(SelectPcaRank(ev, 100, 1000, 10, {0.8, 0, 0, 0}), 2);  // exactly 0.8: met
+  EXPECT_EQ(SelectPcaRank(ev, 100, 1000, 10, {0.96, 0, 0, 0}), 4);
+  EXPECT_EQ(SelectPcaRank(ev, 100, 1000, 10, {1.0, 0, 0, 0}), 5);
+  EXPECT_EQ(SelectPcaRank(ev, 100, 1000, 10, {0.96, 0, 0, 2}), 2);
+  // With a tail of 100 outside the list, theta = 0.4 needs 2 components
+  // (50 / 200 < 0.4 <= 80 / 200) and theta = 0.99 cannot be met: all 5.
+  EXPECT_EQ(SelectPcaRank(ev, 200, 1000, 10, {0.4, 0, 0, 0}), 2);
+  EXPECT_EQ(SelectPcaRank(ev, 200, 1000, 10, {0.99, 0, 0, 0}), 5);
+  // Residual floor: per-point mean square of the discarded part is
+  // discarded * (M - 1) / M / (D / 2); with M = 5 (all min(D, M) = 5
+  // eigenvalues listed), D = 10 a floor of sqrt(0.24) allows discarding at
+  // most 1.5: theta = 0.5 would stop at 1, the floor takes 4 (discarding 1).
+  EXPECT_EQ(SelectPcaRank(ev, 100, 5, 10, {0.5, std::sqrt(0.24), 0, 0}), 4);
+  // The noise guard: beyond theta's k = 1, the median of {30, 15, 4, 1} is 15,
+  // x 0.1 = 1.5: the floor may add 30, 15 and 4 (> 1.5), not 1; x 1 = 15 stops
+  // at 30.
+  EXPECT_EQ(SelectPcaRank(ev, 100, 5, 10, {0.5, 1e-6, 0.1, 0}), 4);
+  EXPECT_EQ(SelectPcaRank(ev, 100, 5, 10, {0.5, 1e-6, 1.0, 0}), 2);
+  // A truncated list (IncrementalPca): only 3 of min(D, M) = 10 listed, total
+  // 100 + 0.7. The 7 missing share 0.7 evenly (0.1 each), so the guard's
+  // median of {30, 15, 0.1 x 7} is 0.1, x 10 = 1: 30 and 15 are signal.
+  // Without the missing ones the median of {30, 15} would be 30 (x 10: none).
+  Eigen::VectorXd head(3);
+  head << 55, 30, 15;
+  EXPECT_EQ(SelectPcaRank(head, 100.7, 1001, 10, {0.5, 1e-6, 10.0, 0}), 3);
+  EXPECT_EQ(SelectPcaRank(head, 100.7, 3, 10, {0.5, 1e-6, 10.0, 0}), 1);  // M = 3: all listed
+}
+
+TEST(SubspaceTest, ValidatePcaOptionsReasons) {
+  EXPECT_TRUE(ValidatePcaOptions({}).ok());
+  const Status theta = ValidatePcaOptions({0, 0, 0, 0});
+  EXPECT_EQ(theta.code(), Code::kInvalidArgument);
+  EXPECT_NE(theta.message().find("theta"), std::string::npos) << theta.message();
+  EXPECT_NE(ValidatePcaOptions({0.9, 0, 0, -1}).message().find("max_k"), std::string::npos);
+  EXPECT_NE(ValidatePcaOptions({0.9, -1, 0, 0}).message().find("max_residual_rms"), std::string::npos);
+  EXPECT_FALSE(ValidatePcaOptions({0.9, std::nan(""), 0, 0}).ok());
 }
 
 }  // namespace
