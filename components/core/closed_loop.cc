@@ -107,6 +107,7 @@ Status Loop::Cancel(int first, int frames) {
   std::deque<Vector6d> pending(static_cast<size_t>(c_.delay_frames), Vector6d::Zero());
   double sum_r2 = 0, sum_p2 = 0, sum_e2 = 0;
   int metric_frames = 0, predicted_frames = 0;
+  RhoWindows windows(first * dt_ + c_.settle_seconds, (first + frames) * dt_, c_.late_window_s, c_.motion.change);
   for (int k = first; k < first + frames; ++k) {
     const double t = k * dt_;
     const std::string where = "cancelling frame " + std::to_string(k);
@@ -171,6 +172,7 @@ Status Loop::Cancel(int first, int frames) {
       sum_r2 += residual * residual;
       sum_p2 += passive * passive;
       ++metric_frames;
+      windows.Add(t, residual, passive);
       if (std::isfinite(prediction_error)) {
         sum_e2 += prediction_error * prediction_error;
         ++predicted_frames;
@@ -186,6 +188,7 @@ Status Loop::Cancel(int first, int frames) {
   r_.ratio = r_.passive_rms_px > 0 ? r_.residual_rms_px / r_.passive_rms_px : 0.0;
   r_.ratio_db = 20 * std::log10(std::max(r_.ratio, 1e-12));
   r_.reacquisitions = predictor_->predictor().tracker().reacquisitions();
+  windows.Fill(&r_);
   return Status::Ok();
 }
 
@@ -278,6 +281,31 @@ Result<Learning> LearnFromReference(const SimulationConfig& config) {
   return loop.LearnOnly();
 }
 
+RhoWindows::RhoWindows(double metric_start_t, double end_t, double late_window_s, const MotionChange& change)
+    : start_(metric_start_t),
+      end_(end_t),
+      late_from_(std::max(metric_start_t, end_t - late_window_s)),
+      change_at_(change.at_s),
+      after_from_(change.at_s + change.transition_s) {}
+
+double RhoWindows::Sums::Rho() const { return p2 > 0 ? std::sqrt(r2 / p2) : 0.0; }
+
+void RhoWindows::Add(double t, double residual_px, double passive_px) {
+  if (t < start_) return;
+  // A frame time within 1e-9 s of a boundary belongs to the later window (k * dt rounding).
+  if (t >= late_from_ - 1e-9) late_.Add(residual_px, passive_px);
+  if (change_at_ < 0) return;
+  if (t < change_at_ - 1e-9) before_.Add(residual_px, passive_px);
+  if (t >= after_from_ - 1e-9) after_.Add(residual_px, passive_px);
+}
+
+void RhoWindows::Fill(SimulationResult* r) const {
+  r->rho_late = late_.Rho();
+  r->motion_changes = change_at_ >= 0;
+  r->rho_before_change = before_.Rho();
+  r->rho_after_change = after_.Rho();
+}
+
 JsonObject SummaryJson(const SimulationResult& r) {
   JsonObject j;
   j.Add("motion", r.motion).Add("mode", r.mode).Add("frames", r.frames).Add("learn_frames", r.learn_frames);
@@ -290,6 +318,8 @@ JsonObject SummaryJson(const SimulationResult& r) {
   j.Add("max_residual_px", r.max_residual_px).Add("limited_frames", r.limited_frames);
   j.Add("lost_feature_frames", r.lost_feature_frames).Add("reacquisitions", r.reacquisitions);
   j.Add("rejected_observations", r.rejected_observations).Add("feedforward_skipped", r.feedforward_skipped);
+  j.Add("rho_late", r.rho_late);
+  if (r.motion_changes) j.Add("rho_before_change", r.rho_before_change).Add("rho_after_change", r.rho_after_change);
   return j;
 }
 
@@ -303,7 +333,13 @@ std::string SummaryText(const SimulationResult& r) {
                 r.motion.c_str(), r.mode.c_str(), r.frames, r.learn_frames, r.cancel_frames, r.points, r.k,
                 r.energy_kept, r.period_estimated_s, r.period_true_s, r.residual_rms_px, r.passive_rms_px, r.ratio,
                 r.ratio_db, r.prediction_rms_px, r.max_residual_px);
-  return buf;
+  std::string text = buf;
+  if (r.motion_changes) {
+    std::snprintf(buf, sizeof(buf), "  motion change: rho %.4f before, %.4f after the change; %.4f in the late window\n",
+                  r.rho_before_change, r.rho_after_change, r.rho_late);
+    text += buf;
+  }
+  return text;
 }
 
 }  // namespace nrmc

@@ -53,6 +53,7 @@ struct SimulationConfig {
   int delay_frames = 0;           // extra loop delay: a twist acts this many frames late
   bool compensate_delay = true;   // correct the error for twists still in flight
   double horizon_s = 0.0;         // time to the predicted appearance; 0: one frame + delay
+  double late_window_s = 8.0;     // rho_late: over the last this-long of the cancelling window
   bool record_trace = false;
 };
 
@@ -82,7 +83,35 @@ struct SimulationResult {
   int limited_frames = 0, lost_feature_frames = 0, reacquisitions = 0;
   int rejected_observations = 0;          // frames the predictor could not use (mapping failed)
   int feedforward_skipped = 0;            // frames controlled by feedback alone (no usable prediction)
+  // rho over parts of the metric window (RhoWindows): the last late_window_s,
+  // and, when the motion changes, before the change and after its transition.
+  double rho_late = 0;
+  bool motion_changes = false;
+  double rho_before_change = 0, rho_after_change = 0;
   std::vector<FrameTrace> trace;          // when record_trace
+};
+
+// rho = RMS residual / RMS passive residual over parts of the cancelling
+// window, accumulated frame by frame (the in-process driver and camera-sim
+// judge the same way): `late` is [end - late_window_s, end); with a motion
+// change at change_at_s (< 0: none), `before` is [metric start, change) and
+// `after` is [change + transition, end). Frames before the metric start
+// (cancel start + settle) count in none.
+class RhoWindows {
+ public:
+  RhoWindows(double metric_start_t, double end_t, double late_window_s, const MotionChange& change);
+  void Add(double t, double residual_px, double passive_px);
+  // Writes rho_late, motion_changes, rho_before_change, rho_after_change (0 where a window is empty).
+  void Fill(SimulationResult* r) const;
+
+ private:
+  struct Sums {
+    double r2 = 0, p2 = 0;
+    void Add(double r, double p) { r2 += r * r, p2 += p * p; }
+    double Rho() const;
+  };
+  double start_, end_, late_from_, change_at_, after_from_;
+  Sums late_, before_, after_;
 };
 
 // The learning phase alone, as RunSimulation performs it: the model learned

@@ -8,6 +8,7 @@
 #include <Eigen/Cholesky>
 
 #include "core/camera.h"
+#include "core/golden.h"
 
 namespace nrmc {
 namespace {
@@ -36,23 +37,7 @@ void Locate(double phase, int knots, int* segment, double* t) {
 
 int Mod(int i, int n) { return ((i % n) + n) % n; }
 
-constexpr double kGolden = 0.6180339887498949;
 
-// Minimises f on [lo, hi] by golden-section search (f unimodal there).
-template <typename F>
-double GoldenMin(F f, double lo, double hi, int iterations) {
-  double a = lo, b = hi;
-  double x1 = b - kGolden * (b - a), x2 = a + kGolden * (b - a);
-  double f1 = f(x1), f2 = f(x2);
-  for (int i = 0; i < iterations; ++i) {
-    if (f1 < f2) {
-      b = x2; x2 = x1; f2 = f1; x1 = b - kGolden * (b - a); f1 = f(x1);
-    } else {
-      a = x1; x1 = x2; f1 = f2; x2 = a + kGolden * (b - a); f2 = f(x2);
-    }
-  }
-  return 0.5 * (a + b);
-}
 
 // Minimises f over the grid lo + s * step (s < count), starting from the
 // candidate (best_x, best_f), then refines by golden section within one step

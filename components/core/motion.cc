@@ -1,6 +1,7 @@
 #include "core/motion.h"
 
 #include <cmath>
+#include <memory>
 #include <string>
 
 #include <Eigen/Geometry>
@@ -191,6 +192,92 @@ class NonRigid final : public MotionModel {
   Eigen::Vector3d center_, wave_dir_;
 };
 
+// The change's blend S(t) (C1 smoothstep over the transition), its rate and
+// the warped clock tau(t) = integral of 1 + (f - 1) S (closed form: the
+// integral of 3u^2 - 2u^3 is u^3 - u^4 / 2, 1/2 over the whole transition).
+struct ChangeSchedule {
+  double at, transition, frequency_scale;
+  // u in [0, 1]; a zero-length transition is a step just after `at`.
+  double Progress(double t) const {
+    if (t <= at) return 0;
+    if (transition <= 0 || t >= at + transition) return 1;
+    return (t - at) / transition;
+  }
+  double Blend(double t) const {
+    const double u = Progress(t);
+    return u * u * (3 - 2 * u);
+  }
+  double BlendRate(double t) const {
+    if (transition <= 0 || t <= at || t >= at + transition) return 0;
+    const double u = Progress(t);
+    return 6 * u * (1 - u) / transition;
+  }
+  double Clock(double t) const {
+    if (t <= at) return t;
+    if (t < at + transition) {
+      const double u = Progress(t);
+      return t + (frequency_scale - 1) * transition * (u * u * u - 0.5 * u * u * u * u);
+    }
+    return at + 0.5 * transition * (1 + frequency_scale) + frequency_scale * (t - at - transition);
+  }
+  double ClockRate(double t) const { return 1 + (frequency_scale - 1) * Blend(t); }
+};
+
+// P = R + s (B(tau) - R) + b cos(2 pi tau / T0) (R - c) around a base model B
+// (MotionChange in motion.h). Before the change it returns the base's own
+// numbers, so a run is bit-identical to the unchanged motion until at_s.
+class ChangedMotion final : public MotionModel {
+ public:
+  ChangedMotion(std::unique_ptr<MotionModel> base, const MotionChange& change)
+      : MotionModel(base->rest_shape()),
+        base_(std::move(base)),
+        change_(change),
+        schedule_{change.at_s, change.transition_s, change.frequency_scale},
+        breathing_(rest_.colwise() - rest_.rowwise().mean()) {}
+  const std::string& kind() const override { return base_->kind(); }
+  Eigen::Matrix3Xd Points(double t) const override {
+    if (t <= change_.at_s) return base_->Points(t);
+    const double blend = schedule_.Blend(t);
+    const double tau = schedule_.Clock(t);
+    const double s = 1 + (change_.amplitude_scale - 1) * blend;
+    const double b = change_.new_mode_amplitude * blend;
+    return rest_ + s * (base_->Points(tau) - rest_) + b * std::cos(kTwoPi * tau / base_->NominalPeriod()) * breathing_;
+  }
+  Eigen::Matrix3Xd Velocities(double t) const override {
+    if (t <= change_.at_s) return base_->Velocities(t);
+    const double blend = schedule_.Blend(t), blend_rate = schedule_.BlendRate(t);
+    const double tau = schedule_.Clock(t), tau_rate = schedule_.ClockRate(t);
+    const double s = 1 + (change_.amplitude_scale - 1) * blend;
+    const double s_rate = (change_.amplitude_scale - 1) * blend_rate;
+    const double b = change_.new_mode_amplitude * blend;
+    const double b_rate = change_.new_mode_amplitude * blend_rate;
+    const double w = kTwoPi / base_->NominalPeriod();
+    const double mode_rate = b_rate * std::cos(w * tau) - b * std::sin(w * tau) * w * tau_rate;
+    return s_rate * (base_->Points(tau) - rest_) + (s * tau_rate) * base_->Velocities(tau) + mode_rate * breathing_;
+  }
+  // The base's period: the one before the change (see MotionModel).
+  double NominalPeriod() const override { return base_->NominalPeriod(); }
+
+ private:
+  std::unique_ptr<MotionModel> base_;
+  MotionChange change_;
+  ChangeSchedule schedule_;
+  Eigen::Matrix3Xd breathing_;  // R - centroid(R): the new mode's shape
+};
+
+Status ValidateChange(const MotionChange& c) {
+  if (!std::isfinite(c.at_s)) return OutOfRange("change.at_s", c.at_s, "finite; < 0: no change");
+  if (!(c.transition_s >= 0) || !std::isfinite(c.transition_s))
+    return OutOfRange("change.transition_s", c.transition_s, "finite, >= 0 s");
+  if (!(c.amplitude_scale > 0) || !std::isfinite(c.amplitude_scale))
+    return OutOfRange("change.amplitude_scale", c.amplitude_scale, "finite, > 0");
+  if (!(c.frequency_scale > 0) || !std::isfinite(c.frequency_scale))
+    return OutOfRange("change.frequency_scale", c.frequency_scale, "finite, > 0");
+  if (!(c.new_mode_amplitude >= 0 && c.new_mode_amplitude < 1))
+    return OutOfRange("change.new_mode_amplitude", c.new_mode_amplitude, "0 <= b < 1");
+  return Status::Ok();
+}
+
 Status Validate(const MotionConfig& m) {
   auto finite_positive = [](double v) { return std::isfinite(v) && v > 0; };
   if (!finite_positive(m.frequency_hz) || m.frequency_hz > 100) return OutOfRange("frequency_hz", m.frequency_hz, "0 < f <= 100");
@@ -208,7 +295,7 @@ Status Validate(const MotionConfig& m) {
   if (!(m.respiration_amplitude_m >= 0 && m.respiration_amplitude_m <= 0.5)) return OutOfRange("respiration_amplitude_m", m.respiration_amplitude_m, "0..0.5 m");
   if (!(m.wave_amplitude_m >= 0 && m.wave_amplitude_m <= 0.5)) return OutOfRange("wave_amplitude_m", m.wave_amplitude_m, "0..0.5 m");
   if (!finite_positive(m.wave_length_m)) return OutOfRange("wave_length_m", m.wave_length_m, "> 0");
-  return Status::Ok();
+  return ValidateChange(m.change);
 }
 
 }  // namespace
@@ -258,6 +345,7 @@ Result<std::unique_ptr<MotionModel>> MakeMotion(const MotionConfig& m, const Obj
     for (const auto& k : MotionKinds()) known += (known.empty() ? "" : ", ") + k;
     return Status::InvalidArgument("motion.kind '" + m.kind + "' is unknown (known: " + known + ")");
   }
+  if (m.change.at_s >= 0) model = std::make_unique<ChangedMotion>(std::move(model), m.change);
   return model;
 }
 

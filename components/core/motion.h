@@ -6,8 +6,11 @@
 // throbbing (sinusoidal scaling + white Gaussian noise at a given SNR),
 // cardiac (heartbeat with harmonics + respiration + rate variability) and a
 // truly non-rigid deformation (a sway plus a travelling wave, so points move
-// differently and only the best rigid fit is cancellable). Immutable after
-// construction; safe to share between threads.
+// differently and only the best rigid fit is cancellable). Any of them can
+// change mid-run (MotionChange: amplitude, frequency, a new deformation mode
+// blending in over a transition), the "object's motion changed" scenario the
+// incremental model update exists for. Immutable after construction; safe to
+// share between threads.
 #pragma once
 
 #include <memory>
@@ -26,6 +29,24 @@ struct ObjectConfig {
   int num_points = 4;
   double size_m = 0.2;                                    // side of the square
   Eigen::Vector3d center_w = Eigen::Vector3d(0, 0, 1.0);  // 1 m ahead of the reference camera
+};
+
+// A change of the motion at run time. With R the rest shape, B(t) the base
+// model, T0 its nominal period, c the centroid of R and S(u) = 3u^2 - 2u^3 the
+// C1 smoothstep of u = (t - at_s) / transition_s clamped to [0, 1]:
+//   P(t) = R + s(t) (B(tau(t)) - R) + b(t) cos(2 pi tau(t) / T0) (R - c),
+//   s = 1 + (amplitude_scale - 1) S,  b = new_mode_amplitude S,
+//   tau' = 1 + (frequency_scale - 1) S,  tau(t) = t before at_s (closed form).
+// cos = sin(. + pi/2): the new mode is in quadrature with a sinusoidal base,
+// so it adds a direction to the appearance data rather than rescaling one.
+// The velocities are exact (chain rule). transition_s = 0 is a step (P jumps).
+struct MotionChange {
+  double at_s = -1;               // < 0: no change; else the change starts at this time (s)
+  double transition_s = 1.0;      // the change blends in over this long (smoothstep, C1), >= 0
+  double amplitude_scale = 1.0;   // displacement from the rest shape scaled by this (1.5 = +50 %), > 0
+  double frequency_scale = 1.0;   // the motion's clock runs at this rate afterwards (0.8 = -20 %), > 0
+  double new_mode_amplitude = 0;  // in [0, 1): relative breathing scale about the centroid, at the
+                                  // (changed) motion frequency, in quadrature
 };
 
 struct MotionConfig {
@@ -50,6 +71,8 @@ struct MotionConfig {
   // nonrigid: travelling-wave amplitude (m) and wavelength (m) on top of a sway.
   double wave_amplitude_m = 0.02;
   double wave_length_m = 0.4;
+  // Any kind: a change of the motion mid-run (none by default).
+  MotionChange change;
 };
 
 class MotionModel {
@@ -61,6 +84,8 @@ class MotionModel {
   // dPoints/dt at time t (3 x N).
   virtual Eigen::Matrix3Xd Velocities(double t) const = 0;
   // The fundamental period of the motion in seconds (nominal; cardiac: heartbeat).
+  // With a MotionChange it stays the base model's (the period before the
+  // change): after it the period is NominalPeriod() / change.frequency_scale.
   virtual double NominalPeriod() const = 0;
   int size() const { return static_cast<int>(rest_.cols()); }
   const Eigen::Matrix3Xd& rest_shape() const { return rest_; }
@@ -73,8 +98,9 @@ class MotionModel {
 // The rest shape of an object. Errors: fewer than 3 points, non-positive size.
 Result<Eigen::Matrix3Xd> MakeRestShape(const ObjectConfig& object);
 
-// Builds a motion model. Errors: unknown kind, out-of-range parameters (each
-// names the field and the value).
+// Builds a motion model (wrapped in the change when motion.change.at_s >= 0;
+// kind() stays the base kind). Errors: unknown kind, out-of-range parameters
+// (each names the field and the value).
 Result<std::unique_ptr<MotionModel>> MakeMotion(const MotionConfig& motion, const ObjectConfig& object);
 
 // Time-average of the points over [t0, t1] (the partial 3-D model's mean shape).
