@@ -187,6 +187,12 @@ Status CameraSimNode::PublishFrame() {
       sum_r2_ += truth.residual_px * truth.residual_px;
       sum_p2_ += truth.passive_px * truth.passive_px;
       ++metric_frames_;
+      if (!windows_) {
+        const double start = first_cancel_ * dt + config_.run().settle_seconds();
+        const double end = (first_cancel_ + cancel_frames_) * dt;
+        windows_.emplace(start, end, config_.late_window_s(), config::ToCore(config_.motion()).change);
+      }
+      windows_->Add(t, truth.residual_px, truth.passive_px);
     }
     if (config_.publish_oracle()) {
       // The exact object feed-forward over the interval the twist acts on, ending at t + h.
@@ -258,6 +264,10 @@ Status CameraSimNode::OnModel() {
   NRMC_ASSIGN_OR_RETURN(std::vector<runtime::ModelSample> models,
                         runtime::TakeChecked(model_r_, *status_, "model", runtime::FromModelMsg));
   if (models.empty()) return Status::Ok();
+  if (models.back().version <= model_version_) return Status::Ok();
+  if (model_version_ > 0) ++model_updates_;
+  model_version_ = models.back().version;
+  model_t_ = k_ * Dt();
   const AppearanceModel* model = &models.back().model;
   const Subspace& s = model->subspace;
   result_.k = s.k();
@@ -267,7 +277,8 @@ Status CameraSimNode::OnModel() {
     result_.cumulative_energy.push_back(s.EnergyFraction(i));
   result_.period_estimated_s = model->manifold.period();
   result_.manifold_fit_rms = model->manifold.fit_rms();
-  std::printf("model received: k = %d, period %.4f s\n", s.k(), model->manifold.period());
+  std::printf("model v%u received at t = %.2f s: k = %d, period %.4f s\n", model_version_, model_t_, s.k(),
+              model->manifold.period());
   std::fflush(stdout);
   have_model_ = true;
   if (waiting_for_model_ && Lockstep()) {
@@ -410,7 +421,10 @@ Status CameraSimNode::WriteSummary() {
   r.ratio = r.passive_rms_px > 0 ? r.residual_rms_px / r.passive_rms_px : 0.0;
   r.ratio_db = 20 * std::log10(std::max(r.ratio, 1e-12));
 
+  if (windows_) windows_->Fill(&r);
   JsonObject j = SummaryJson(r);
+  j.Add("model_version", static_cast<double>(model_version_)).Add("model_updates", model_updates_);
+  j.Add("model_received_t_s", model_t_);
   j.Add("clock", Lockstep() ? "lockstep" : "realtime").Add("rate_hz", config_.run().rate_hz());
   j.Add("seed", static_cast<double>(config_.run().seed()));
   j.Add("twists_received", static_cast<double>(twists_received_));

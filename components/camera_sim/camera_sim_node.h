@@ -109,6 +109,10 @@ class CameraSimNode {
   // Metrics.
   SimulationResult result_;
   double sum_r2_ = 0, sum_p2_ = 0, sum_e2_ = 0;
+  std::optional<RhoWindows> windows_;  // rho before/after a motion change, late window
+  uint32_t model_version_ = 0;         // the newest model seen, and when (frame time)
+  int model_updates_ = 0;
+  double model_t_ = 0;
   int metric_frames_ = 0, predicted_frames_ = 0;
   int64_t cancel_twists_ = 0;  // distinct cancelling frames whose twist arrived
   int64_t twists_received_ = 0,

@@ -299,6 +299,8 @@ Status CameraSimRules(const CameraSimConfig& c, const Run& run, const Locator& l
   }
   if (c.depth().source() == DepthConfig::SOURCE_UNSPECIFIED)
     return loc.Error(s + "depth.source", "choose MODEL or SENSOR");
+  if (c.motion().has_change() && !c.motion().change().has_at_s())
+    return loc.Error(s + "motion.change", "at_s (when the motion changes) is required");
   return Status::Ok();
 }
 
@@ -336,11 +338,26 @@ Status ManifoldLearnerRules(const ManifoldLearnerConfig& c, const Run& run, cons
     return loc.Error(field, "min_period_s = " + Num(c.manifold().min_period_s()) + " must be < max_period_s = " +
                                 Num(c.manifold().max_period_s()));
   }
+  if (c.update().max_frames() < c.update().min_frames())
+    return loc.Error(s + "update.max_frames", "max_frames = " + std::to_string(c.update().max_frames()) +
+                                                  " must be >= min_frames = " + std::to_string(c.update().min_frames()));
   return Status::Ok();
 }
 
-Status PredictorRules(const PredictorConfig& /*c*/, const Run& run, const Locator& loc, const std::string& /*s*/) {
-  return RunRules(run, loc);
+Status PredictorRules(const PredictorConfig& c, const Run& run, const Locator& loc, const std::string& s) {
+  NRMC_RETURN_IF_ERROR(RunRules(run, loc));
+  if (!(c.update().rearm_px() < c.update().threshold_px())) {
+    const std::string field = loc.Has(s + "update.threshold_px") && !loc.Has(s + "update.rearm_px")
+                                  ? s + "update.threshold_px"
+                                  : s + "update.rearm_px";
+    return loc.Error(field, "rearm_px = " + Num(c.update().rearm_px()) + " must be < threshold_px = " +
+                                Num(c.update().threshold_px()) + " (hysteresis)");
+  }
+  if (c.update().window_frames() > 0 && c.update().request_frames() < c.update().window_frames())
+    return loc.Error(s + "update.request_frames", "request_frames = " + std::to_string(c.update().request_frames()) +
+                                                      " must be >= window_frames = " +
+                                                      std::to_string(c.update().window_frames()));
+  return Status::Ok();
 }
 
 Status ServoControllerRules(const ServoControllerConfig& c, const Run& run, const Locator& loc, const std::string& s) {

@@ -16,6 +16,8 @@
 #include "compose.pb.h"
 #include "config.pb.h"
 #include "core/closed_loop.h"
+#include "core/model_update.h"
+#include "core/update_trigger.h"
 #include "core/status.h"
 
 namespace nrmc::config {
@@ -70,6 +72,10 @@ double Horizon(const Run& run);
 ::nrmc::ControlOptions ToCore(const ControlConfig& c);
 ::nrmc::DepthConfig ToCore(const DepthConfig& c);
 ::nrmc::ControlMode ToCore(ControlMode mode);
+::nrmc::UpdateTriggerOptions ToCore(const UpdateTriggerConfig& c);
+// The update's options: forgetting, prior, min_periods from `c`; the rank rule
+// and the manifold options from the learner's pca and manifold sections.
+::nrmc::ModelUpdateOptions ToCore(const ModelUpdateConfig& c, const PcaConfig& pca, const ManifoldConfig& manifold);
 
 // The in-process driver's configuration for the same run as a compose file:
 // the reference the distributed graph must reproduce. Errors: a *_UNSPECIFIED

@@ -46,6 +46,14 @@ Eigen::Vector3d ToEigen(const Vec3& v) { return Eigen::Vector3d(v.x(), v.y(), v.
   m.respiration_amplitude_m = c.respiration_amplitude_m();
   m.wave_amplitude_m = c.wave_amplitude_m();
   m.wave_length_m = c.wave_length_m();
+  if (c.has_change()) {
+    const MotionChange& ch = c.change();
+    m.change.at_s = ch.at_s();
+    m.change.transition_s = ch.transition_s();
+    m.change.amplitude_scale = ch.amplitude_scale();
+    m.change.frequency_scale = ch.frequency_scale();
+    m.change.new_mode_amplitude = ch.new_mode_amplitude();
+  }
   return m;
 }
 
@@ -156,6 +164,28 @@ Eigen::Vector3d ToEigen(const Vec3& v) { return Eigen::Vector3d(v.x(), v.y(), v.
   }
 }
 
+::nrmc::UpdateTriggerOptions ToCore(const UpdateTriggerConfig& c) {
+  ::nrmc::UpdateTriggerOptions o;
+  o.threshold_px = c.threshold_px();
+  o.rearm_px = c.rearm_px();
+  o.window_frames = c.window_frames();
+  o.request_frames = c.request_frames();
+  o.cooldown_s = c.cooldown_s();
+  o.relative_threshold = c.relative_threshold();
+  return o;
+}
+
+::nrmc::ModelUpdateOptions ToCore(const ModelUpdateConfig& c, const PcaConfig& pca, const ManifoldConfig& manifold) {
+  const ::nrmc::LearnOptions learn = ToCore(pca, manifold);
+  ::nrmc::ModelUpdateOptions o;
+  o.pca.forgetting = c.forgetting();
+  o.rank = learn.pca;
+  o.manifold = learn.manifold;
+  o.prior_weight = c.prior_weight();
+  o.min_periods = c.min_periods();
+  return o;
+}
+
 Result<::nrmc::SimulationConfig> ToSimulationConfig(const Compose& compose) {
   const Run& run = compose.run();
   const CameraSimConfig& sim = compose.camera_sim();
@@ -184,6 +214,7 @@ Result<::nrmc::SimulationConfig> ToSimulationConfig(const Compose& compose) {
   s.intrinsics_error = run.intrinsics_error();
   s.horizon_s = run.horizon_s();
   s.delay_frames = run.delay_frames();
+  s.late_window_s = sim.late_window_s();
   return s;
 }
 

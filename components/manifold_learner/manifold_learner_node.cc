@@ -1,10 +1,12 @@
 #include "manifold_learner/manifold_learner_node.h"
 
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 
 #include "config/config.h"
 #include "core/camera.h"
+#include "core/model_update.h"
 
 namespace nrmc::manifold_learner {
 namespace {
@@ -16,6 +18,8 @@ namespace topics = runtime::topics;
 Ports::Ports(const config::ManifoldLearnerConfig&) {
   features = {topics::kFeatures, QosProfile::kStream, QosParams{256}};
   model = {topics::kModel, QosProfile::kLatched};
+  update = {{topics::kUpdateRequest, QosProfile::kStream, QosParams{8}},
+            {topics::kUpdateReply, QosProfile::kStream, QosParams{8}}};
 }
 
 runtime::NodeInfo Info() {
@@ -27,6 +31,10 @@ runtime::NodeInfo Info() {
           "ManifoldLearnerConfig",
           {{"in", topics::kFeatures, "nrmc::vision::Features", runtime::DescribeQos(p.features.qos, p.features.params)},
            {"out", topics::kModel, "nrmc::model::AppearanceModel", runtime::DescribeQos(p.model.qos)},
+           {"in", topics::kUpdateRequest, "nrmc::model::UpdateRequest",
+            runtime::DescribeQos(p.update.request.qos, p.update.request.params)},
+           {"out", topics::kUpdateReply, "nrmc::model::UpdateReply",
+            runtime::DescribeQos(p.update.reply.qos, p.update.reply.params)},
            {"out", topics::kStatus, "nrmc::system::ComponentStatus", runtime::DescribeQos(QosProfile::kStatus)}}};
 }
 
@@ -48,7 +56,150 @@ Status ManifoldLearnerNode::Init() {
   NRMC_ASSIGN_OR_RETURN(features_r_, runtime::Reader<nrmc_vision_Features>::Create(participant_, ports_.features));
   NRMC_ASSIGN_OR_RETURN(model_w_, runtime::Writer<nrmc_model_AppearanceModel>::Create(participant_, ports_.model));
   NRMC_RETURN_IF_ERROR(loop_.Watch(features_r_.get(), [this] { return OnFeatures(); }));
+  if (config_.update().enabled()) {
+    using Server = runtime::ServiceServer<nrmc_model_UpdateRequest, nrmc_model_UpdateReply>;
+    NRMC_ASSIGN_OR_RETURN(update_srv_, Server::Create(participant_, ports_.update));
+    NRMC_RETURN_IF_ERROR(loop_.Watch(update_srv_.request_reader(), [this] { return OnUpdateRequests(); }));
+  }
+  if (!config_.store_dir().empty()) {
+    NRMC_ASSIGN_OR_RETURN(auto store, ModelStore::Open(config_.store_dir()));
+    store_.emplace(std::move(store));
+    NRMC_RETURN_IF_ERROR(Restore());
+  }
   return Status::Ok();
+}
+
+Status ManifoldLearnerNode::Restore() {
+  NRMC_ASSIGN_OR_RETURN(ModelStore::Loaded loaded, store_->LoadLatest());
+  for (const std::string& why : loaded.rejected) {
+    std::fprintf(stderr, "manifold-learner: model store: rejected %s\n", why.c_str());
+    NRMC_RETURN_IF_ERROR(status_->Drop("model store: rejected " + why));
+  }
+  if (!loaded.model) {
+    std::printf("model store %s: no stored model; learning\n", store_->dir().c_str());
+    std::fflush(stdout);
+    return Status::Ok();
+  }
+  StoredModel& m = *loaded.model;
+  IncrementalPcaOptions options = m.pca_options;
+  options.forgetting = config_.update().forgetting();
+  auto pca = IncrementalPca::FromState(m.model.subspace.dim(), options, m.pca);
+  if (!pca.ok()) return pca.status().WithContext("model store " + store_->dir() + " version " + std::to_string(m.version));
+  pca_.emplace(std::move(pca).value());
+  model_.emplace(std::move(m.model));
+  reference_pose_ = m.reference_pose;
+  version_ = m.version;
+  learned_frames_ = m.learned_frames;
+  learned_ = true;
+  points_ = model_->subspace.dim() / 2;
+  runtime::ModelMsg msg(*model_, version_, learned_frames_, 1.0 / config_.run().rate_hz(), *reference_pose_);
+  NRMC_RETURN_IF_ERROR(model_w_.Write(msg.msg()));
+  std::printf("model v%u restored from the model store (%s) and published: k = %d, period %.4f s%s\n", version_,
+              m.origin.c_str(), model_->subspace.k(), model_->manifold.period(),
+              loaded.rejected.empty() ? "" : " (newer files rejected, see stderr)");
+  std::fflush(stdout);
+  return status_->Set(nrmc_system_STATE_RUNNING, "model v" + std::to_string(version_) + " restored", 1.0);
+}
+
+Status ManifoldLearnerNode::StoreAndPublish(const std::string& origin) {
+  const double dt = 1.0 / config_.run().rate_hz();
+  if (store_) {
+    const int64_t now_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                               std::chrono::system_clock::now().time_since_epoch())
+                               .count();
+    const StoredModel stored{.version = version_,
+                             .created_unix_ns = now_ns,
+                             .origin = origin,
+                             .learned_frames = learned_frames_,
+                             .dt = dt,
+                             .model = *model_,
+                             .reference_pose = *reference_pose_,
+                             .pca = pca_->state(),
+                             .pca_options = pca_->options()};
+    NRMC_RETURN_IF_ERROR(store_->Save(stored));
+  }
+  runtime::ModelMsg msg(*model_, version_, learned_frames_, dt, *reference_pose_);
+  return model_w_.Write(msg.msg());
+}
+
+Status ManifoldLearnerNode::OnUpdateRequests() {
+  auto served = update_srv_.Serve([this](const nrmc_model_UpdateRequest& req, nrmc_model_UpdateReply* rep) {
+    HandleUpdate(req, rep);
+    return Status::Ok();
+  });
+  return served.status();
+}
+
+void ManifoldLearnerNode::HandleUpdate(const nrmc_model_UpdateRequest& req, nrmc_model_UpdateReply* rep) {
+  const auto start = std::chrono::steady_clock::now();
+  const std::string who = std::string(req.client != nullptr ? req.client : "?") + "#" + std::to_string(req.seq);
+  auto refuse = [&](const std::string& why) {
+    reply_error_ = why;
+    rep->ok = false;
+    rep->error = reply_error_.data();
+    rep->version = version_;
+    rep->k = model_ ? model_->subspace.k() : 0;
+    rep->period_s = model_ ? model_->manifold.period() : 0;
+    std::printf("update %s refused: %s (model stays v%u)\n", who.c_str(), why.c_str(), version_);
+    std::fflush(stdout);
+    (void)status_->Drop("update " + who + " refused: " + why);
+  };
+  if (!model_ || !pca_) return refuse("no model yet");
+  // The cheap checks first: nothing is copied for a request of the wrong shape.
+  if (req.dim != model_->subspace.dim())
+    return refuse("dimension " + std::to_string(req.dim) + " does not match the model's " +
+                  std::to_string(model_->subspace.dim()));
+  const int64_t m = req.times._length;
+  if (m < config_.update().min_frames() || m > config_.update().max_frames())
+    return refuse(std::to_string(m) + " frames, outside [" + std::to_string(config_.update().min_frames()) + ", " +
+                  std::to_string(config_.update().max_frames()) + "]");
+  auto frames = runtime::FromMsg(req);
+  if (!frames.ok()) return refuse(frames.status().message());
+  ModelUpdateOptions options = config::ToCore(config_.update(), config_.pca(), config_.manifold());
+  const double forgetting = options.pca.forgetting;
+  options.pca = pca_->options();  // the running state's rank limits, this run's forgetting
+  options.pca.forgetting = forgetting;
+  IncrementalPca pca = *pca_;
+  ModelUpdateReport report;
+  auto updated = UpdateAppearanceModel(*model_, &pca, frames->appearances, frames->times,
+                                       1.0 / config_.run().rate_hz(), options, &report);
+  if (!updated.ok()) return refuse(updated.status().message());
+  // Commit only once stored: a failed store leaves the previous version current.
+  std::optional<AppearanceModel> previous = std::move(model_);
+  std::optional<IncrementalPca> previous_pca = std::move(pca_);
+  model_.emplace(std::move(updated).value());
+  pca_.emplace(std::move(pca));
+  const uint32_t previous_version = version_;
+  // Past every file in the store, so a newer file that was rejected at start-up is kept for inspection.
+  ++version_;
+  if (store_)
+    if (const std::vector<uint32_t> stored = store_->Versions(); !stored.empty())
+      version_ = std::max(version_, stored.back() + 1);
+  learned_frames_ += static_cast<uint64_t>(m);
+  if (Status st = StoreAndPublish("update " + std::to_string(updates_ + 1) + " from " + who); !st.ok()) {
+    model_ = std::move(previous);
+    pca_ = std::move(previous_pca);
+    version_ = previous_version;
+    learned_frames_ -= static_cast<uint64_t>(m);
+    return refuse("cannot store/publish the new version: " + st.message());
+  }
+  ++updates_;
+  const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
+  rep->ok = true;
+  rep->error = const_cast<char*>("");
+  rep->version = version_;
+  rep->k = model_->subspace.k();
+  rep->period_s = model_->manifold.period();
+  rep->elapsed_ms = ms;
+  std::printf("model v%u published (update %d from %s, %lld frames, error %.3f px): k %d -> %d, period %.4f -> %.4f s"
+              "%s, subspace moved %.3g rad, fit %.3g, %.1f ms\n",
+              version_, updates_, who.c_str(), static_cast<long long>(m), frames->error_px, report.old_k, report.new_k,
+              report.old_period_s, report.new_period_s, report.period_reestimated ? "" : " (kept)",
+              report.max_principal_angle_rad, report.fit_rms, ms);
+  std::fflush(stdout);
+  (void)status_->Set(nrmc_system_STATE_RUNNING, "model v" + std::to_string(version_) + " (update " +
+                                                    std::to_string(updates_) + " from " + who + ")",
+                     1.0);
 }
 
 Status ManifoldLearnerNode::OnFeatures() {
@@ -114,8 +265,16 @@ Status ManifoldLearnerNode::Learn() {
   }
   model_.emplace(std::move(model).value());
   const Subspace& s = model_->subspace;
-  runtime::ModelMsg msg(*model_, 1, static_cast<uint64_t>(m), dt, *reference_pose_);
-  NRMC_RETURN_IF_ERROR(model_w_.Write(msg.msg()));
+  // The running PCA state for later updates: one batch of all the training
+  // frames is exactly FitPca's subspace.
+  IncrementalPcaOptions pca_options;
+  pca_options.forgetting = config_.update().forgetting();
+  IncrementalPca pca(static_cast<int>(d), pca_options);
+  NRMC_RETURN_IF_ERROR(pca.Update(a).WithContext("incremental PCA of the training frames"));
+  pca_.emplace(std::move(pca));
+  version_ = 1;
+  learned_frames_ = static_cast<uint64_t>(m);
+  NRMC_RETURN_IF_ERROR(StoreAndPublish("learned from " + std::to_string(m) + " frames"));
   std::printf("model v1 published: k = %d (energy %.6f), period %.4f s, manifold fit %.3g\n", s.k(),
               s.EnergyFraction(s.k()), model_->manifold.period(), model_->manifold.fit_rms());
   std::fflush(stdout);

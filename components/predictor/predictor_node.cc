@@ -1,6 +1,11 @@
 #include "predictor/predictor_node.h"
 
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <random>
 
 #include "config/config.h"
 #include "core/camera.h"
@@ -16,6 +21,8 @@ Ports::Ports(const config::PredictorConfig&) {
   features = {topics::kFeatures, QosProfile::kStream, QosParams{256}};
   model = {topics::kModel, QosProfile::kLatched};
   prediction = {topics::kPrediction, QosProfile::kStream, QosParams{64}};
+  update = {{topics::kUpdateRequest, QosProfile::kStream, QosParams{8}},
+            {topics::kUpdateReply, QosProfile::kStream, QosParams{8}}};
 }
 
 runtime::NodeInfo Info() {
@@ -29,6 +36,10 @@ runtime::NodeInfo Info() {
            {"in", topics::kModel, "nrmc::model::AppearanceModel", runtime::DescribeQos(p.model.qos)},
            {"out", topics::kPrediction, "nrmc::control::Prediction",
             runtime::DescribeQos(p.prediction.qos, p.prediction.params)},
+           {"out", topics::kUpdateRequest, "nrmc::model::UpdateRequest",
+            runtime::DescribeQos(p.update.request.qos, p.update.request.params)},
+           {"in", topics::kUpdateReply, "nrmc::model::UpdateReply",
+            runtime::DescribeQos(p.update.reply.qos, p.update.reply.params)},
            {"out", topics::kStatus, "nrmc::system::ComponentStatus", runtime::DescribeQos(QosProfile::kStatus)}}};
 }
 
@@ -50,6 +61,123 @@ Status PredictorNode::Init() {
   NRMC_ASSIGN_OR_RETURN(prediction_w_, runtime::Writer<nrmc_control_Prediction>::Create(participant_, ports_.prediction));
   NRMC_RETURN_IF_ERROR(loop_.Watch(model_r_.get(), [this] { return OnModel(); }));
   NRMC_RETURN_IF_ERROR(loop_.Watch(features_r_.get(), [this] { return OnFeatures(); }));
+  if (config_.update().enabled()) {
+    UpdateTriggerOptions options = config::ToCore(config_.update());
+    if (options.window_frames == 0) options.window_frames = 1;  // one period, set with the first model
+    NRMC_RETURN_IF_ERROR(ValidateUpdateTriggerOptions(options));
+    std::random_device rd;
+    const std::string client = "predictor-" + std::to_string(getpid()) + "-" + std::to_string(rd() % 100000);
+    using Client = runtime::ServiceClient<nrmc_model_UpdateRequest, nrmc_model_UpdateReply>;
+    NRMC_ASSIGN_OR_RETURN(update_client_, Client::Create(participant_, ports_.update, client));
+    NRMC_RETURN_IF_ERROR(loop_.Watch(update_client_.reply_reader(), [this] { return OnUpdateReplies(); }));
+  }
+  return Status::Ok();
+}
+
+Status PredictorNode::Log(const std::string& decision) {
+  std::printf("update trigger: %s\n", decision.c_str());
+  std::fflush(stdout);
+  return status_->Set(nrmc_system_STATE_RUNNING, "model v" + std::to_string(model_version_) + "; update: " + decision);
+}
+
+Status PredictorNode::CheckPrediction(const runtime::FeatureFrame& f) {
+  if (!trigger_) {
+    // The view mapping's bias varies with the phase: a window of one period has a steady RMS.
+    UpdateTriggerOptions options = config::ToCore(config_.update());
+    if (options.window_frames == 0)
+      options.window_frames = std::clamp(static_cast<int>(std::lround(model_->manifold.period() * config_.run().rate_hz())),
+                                         1, options.request_frames);
+    trigger_.emplace(options);
+    NRMC_RETURN_IF_ERROR(Log("watching the prediction error over windows of " + std::to_string(options.window_frames) +
+                             " frames"));
+  }
+  const int64_t k = static_cast<int64_t>(f.camera.frame);
+  const Eigen::VectorXd& actual = predictor_->reference_appearance();
+  double error_px = -1;
+  if (predicted_frame_ == k && predicted_next_.size() == actual.size()) {
+    // RMS over the points of the pixel distance (normalised -> pixels with the calibrated K).
+    const Intrinsics& K = f.camera.intrinsics;
+    double sum = 0;
+    for (Eigen::Index i = 0; i + 1 < actual.size(); i += 2) {
+      const double du = (actual(i) - predicted_next_(i)) * K.fx, dv = (actual(i + 1) - predicted_next_(i + 1)) * K.fy;
+      sum += du * du + dv * dv;
+    }
+    error_px = std::sqrt(sum / (actual.size() / 2));
+  }
+  const UpdateTrigger::Event e = trigger_->Observe(actual, f.camera.t, error_px);
+  if (e == UpdateTrigger::Event::kNone) return Status::Ok();
+  NRMC_RETURN_IF_ERROR(Log(trigger_->last_decision()));
+  if (e == UpdateTrigger::Event::kRequest) return SendUpdateRequest(f.camera.t);
+  return Status::Ok();
+}
+
+Status PredictorNode::SendUpdateRequest(double t) {
+  if (update_client_.ServersMatched() == 0)
+    return CompleteUpdate(false, "no update service (manifold-learner) is matched; not sent");
+  runtime::UpdateRequestMsg msg(trigger_->batch(), trigger_->batch_times(), model_version_,
+                                trigger_->windowed_error_px(),
+                                "persistent prediction error at t = " + std::to_string(t) + " s");
+  auto seq = update_client_.Send(msg.msg(), config_.update().timeout_s());
+  if (!seq.ok()) return CompleteUpdate(false, "cannot send the request: " + seq.status().message());
+  if (config_.run().clock() == config::LOCKSTEP) {
+    holding_ = true;
+    awaited_version_ = model_version_;
+  }
+  loop_.SetTimer(update_client_.NextDeadline(), [this] { return OnUpdateTimeout(); });
+  return Log("request " + update_client_.client() + "#" + std::to_string(*seq) + " sent (" +
+             std::to_string(trigger_->batch().cols()) + " frames, base v" + std::to_string(model_version_) + ")" +
+             (holding_ ? "; lockstep: frames wait for the outcome" : ""));
+}
+
+Status PredictorNode::OnUpdateReplies() {
+  Status st = Status::Ok();
+  auto ignored = update_client_.TakeReplies([&](const nrmc_model_UpdateReply& rep) {
+    if (!st.ok()) return;
+    const std::string id = update_client_.client() + "#" + std::to_string(rep.seq);
+    if (rep.ok) {
+      char what[200];
+      std::snprintf(what, sizeof(what), "reply %s: model v%u (k = %d, period %.4f s, %.1f ms)", id.c_str(), rep.version,
+                    rep.k, rep.period_s, rep.elapsed_ms);
+      awaited_version_ = std::max(awaited_version_, rep.version - 1);
+      st = CompleteUpdate(true, what);
+    } else {
+      st = CompleteUpdate(false, "reply " + id + ": " + (rep.error != nullptr ? rep.error : "?"));
+    }
+  });
+  if (!ignored.ok()) return ignored.status();
+  return st;
+}
+
+Status PredictorNode::OnUpdateTimeout() {
+  Status st = Status::Ok();
+  update_client_.Expire(dds_time(), [&](uint64_t seq) {
+    if (!st.ok()) return;
+    st = CompleteUpdate(false, "request " + update_client_.client() + "#" + std::to_string(seq) + ": no reply within " +
+                                   std::to_string(config_.update().timeout_s()) + " s (timeout)");
+  });
+  NRMC_RETURN_IF_ERROR(st);
+  if (update_client_.pending() > 0) loop_.SetTimer(update_client_.NextDeadline(), [this] { return OnUpdateTimeout(); });
+  return Status::Ok();
+}
+
+Status PredictorNode::CompleteUpdate(bool ok, const std::string& what) {
+  trigger_->Completed(ok, what);
+  if (!ok) std::fprintf(stderr, "predictor: update failed: %s\n", what.c_str());
+  NRMC_RETURN_IF_ERROR(Log(trigger_->last_decision()));
+  // A failed update lets the frames go at once; a good one when its model is here.
+  if (holding_ && (!ok || model_version_ > awaited_version_)) {
+    holding_ = false;
+    return Drain();
+  }
+  return Status::Ok();
+}
+
+Status PredictorNode::Drain() {
+  while (!waiting_.empty() && predictor_ && !holding_) {
+    runtime::FeatureFrame f = std::move(waiting_.front());
+    waiting_.pop_front();
+    NRMC_RETURN_IF_ERROR(Process(f));
+  }
   return Status::Ok();
 }
 
@@ -69,23 +197,24 @@ Status PredictorNode::OnModel() {
   const uint32_t version = newest->version;
   const Pose reference = newest->reference_pose;
   // Swapped between frames: the loop runs one handler at a time.
+  // The old model (and its predictor) go only now: nothing else runs meanwhile.
   model_ = std::make_unique<AppearanceModel>(std::move(newest->model));
   model_version_ = version;
   points_ = model_->subspace.dim() / 2;
   predictor_ = std::make_unique<ViewPredictor>(model_.get(), config::ToCore(config_.phase()), reference);
+  predicted_frame_ = -1;  // no error against a prediction of the old model
+  // Warm the phase tracker on the latest frames: cancelling ones after an update, else the learning window.
+  const auto& warm = recent_.empty() ? warm_ : recent_;
   int warmed = 0;
-  for (const auto& [a, t] : warm_)
+  for (const auto& [a, t] : warm)
     if (predictor_->ObserveReference(a, t).ok()) ++warmed;
-  std::printf("predictor: model v%u (k = %d, period %.4f s); phase tracker warmed on %d learning frames\n", version,
-              model_->subspace.k(), model_->manifold.period(), warmed);
+  std::printf("predictor: model v%u (k = %d, period %.4f s); phase tracker warmed on %d %s frames\n", version,
+              model_->subspace.k(), model_->manifold.period(), warmed, recent_.empty() ? "learning" : "recent");
   std::fflush(stdout);
   NRMC_RETURN_IF_ERROR(status_->Set(nrmc_system_STATE_RUNNING, "model v" + std::to_string(version)));
-  while (!waiting_.empty()) {
-    runtime::FeatureFrame f = std::move(waiting_.front());
-    waiting_.pop_front();
-    NRMC_RETURN_IF_ERROR(Process(f));
-  }
-  return Status::Ok();
+  if (holding_ && model_version_ > awaited_version_ && trigger_ && trigger_->state() != UpdateTrigger::State::kInFlight)
+    holding_ = false;
+  return Drain();
 }
 
 Status PredictorNode::OnFeatures() {
@@ -93,7 +222,7 @@ Status PredictorNode::OnFeatures() {
                         runtime::TakeFeatureFrames(features_r_, *status_, &points_, &nrmc_common_Stamps::predictor_in_ns));
   for (const runtime::FeatureFrame& f : frames) {
     if (f.camera.phase == nrmc_common_PHASE_CANCELLING) {
-      if (!predictor_) {
+      if (!predictor_ || holding_ || !waiting_.empty()) {
         waiting_.push_back(f);
         continue;
       }
@@ -103,7 +232,7 @@ Status PredictorNode::OnFeatures() {
       while (static_cast<int>(warm_.size()) > config_.phase().window_frames()) warm_.pop_front();
     }
   }
-  return Status::Ok();
+  return Drain();
 }
 
 Status PredictorNode::Process(const runtime::FeatureFrame& f) {
@@ -138,6 +267,19 @@ Status PredictorNode::Process(const runtime::FeatureFrame& f) {
       out_ff_ = runtime::ToVector(*ff);
       if (lead->size() > 0) out_lead_ = runtime::ToVector(*lead * (t0 - t));
     }
+  }
+  if (obs.ok()) {
+    recent_.emplace_back(predictor_->reference_appearance(), t);
+    while (static_cast<int>(recent_.size()) > config_.phase().window_frames()) recent_.pop_front();
+    // The trigger watches the settled loop only (the metric's window too).
+    const bool settled = t - static_cast<double>(f.camera.cancel_start) * dt >= config_.run().settle_seconds();
+    if (config_.update().enabled() && settled) NRMC_RETURN_IF_ERROR(CheckPrediction(f));
+    if (!out_ref_.empty()) {
+      predicted_next_ = Eigen::Map<const Eigen::VectorXd>(out_ref_.data(), static_cast<Eigen::Index>(out_ref_.size()));
+      predicted_frame_ = k + 1;
+    }
+  } else {
+    predicted_frame_ = -1;
   }
   out_.usable = !out_ff_.empty();
   runtime::Borrow(&out_.feedforward, out_ff_);

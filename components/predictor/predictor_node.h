@@ -8,7 +8,16 @@
 // over the interval the twist will act on and the predicted reference-view
 // appearance one frame ahead (for the judge). Cancelling frames that come
 // before the model wait for it. A repeated frame gets the same answer.
-// A new model version is swapped in between frames. Single-threaded.
+// A new model version is swapped in between frames (its phase tracker warmed
+// on the last cancelling frames).
+//
+// Update trigger (issue 5): each frame's reference-view appearance is compared
+// with the one predicted for it a frame earlier (pixels); core/update_trigger
+// decides when a persistent error asks the manifold learner's update service
+// for a new model (request/reply with a timeout; every decision is printed
+// and put on the status topic). In lockstep the frames after a request wait
+// for its outcome, so runs stay deterministic; in realtime they go on with
+// the old model. Single-threaded.
 #pragma once
 
 #include <deque>
@@ -18,10 +27,12 @@
 
 #include "config.pb.h"
 #include "core/appearance_model.h"
+#include "core/update_trigger.h"
 #include "core/view_predictor.h"
 #include "runtime/loop.h"
 #include "runtime/messages.h"
 #include "runtime/node_main.h"
+#include "runtime/service.h"
 #include "runtime/status_reporter.h"
 #include "runtime/types.h"
 
@@ -30,6 +41,7 @@ namespace nrmc::predictor {
 struct Ports {
   explicit Ports(const config::PredictorConfig& c);
   runtime::Port features, model, prediction;
+  runtime::ServicePorts update;
 };
 runtime::NodeInfo Info();
 
@@ -46,6 +58,16 @@ class PredictorNode {
   Status OnModel();
   Status Process(const runtime::FeatureFrame& f);
   Status Publish();
+  // Processes the frames that waited (for the model or an update's outcome).
+  Status Drain();
+  // Feeds the trigger with frame k's prediction error; may send a request.
+  Status CheckPrediction(const runtime::FeatureFrame& f);
+  Status SendUpdateRequest(double t);
+  Status OnUpdateReplies();
+  Status OnUpdateTimeout();
+  // The trigger's outcome for the request in flight; lets waiting frames go.
+  Status CompleteUpdate(bool ok, const std::string& what);
+  Status Log(const std::string& decision);
 
   config::PredictorConfig config_;
   const runtime::Participant& participant_;
@@ -55,6 +77,13 @@ class PredictorNode {
   runtime::Reader<nrmc_vision_Features> features_r_;
   runtime::Reader<nrmc_model_AppearanceModel> model_r_;
   runtime::Writer<nrmc_control_Prediction> prediction_w_;
+  runtime::ServiceClient<nrmc_model_UpdateRequest, nrmc_model_UpdateReply> update_client_;
+  std::optional<UpdateTrigger> trigger_;
+  bool holding_ = false;        // lockstep: frames wait for the update's outcome
+  uint32_t awaited_version_ = 0;  // ... or for a model newer than this
+  std::deque<std::pair<Eigen::VectorXd, double>> recent_;  // last cancelling appearances (reference view), t
+  Eigen::VectorXd predicted_next_;  // reference-view appearance predicted for frame predicted_frame_
+  int64_t predicted_frame_ = -1;
 
   std::unique_ptr<AppearanceModel> model_;
   uint32_t model_version_ = 0;

@@ -142,6 +142,41 @@ ModelMsg::ModelMsg(const AppearanceModel& model, uint32_t version, uint64_t lear
   msg_.reference_pose = ToMsg(reference_pose);
 }
 
+UpdateRequestMsg::UpdateRequestMsg(const Eigen::MatrixXd& appearances, const Eigen::VectorXd& times,
+                                   uint32_t base_version, double error_px, std::string reason)
+    : appearances_(appearances.data(), appearances.data() + appearances.size()),
+      times_(ToVector(times)),
+      reason_(std::move(reason)) {
+  msg_.base_version = base_version;
+  msg_.dim = static_cast<int32_t>(appearances.rows());
+  Borrow(&msg_.appearances, appearances_);
+  Borrow(&msg_.times, times_);
+  msg_.error_px = error_px;
+  msg_.reason = reason_.data();
+}
+
+Result<UpdateRequestFrames> FromMsg(const nrmc_model_UpdateRequest& m) {
+  if (m.dim < 2 || m.dim > 2000000 || m.dim % 2 != 0)
+    return Status::InvalidArgument("update request: dim " + std::to_string(m.dim) + " is not an even number >= 2");
+  const uint64_t frames = m.times._length;
+  if (frames == 0) return Status::InvalidArgument("update request: no frames");
+  if (static_cast<uint64_t>(m.dim) * frames != m.appearances._length)
+    return Status::InvalidArgument("update request: " + std::to_string(m.appearances._length) +
+                                   " appearance values for dim " + std::to_string(m.dim) + " x " +
+                                   std::to_string(frames) + " frames");
+  UpdateRequestFrames out;
+  out.base_version = m.base_version;
+  out.error_px = std::isfinite(m.error_px) ? m.error_px : 0.0;
+  NRMC_ASSIGN_OR_RETURN(out.times, FromSequence(m.times, -1, "update request: times"));
+  for (uint64_t j = 1; j < frames; ++j)
+    if (!(out.times(j) > out.times(j - 1)))
+      return Status::InvalidArgument("update request: times[" + std::to_string(j) + "] = " +
+                                     std::to_string(out.times(j)) + " is not after times[" + std::to_string(j - 1) + "]");
+  NRMC_ASSIGN_OR_RETURN(Eigen::VectorXd a, FromSequence(m.appearances, -1, "update request: appearances"));
+  out.appearances = Eigen::Map<const Eigen::MatrixXd>(a.data(), m.dim, static_cast<Eigen::Index>(frames));
+  return out;
+}
+
 Result<AppearanceModel> FromMsg(const nrmc_model_AppearanceModel& m) {
   if (m.dim < 2 || m.dim > 2000000 || m.dim % 2 != 0)
     return Status::InvalidArgument("model: dim " + std::to_string(m.dim) + " is not an even number >= 2");

@@ -97,6 +97,30 @@ struct ModelSample {
 };
 Result<ModelSample> FromModelMsg(const nrmc_model_AppearanceModel& m);
 
+// An outgoing update request (the service sets client and sequence).
+class UpdateRequestMsg {
+ public:
+  UpdateRequestMsg(const Eigen::MatrixXd& appearances, const Eigen::VectorXd& times, uint32_t base_version,
+                   double error_px, std::string reason);
+  nrmc_model_UpdateRequest* msg() { return &msg_; }
+
+ private:
+  nrmc_model_UpdateRequest msg_{};
+  std::vector<double> appearances_, times_;
+  std::string reason_;
+};
+
+// A received update request. Errors (the learner replies with them): dim not
+// even and >= 2, appearances != dim x times (sizes in 64 bits), no frames,
+// non-finite values, times not strictly increasing.
+struct UpdateRequestFrames {
+  uint32_t base_version = 0;
+  Eigen::MatrixXd appearances;  // D x m
+  Eigen::VectorXd times;        // m
+  double error_px = 0;
+};
+Result<UpdateRequestFrames> FromMsg(const nrmc_model_UpdateRequest& m);
+
 // A received feed-forward (prediction or oracle): s_obj' with `n2` entries
 // (any length when n2 < 0) and the object lead, of the same length or empty.
 struct Feedforward {

@@ -16,6 +16,8 @@ NRMC_DDS_TYPE(nrmc_camera_ObjectModel);
 NRMC_DDS_TYPE(nrmc_common_CameraState);
 NRMC_DDS_TYPE(nrmc_vision_Features);
 NRMC_DDS_TYPE(nrmc_model_AppearanceModel);
+NRMC_DDS_TYPE(nrmc_model_UpdateRequest);
+NRMC_DDS_TYPE(nrmc_model_UpdateReply);
 NRMC_DDS_TYPE(nrmc_control_Prediction);
 NRMC_DDS_TYPE(nrmc_control_Twist);
 NRMC_DDS_TYPE(nrmc_system_ComponentStatus);
@@ -28,6 +30,8 @@ inline constexpr const char* kObjectModel = "nrmc/camera/object_model";
 inline constexpr const char* kFeatures = "nrmc/vision/features";
 inline constexpr const char* kDesiredFeatures = "nrmc/vision/desired_features";  // s_d: the first cancelling frame
 inline constexpr const char* kModel = "nrmc/model/appearance";
+inline constexpr const char* kUpdateRequest = "nrmc/model/update_request";  // predictor -> manifold-learner
+inline constexpr const char* kUpdateReply = "nrmc/model/update_reply";      // manifold-learner -> predictor
 inline constexpr const char* kPrediction = "nrmc/control/prediction";
 inline constexpr const char* kTwist = "nrmc/control/twist";
 inline constexpr const char* kStatus = "nrmc/system/status";

@@ -452,6 +452,52 @@ TEST(ValidateTest, EachExecutablesRules) {
   EXPECT_TRUE(Contains(ValidateFeatureTracker(tracker, "t").message(), "t: field detect.max_area_px:"));
 }
 
+// The update trigger's, the model update's and the motion change's schema
+// defaults are the core's.
+TEST(ValidateTest, UpdateAndMotionChangeDefaultsAndRules) {
+  const ::nrmc::UpdateTriggerOptions t = ToCore(UpdateTriggerConfig());
+  const ::nrmc::UpdateTriggerOptions td;
+  EXPECT_EQ(t.threshold_px, td.threshold_px);
+  EXPECT_EQ(t.rearm_px, td.rearm_px);
+  EXPECT_EQ(t.window_frames, 0);  // one model period, set by the predictor
+  EXPECT_EQ(t.request_frames, td.request_frames);
+  EXPECT_EQ(t.cooldown_s, td.cooldown_s);
+  EXPECT_EQ(t.relative_threshold, td.relative_threshold);
+  const ::nrmc::ModelUpdateOptions u = ToCore(ModelUpdateConfig(), PcaConfig(), ManifoldConfig());
+  const ::nrmc::ModelUpdateOptions ud;
+  EXPECT_EQ(u.pca.forgetting, ud.pca.forgetting);
+  EXPECT_EQ(u.prior_weight, ud.prior_weight);
+  EXPECT_EQ(u.min_periods, ud.min_periods);
+  EXPECT_EQ(u.rank.theta, ud.rank.theta);
+  EXPECT_EQ(u.rank.max_residual_rms, ud.rank.max_residual_rms);
+  EXPECT_EQ(u.manifold.knots, ud.manifold.knots);
+  MotionConfig m;
+  m.mutable_change()->set_at_s(5);
+  const ::nrmc::MotionChange c = ToCore(m).change;
+  const ::nrmc::MotionChange cd;
+  EXPECT_EQ(c.at_s, 5);
+  EXPECT_EQ(c.transition_s, cd.transition_s);
+  EXPECT_EQ(c.amplitude_scale, cd.amplitude_scale);
+  EXPECT_EQ(c.frequency_scale, cd.frequency_scale);
+  EXPECT_EQ(c.new_mode_amplitude, cd.new_mode_amplitude);
+
+  PredictorConfig p;
+  p.mutable_update()->set_rearm_px(3.5);
+  EXPECT_TRUE(Contains(ValidatePredictor(p, "p").message(), "p: field update.rearm_px: rearm_px = 3.5 must be < threshold_px"));
+  p = PredictorConfig();
+  p.mutable_update()->set_window_frames(50);
+  p.mutable_update()->set_request_frames(20);
+  EXPECT_TRUE(Contains(ValidatePredictor(p, "p").message(), "p: field update.request_frames:"));
+  ManifoldLearnerConfig l;
+  l.mutable_update()->set_max_frames(20);
+  EXPECT_TRUE(Contains(ValidateManifoldLearner(l, "l").message(), "l: field update.max_frames:"));
+  CameraSimConfig sim;
+  sim.mutable_motion()->mutable_change()->set_amplitude_scale(1.5);
+  EXPECT_TRUE(Contains(ValidateCameraSim(sim, "s").message(), "s: field motion.change: at_s"));
+  EXPECT_TRUE(Contains(ComposeError("camera_sim { motion { change { at_s: 5 amplitude_scale: -1 } } }"),
+                       "amplitude_scale"));
+}
+
 // ---------------------------------------------------------------- conversions
 
 TEST(ToCoreTest, PoseIsRotationVectorAndTranslation) {
@@ -633,6 +679,8 @@ TEST(ToSimulationConfigTest, EmptyComposeIsTheCoreDefault) {
   EXPECT_EQ(s.delay_frames, d.delay_frames);
   EXPECT_EQ(s.compensate_delay, d.compensate_delay);
   EXPECT_EQ(s.record_trace, d.record_trace);
+  EXPECT_EQ(s.late_window_s, d.late_window_s);
+  EXPECT_LT(s.motion.change.at_s, 0);  // no change unless configured
   EXPECT_TRUE(s.reference_pose.isApprox(d.reference_pose));
   EXPECT_TRUE(s.working_pose.isApprox(d.working_pose));
 
