@@ -33,6 +33,8 @@ endfunction()
 
 # tests/core: the mathematics.
 nrmc_add_tests(core LIBS nrmc_core nrmc::opencv_calib3d)
+# tests/storage: framed record files and the model store (atomic writes, corrupt files, kills).
+nrmc_add_tests(storage LIBS nrmc_storage TIMEOUT 300)
 # tests/experiment: the experiment library (plots, reduced suites).
 nrmc_add_tests(experiment LIBS nrmc_experiment TIMEOUT 900)
 # tests/config: configuration files (parsing, ranges, compose rules, conversions).
@@ -49,21 +51,39 @@ nrmc_add_tests(runtime LIBS nrmc_runtime TIMEOUT 120 DEFINES NRMC_SOURCE_DIR="${
 # malformed samples); the tests find the binaries through compile definitions.
 # SERIAL: the machine has 2 cores and the realtime runs are timing-sensitive.
 # Run them alone with `ctest -L integration`.
-nrmc_add_tests(integration PREFIX integration_ LIBS nrmc_runtime nrmc_config nrmc_core TIMEOUT 300
+# The executables of the graph, for the tests that spawn it (integration,
+# multihost): their paths as compile definitions (tests/integration/process_util.h).
+set(NRMC_GRAPH_BINARIES camera-sim feature-tracker manifold-learner predictor servo-controller nrmc-launch)
+set(NRMC_GRAPH_DEFINES
+  NRMC_BUILD_DIR="${PROJECT_BINARY_DIR}"
+  NRMC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  NRMC_LAUNCH_BINARY="$<TARGET_FILE:nrmc-launch>"
+  NRMC_CAMERA_SIM_BINARY="$<TARGET_FILE:camera-sim>"
+  NRMC_FEATURE_TRACKER_BINARY="$<TARGET_FILE:feature-tracker>"
+  NRMC_MANIFOLD_LEARNER_BINARY="$<TARGET_FILE:manifold-learner>"
+  NRMC_PREDICTOR_BINARY="$<TARGET_FILE:predictor>"
+  NRMC_SERVO_CONTROLLER_BINARY="$<TARGET_FILE:servo-controller>")
+nrmc_add_tests(integration PREFIX integration_ LIBS nrmc_runtime nrmc_config nrmc_core nrmc_storage TIMEOUT 300
   LABEL integration SERIAL
-  DEFINES
-    NRMC_BUILD_DIR="${PROJECT_BINARY_DIR}"
-    NRMC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    NRMC_LAUNCH_BINARY="$<TARGET_FILE:nrmc-launch>"
-    NRMC_CAMERA_SIM_BINARY="$<TARGET_FILE:camera-sim>"
-    NRMC_FEATURE_TRACKER_BINARY="$<TARGET_FILE:feature-tracker>"
-    NRMC_MANIFOLD_LEARNER_BINARY="$<TARGET_FILE:manifold-learner>"
-    NRMC_PREDICTOR_BINARY="$<TARGET_FILE:predictor>"
-    NRMC_SERVO_CONTROLLER_BINARY="$<TARGET_FILE:servo-controller>"
-  DEPENDS camera-sim feature-tracker manifold-learner predictor servo-controller nrmc-launch)
+  DEFINES ${NRMC_GRAPH_DEFINES}
+  DEPENDS ${NRMC_GRAPH_BINARIES})
+
+# tests/multihost: nrmc-launch --inventory across network namespace hosts the
+# tests create themselves (deploy/netns-hosts.sh: veth pairs to a bridge in its
+# own namespace, nothing in the root namespace); lockstep equivalence with the
+# in-process driver, components really in their namespaces, traffic over the
+# veths, SIGINT/SIGKILL leave nothing. Needs root (skipped with the reason
+# otherwise). DDS domains 160..169. Run them alone with `ctest -L multihost`.
+nrmc_add_tests(multihost PREFIX multihost_ TIMEOUT 400
+  LABEL multihost SERIAL
+  DEFINES ${NRMC_GRAPH_DEFINES}
+  DEPENDS ${NRMC_GRAPH_BINARIES})
 
 if(NRMC_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_executable(nrmc-bench-core bench/core_bench.cc)
   target_link_libraries(nrmc-bench-core PRIVATE nrmc_core benchmark::benchmark_main)
+  # Incremental PCA update vs batch recompute (issue 5); its own main prints a summary table.
+  add_executable(nrmc-bench-pca bench/pca_update_bench.cc)
+  target_link_libraries(nrmc-bench-pca PRIVATE nrmc_core benchmark::benchmark)
 endif()

@@ -1,7 +1,13 @@
 // nrmc-launch: see launcher.h.
 #include "launcher/launcher.h"
 
+#include <arpa/inet.h>
+#include <fcntl.h>
+#include <ifaddrs.h>
+#include <netinet/in.h>
 #include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cctype>
@@ -13,10 +19,16 @@
 #include <ctime>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 
 #include "config/config.h"
+#include "launcher/cyclone_config.h"
+#include "launcher/host_exec.h"
+#include "launcher/inventory.h"
 #include "launcher/supervisor.h"
+
+extern char** environ;
 
 namespace nrmc::launcher {
 namespace {
@@ -25,13 +37,19 @@ namespace fs = std::filesystem;
 
 constexpr const char* kUsage = R"(usage: nrmc-launch COMPOSE.pbtxt [options]
 
-Runs the components of a compose file on this machine and prints the run's summary.
-  --domain N             DDS domain (0..230); overrides the compose's domain_id
+Runs the components of a compose file on this machine (or across the hosts of
+--inventory) and prints the run's summary.
+  --inventory FILE       hosts to run on (protobuf text, idl/inventory.proto): each component
+                         starts on its host (the compose's component.host, else the inventory's
+                         placement or default host) directly, via `ip netns exec` or via ssh,
+                         with the host's generated <out>/cyclonedds-<host>.xml; output is
+                         prefixed "[host/component]"
+  --domain N             DDS domain (0..230); overrides the inventory's and the compose's domain_id
   --out DIR              output directory (out/run-<compose name>-<YYYYmmdd-HHMMSS>):
                          <component>.pbtxt, <component>.log, summary.json, summary.txt
   --bin-dir DIR          where the executables are (default: next to nrmc-launch,
                          or <DIR>/../<folder>/ as in the build tree)
-  --cyclone-config FILE  Cyclone DDS configuration, exported as CYCLONEDDS_URI
+  --cyclone-config FILE  Cyclone DDS configuration, exported as CYCLONEDDS_URI (not with --inventory)
   --timeout S            fail the run after S seconds (default 0: no timeout)
   --quiet                do not echo the components' output (still in the logs)
   --help                 this text
@@ -102,14 +120,111 @@ RestartPolicy ToPolicy(const config::RestartPolicy& p) {
   return policy;
 }
 
+// A command run to completion before or after the supervised run (scp, ssh mkdir).
+struct Step {
+  std::string what;  // announced before it runs
+  std::vector<std::string> argv;
+};
+
 // Everything decided before the run: the children and where the summary goes.
 struct Plan {
   std::vector<ChildSpec> children;
   std::string out_dir;
   std::string summary_json;
   std::string summary_txt;
-  std::string description;  // one "launcher: ..." line
+  std::string description;         // one "launcher: ..." line
+  std::vector<std::string> hosts;  // multi-host: one "launcher: host ..." line per host used
+  std::vector<Step> before;        // multi-host: copies to ssh hosts
+  std::vector<Step> after;         // multi-host: camera-sim's summary back from an ssh host
 };
+
+// Runs argv[0] (an absolute path) with stdin from /dev/null and this
+// process's stdout/stderr (ssh and scp report their own errors); waits.
+Status RunStep(const Step& step) {
+  posix_spawn_file_actions_t actions;
+  posix_spawn_file_actions_init(&actions);
+  posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+  std::vector<std::string> args = step.argv;
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, argv[0], &actions, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&actions);
+  if (rc != 0) return Status::Io(step.what + ": cannot start " + step.argv[0] + ": " + std::strerror(rc));
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  if (WIFEXITED(status) && WEXITSTATUS(status) == 0) return Status::Ok();
+  return Status::Io(step.what + " failed: " + step.argv[0] + " " + DescribeWaitStatus(status));
+}
+
+// True when this machine's interface `name` has the IPv4 address `address`.
+bool HasInterfaceAddress(const std::string& name, const std::string& address) {
+  ifaddrs* list = nullptr;
+  if (getifaddrs(&list) != 0) return true;  // cannot tell: let Cyclone decide
+  bool found = false;
+  for (const ifaddrs* a = list; a != nullptr && !found; a = a->ifa_next) {
+    if (a->ifa_addr == nullptr || a->ifa_addr->sa_family != AF_INET || name != a->ifa_name) continue;
+    char text[INET_ADDRSTRLEN] = {};
+    inet_ntop(AF_INET, &reinterpret_cast<const sockaddr_in*>(a->ifa_addr)->sin_addr, text, sizeof text);
+    found = address == text;
+  }
+  freeifaddrs(list);
+  return found;
+}
+
+// Where and how the components of a multi-host run start.
+struct HostPlan {
+  const deploy::Inventory* inventory = nullptr;  // null: a local run
+  std::map<std::string, int> placement;          // component → host index
+  std::string ip, ssh, scp;                      // tools, found when a host needs them
+
+  const deploy::Host* HostOf(const std::string& component) const {
+    return inventory == nullptr ? nullptr : &inventory->host(placement.at(component));
+  }
+};
+
+// Checks that the hosts the enabled components use can be reached from here
+// and finds the tools they need.
+Status PrepareHosts(const std::vector<std::string>& components, HostPlan* hp) {
+  for (const std::string& name : components) {
+    const deploy::Host& host = *hp->HostOf(name);
+    if (!host.netns().empty()) {
+      if (hp->ip.empty()) {
+        NRMC_ASSIGN_OR_RETURN(hp->ip, FindTool("ip"));
+      }
+      std::error_code ec;
+      if (!fs::exists("/run/netns/" + host.netns(), ec))
+        return Status::NotFound("host " + host.name() + ": no network namespace " + host.netns() +
+                                " (create namespace hosts with: bash deploy/netns-hosts.sh up TAG N)");
+      if (geteuid() != 0)
+        return Status::FailedPrecondition("host " + host.name() + ": netns hosts need root (ip netns exec)");
+    }
+    if (!host.ssh().empty() && hp->ssh.empty()) {
+      NRMC_ASSIGN_OR_RETURN(hp->ssh, FindTool("ssh"));
+      NRMC_ASSIGN_OR_RETURN(hp->scp, FindTool("scp"));
+    }
+    if (IsLocalHost(host) && !HasInterfaceAddress(host.interface(), host.address())) {
+      // Cyclone would refuse it too, but only once the component runs.
+      return Status::NotFound("host " + host.name() + " runs on this machine, which has no interface " +
+                              host.interface() + " with address " + host.address() + " (see: ip -br addr)");
+    }
+  }
+  return Status::Ok();
+}
+
+// "netns nrmc-t-h1", "ssh user@m2" or "this machine".
+std::string HostKind(const deploy::Host& host) {
+  if (!host.netns().empty()) return "netns " + host.netns();
+  if (!host.ssh().empty()) return "ssh " + host.ssh();
+  return "this machine";
+}
+
+// An ssh host's directory for the run's files.
+std::string RemoteDir(const deploy::Host& host, const fs::path& out) {
+  return host.has_work_dir() ? host.work_dir() : "/tmp/nrmc-" + SafeName(out.filename().string());
+}
 
 Result<Plan> MakePlan(const LaunchOptions& options, const config::Compose& loaded) {
   config::Compose compose = loaded;
@@ -121,6 +236,18 @@ Result<Plan> MakePlan(const LaunchOptions& options, const config::Compose& loade
     if (ec) return Status::Io("cannot locate the executables (/proc/self/exe: " + ec.message() + "); use --bin-dir");
     bin_dir = self.parent_path().string();
   }
+  HostPlan hosts;
+  std::optional<deploy::Inventory> inventory;
+  if (!options.inventory_path.empty()) {
+    if (!options.cyclone_config.empty())
+      return Status::InvalidArgument("--cyclone-config and --inventory exclude each other (the inventory generates "
+                                     "each host's Cyclone configuration)");
+    NRMC_ASSIGN_OR_RETURN(inventory, LoadInventory(options.inventory_path));
+    hosts.inventory = &*inventory;
+    const Result<std::string> text = ReadText(options.compose_path);  // for the lines of placement errors
+    NRMC_ASSIGN_OR_RETURN(hosts.placement,
+                          PlaceComponents(*inventory, compose, text.ok() ? *text : "", options.compose_path));
+  }
   std::vector<std::pair<std::string, std::string>> env;
   if (!options.cyclone_config.empty()) {
     const fs::path cfg = fs::absolute(options.cyclone_config, ec);
@@ -129,14 +256,26 @@ Result<Plan> MakePlan(const LaunchOptions& options, const config::Compose& loade
     }
     env.emplace_back("CYCLONEDDS_URI", "file://" + cfg.lexically_normal().string());
   }
-  const unsigned domain = options.domain ? *options.domain : compose.domain_id();
-  std::vector<std::pair<config::Component, std::string>> enabled;  // with its executable
+  const unsigned domain = options.domain                              ? *options.domain
+                          : inventory && inventory->has_domain_id() ? inventory->domain_id()
+                                                                    : compose.domain_id();
+  std::vector<std::pair<config::Component, std::string>> enabled;  // with its executable (on its host)
+  std::vector<std::string> enabled_names;
   for (const config::Component& component : compose.component()) {
     if (!component.enabled()) continue;
-    NRMC_ASSIGN_OR_RETURN(std::string exe, FindExecutable(bin_dir, component.name()));
+    const deploy::Host* host = hosts.HostOf(component.name());
+    std::string exe;
+    if (host != nullptr && !host->ssh().empty()) {
+      exe = host->bin_dir() + "/" + component.name();  // on that host: cannot be checked from here
+    } else {
+      NRMC_ASSIGN_OR_RETURN(exe, FindExecutable(host != nullptr && host->has_bin_dir() ? host->bin_dir() : bin_dir,
+                                                component.name()));
+    }
     enabled.emplace_back(component, std::move(exe));
+    enabled_names.push_back(component.name());
   }
   if (enabled.empty()) return Status::InvalidArgument(options.compose_path + ": no enabled component");
+  if (inventory) NRMC_RETURN_IF_ERROR(PrepareHosts(enabled_names, &hosts));
 
   const std::string name = compose.name().empty() ? fs::path(options.compose_path).stem().string() : compose.name();
   const fs::path out_arg =
@@ -149,24 +288,82 @@ Result<Plan> MakePlan(const LaunchOptions& options, const config::Compose& loade
   plan.summary_json = (out / "summary.json").string();
   plan.summary_txt = (out / "summary.txt").string();
   compose.mutable_camera_sim()->set_summary_path(plan.summary_json);
+  // The learner's model store lives with the run: a restarted learner re-publishes from it.
+  if (compose.manifold_learner().store_dir().empty())
+    compose.mutable_manifold_learner()->set_store_dir((out / "models").string());
+  if (const deploy::Host* sim = inventory ? hosts.HostOf(kEndsRun) : nullptr; sim != nullptr && !sim->ssh().empty()) {
+    // camera-sim writes its summary there; it is fetched after the run.
+    const std::string remote = RemoteDir(*sim, out);
+    compose.mutable_camera_sim()->set_summary_path(remote + "/summary.json");
+    for (const std::string file : {"summary.json", "summary.txt"}) {
+      plan.after.push_back({"fetching " + file + " from " + sim->ssh(),
+                            ScpFromArgv(hosts.scp, sim->ssh(), remote + "/" + file, (out / file).string())});
+    }
+  }
+  if (inventory) {
+    for (int i = 0; i < inventory->host_size(); ++i) {
+      const deploy::Host& host = inventory->host(i);
+      NRMC_RETURN_IF_ERROR(
+          WriteText((out / CycloneConfigFileName(host)).string(), CycloneConfigXml(*inventory, i, domain)));
+    }
+  }
 
-  std::string names;
+  std::string names, commands;
+  std::map<int, std::vector<std::string>> host_files, host_components;  // multi-host: per host index
   for (const auto& [component, exe] : enabled) {
     NRMC_ASSIGN_OR_RETURN(const std::string text, config::ComponentConfigText(compose, component.name()));
     const std::string config_path = (out / (component.name() + ".pbtxt")).string();
     NRMC_RETURN_IF_ERROR(WriteText(config_path, text));
     ChildSpec spec;
     spec.name = component.name();
-    spec.argv = {exe, "--config", config_path, "--domain", std::to_string(domain)};
+    spec.argv = ComponentArgv(exe, config_path, domain);
     spec.env = env;
+    if (const deploy::Host* host = hosts.HostOf(component.name()); host != nullptr) {
+      const int index = hosts.placement.at(component.name());
+      const std::string xml = (out / CycloneConfigFileName(*host)).string();
+      spec.label = host->name() + "/" + component.name();
+      if (!host->netns().empty()) {
+        spec.argv = NetnsArgv(hosts.ip, host->netns(), FileUri(xml), spec.argv);
+      } else if (!host->ssh().empty()) {
+        const std::string remote = RemoteDir(*host, out);
+        spec.argv = SshArgv(hosts.ssh, host->ssh(), FileUri(remote + "/" + CycloneConfigFileName(*host)),
+                            ComponentArgv(exe, remote + "/" + component.name() + ".pbtxt", domain));
+        if (host_files[index].empty()) host_files[index].push_back(xml);
+        host_files[index].push_back(config_path);
+      } else {
+        spec.env = {{"CYCLONEDDS_URI", FileUri(xml)}};
+      }
+      host_components[index].push_back(component.name());
+    }
+    for (const auto& [key, value] : spec.env) commands += ShellQuote(key + "=" + value) + " ";
+    commands += ShellJoin(spec.argv) + "\n";
     spec.restart = ToPolicy(component.restart());
     spec.start_delay_s = component.start_delay_s();
     spec.ends_run = component.name() == kEndsRun;
+    names += (names.empty() ? "" : ", ") + (spec.label.empty() ? spec.name : spec.label);
     plan.children.push_back(std::move(spec));
-    names += (names.empty() ? "" : ", ") + component.name();
   }
   plan.description = "compose " + name + ": " + names + "; domain " + std::to_string(domain) + "; output " +
                      plan.out_dir;
+  if (inventory) {
+    NRMC_RETURN_IF_ERROR(WriteText((out / "commands.txt").string(), commands));
+    plan.description += "; inventory " + options.inventory_path + " (" + std::to_string(inventory->host_size()) +
+                        (inventory->host_size() == 1 ? " host)" : " hosts)");
+    for (const auto& [index, components] : host_components) {
+      const deploy::Host& host = inventory->host(index);
+      std::string list;
+      for (const std::string& c : components) list += (list.empty() ? "" : ", ") + c;
+      plan.hosts.push_back("host " + host.name() + " (" + HostKind(host) + "): " + host.address() + " on " +
+                           host.interface() + ", " + CycloneConfigFileName(host) + ": " + list);
+    }
+    for (const auto& [index, files] : host_files) {
+      const deploy::Host& host = inventory->host(index);
+      const std::string remote = RemoteDir(host, out);
+      plan.before.push_back({"creating " + host.ssh() + ":" + remote, SshMkdirArgv(hosts.ssh, host.ssh(), remote)});
+      plan.before.push_back({"copying " + std::to_string(files.size()) + " files to " + host.ssh() + ":" + remote,
+                             ScpToArgv(hosts.scp, files, host.ssh(), remote)});
+    }
+  }
   return plan;
 }
 
@@ -216,10 +413,13 @@ Result<LaunchOptions> ParseLaunchArgs(const std::vector<std::string>& args) {
     } else if (flag == "--timeout") {
       NRMC_ASSIGN_OR_RETURN(const std::string v, take());
       NRMC_ASSIGN_OR_RETURN(o.timeout_s, ParseSeconds(flag, v));
-    } else if (flag == "--out" || flag == "--bin-dir" || flag == "--cyclone-config") {
+    } else if (flag == "--out" || flag == "--bin-dir" || flag == "--cyclone-config" || flag == "--inventory") {
       NRMC_ASSIGN_OR_RETURN(std::string v, take());
       if (v.empty()) return Status::InvalidArgument(flag + " needs a non-empty value");
-      (flag == "--out" ? o.out_dir : flag == "--bin-dir" ? o.bin_dir : o.cyclone_config) = std::move(v);
+      (flag == "--out"              ? o.out_dir
+       : flag == "--bin-dir"        ? o.bin_dir
+       : flag == "--cyclone-config" ? o.cyclone_config
+                                    : o.inventory_path) = std::move(v);
     } else if (flag.size() > 1 && flag[0] == '-') {
       return Status::InvalidArgument("unknown option '" + args[i] + "'");
     } else if (o.compose_path.empty()) {
@@ -285,7 +485,21 @@ int RunLaunch(const LaunchOptions& options) {
     }
   }
   supervisor.Announce(plan->description);
+  for (const std::string& line : plan->hosts) supervisor.Announce(line);
+  for (const Step& step : plan->before) {
+    supervisor.Announce(step.what);
+    if (const Status st = RunStep(step); !st.ok()) {
+      std::fprintf(stderr, "nrmc-launch: %s\n", st.message().c_str());
+      return 2;
+    }
+  }
   const Status result = supervisor.Run();
+  if (result.ok()) {
+    for (const Step& step : plan->after) {
+      supervisor.Announce(step.what);
+      if (const Status st = RunStep(step); !st.ok()) supervisor.Announce(st.message());
+    }
+  }
   if (!result.ok()) {
     supervisor.Announce("logs in " + plan->out_dir);
     supervisor.Announce("run failed: " + result.message());

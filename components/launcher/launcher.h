@@ -1,12 +1,24 @@
-// nrmc-launch: runs a compose file's process graph on this machine.
+// nrmc-launch: runs a compose file's process graph on this machine, or across
+// the hosts of an inventory.
 //
 // The compose file is validated (nrmc::config::LoadCompose), each enabled
 // component's configuration is written to <out>/<component>.pbtxt (camera-sim
-// with summary_path = <out>/summary.json), and the components are started in
+// with summary_path = <out>/summary.json, manifold-learner with store_dir =
+// <out>/models unless the compose file sets one), and the components are started in
 // compose order under a Supervisor (supervisor.h) with their restart policies;
 // camera-sim ends the run. Child output is echoed as "[name] line" and teed to
 // <out>/<name>.log; manifold-learner's "progress=0.NN" becomes
 // "launcher: learning NN%". At the end the run's summary is printed.
+//
+// With --inventory (inventory.h) every component runs on its host: the
+// inventory is validated and the components placed before anything is
+// written; each host gets its Cyclone configuration <out>/cyclonedds-<host>.xml
+// (cyclone_config.h); a component starts directly (local host), through
+// `ip netns exec` (netns host) or `ssh` (ssh host; its files are copied with
+// scp first and camera-sim's summary fetched after), see host_exec.h; output
+// lines and lifecycle messages name it "host/component". Every child's command
+// line is written to <out>/commands.txt. The DDS domain is --domain, else the
+// inventory's domain_id, else the compose file's.
 //
 // Exit codes: 0 run complete, 1 run failed, 2 usage or setup error (bad
 // flags, invalid compose file, missing executable), 130/143 interrupted by
@@ -28,6 +40,7 @@ struct LaunchOptions {
   std::string out_dir;             // empty: out/run-<compose name>-<YYYYmmdd-HHMMSS>
   std::string bin_dir;             // empty: the directory of this executable
   std::string cyclone_config;      // non-empty: CYCLONEDDS_URI=file://<abs path> for the children
+  std::string inventory_path;      // non-empty: deploy across the inventory's hosts (excludes cyclone_config)
   double timeout_s = 0;            // overall run timeout; 0 = none
   bool quiet = false;              // do not echo child output (still in the log files)
   bool help = false;

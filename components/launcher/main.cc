@@ -1,6 +1,6 @@
-// nrmc-launch COMPOSE.pbtxt [--domain N] [--out DIR] [--bin-dir DIR]
+// nrmc-launch COMPOSE.pbtxt [--inventory FILE] [--domain N] [--out DIR] [--bin-dir DIR]
 //             [--cyclone-config FILE] [--timeout S] [--quiet] [--help]
-// Runs a compose file's five-process graph locally; see launcher.h.
+// Runs a compose file's five-process graph locally or across hosts; see launcher.h.
 #include <cstdio>
 #include <string>
 #include <vector>

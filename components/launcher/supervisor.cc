@@ -150,6 +150,7 @@ struct Stream {
 
 struct Child {
   enum class State { kWaiting, kRunning, kBackoff, kDone };
+  const std::string& label() const { return spec->label.empty() ? spec->name : spec->label; }
   const ChildSpec* spec = nullptr;
   State state = State::kWaiting;
   pid_t pid = -1;
@@ -304,7 +305,7 @@ class RunLoop {
     close(exec_pipe[1]);
     if (pid < 0) {
       for (int fd : {out_pipe[0], err_pipe[0], exec_pipe[0]}) close(fd);
-      return Status::Io("cannot start " + spec.name + ": fork: " + Errno(fork_errno));
+      return Status::Io("cannot start " + c->label() + ": fork: " + Errno(fork_errno));
     }
     int exec_errno = 0;
     ssize_t n;
@@ -319,21 +320,22 @@ class RunLoop {
       while (waitpid(pid, nullptr, 0) < 0 && errno == EINTR) {
       }
       c->state = Child::State::kDone;
-      return Status::NotFound("cannot start " + spec.name + ": execve " + spec.argv[0] + ": " + Errno(exec_errno));
+      return Status::NotFound("cannot start " + c->label() + ": execve " + spec.argv[0] + ": " + Errno(exec_errno));
     }
     for (int fd : {out_pipe[0], err_pipe[0]}) fcntl(fd, F_SETFL, fcntl(fd, F_GETFL) | O_NONBLOCK);
     c->out.fd = out_pipe[0];
     c->err.fd = err_pipe[0];
     c->pid = pid;
     c->state = Child::State::kRunning;
-    Announce("started " + spec.name + " (pid " + std::to_string(pid) + ")");
+    Announce("started " + c->label() + " (pid " + std::to_string(pid) + ")");
     return Status::Ok();
   }
 
   // --- output -------------------------------------------------------------
 
-  void EmitLine(const Child& c, const std::string& line) const {
-    if (options_.echo_child_output) WriteLine(options_.out, "[" + c.spec->name + "] " + line);
+  void EmitLine(const Child& c, std::string line) const {
+    if (!line.empty() && line.back() == '\r') line.pop_back();  // a terminal's "\r\n" (ssh -tt)
+    if (options_.echo_child_output) WriteLine(options_.out, "[" + c.label() + "] " + line);
     if (c.log_fd >= 0) WriteAll(c.log_fd, line + "\n");
     if (options_.on_line) options_.on_line(c.spec->name, line);
   }
@@ -455,7 +457,7 @@ class RunLoop {
     CloseFd(&c->err.fd);
     c->state = Child::State::kDone;
     c->pid = -1;
-    const std::string& name = c->spec->name;
+    const std::string& name = c->label();
     Announce(name + " " + description);
     if (stopping_) return;
     const bool succeeded = status && WIFEXITED(*status) && WEXITSTATUS(*status) == 0;
@@ -520,7 +522,7 @@ class RunLoop {
     std::string names;
     for (const Child& c : children_) {
       if (c.state != Child::State::kRunning) continue;
-      names += (names.empty() ? "" : ", ") + c.spec->name;
+      names += (names.empty() ? "" : ", ") + c.label();
     }
     return names;
   }

@@ -5,10 +5,12 @@
 // started start_delay_s after child i-1 was first started (child 0:
 // start_delay_s after Run begins), so the order is always kept. Each child's
 // stdout and stderr go to pipes; every complete line is written to the output
-// sink as "[name] line" (flushed per line; a partial last line is written when
-// the child exits) and optionally teed to <log_dir>/<name>.log. Lifecycle
-// events are written as "launcher: ..." lines. A child that exits is reported;
-// ON_FAILURE restarts a failed child (non-zero status or signal) after its
+// sink as "[label] line" (label: the name unless set, e.g. "h2/predictor" on
+// a multi-host run; flushed per line; a partial last line is written when the
+// child exits; a line's trailing "\r", as a terminal such as ssh -tt's
+// produces, is dropped) and optionally teed to <log_dir>/<name>.log. Lifecycle
+// events are written as "launcher: ..." lines, naming children by label. A
+// child that exits is reported; ON_FAILURE restarts a failed child (non-zero status or signal) after its
 // backoff while it has restarts left, otherwise its failure fails the run.
 // When the ends_run child exits 0 the run is complete; a child without
 // ends_run that exits 0 is reported and not restarted. Stopping (completion,
@@ -55,7 +57,8 @@ struct RestartPolicy {
 
 // One child process of the run.
 struct ChildSpec {
-  std::string name;               // unique; the "[name]" output prefix
+  std::string name;               // unique; names the log file and the on_line callback's lines
+  std::string label;              // the "[label]" output prefix and name in "launcher: ..." lines; empty: name
   std::vector<std::string> argv;  // argv[0]: absolute or relative path of the executable (no PATH search)
   std::vector<std::pair<std::string, std::string>> env;  // added to (or replacing in) the inherited environment
   RestartPolicy restart;

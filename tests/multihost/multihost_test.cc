@@ -1,0 +1,394 @@
+// The five-process graph across three "hosts": network namespaces the test
+// creates itself with deploy/netns-hosts.sh (each with lo and eth0 =
+// 10.213.0.1x/24, joined by veth pairs to a bridge in a namespace of its
+// own; nothing is added to the root namespace), driven by
+// `nrmc-launch compose/oscillatory.pbtxt --inventory <the script's inventory>`:
+// camera-sim on h1, feature-tracker + manifold-learner on h2, predictor +
+// servo-controller on h3, every DDS sample between hosts crossing the veths.
+//
+// What is asserted: the lockstep run reproduces the same graph run on
+// loopback digit for digit, rho and every other result in summary.json
+// (lockstep is deterministic; tests/integration ties the loopback graph to
+// the in-process driver, rho 0.01744949759 for seed 1); every component
+// really ran in its host's namespace (/proc/<pid>/ns/net is the namespace's,
+// and its environment names that host's generated Cyclone configuration); the image
+// stream really crossed the veths (byte counters of the bridge's ports);
+// SIGINT to the launcher, and SIGKILL of the launcher, leave no process in
+// any namespace. The namespaces are removed at the end of every test, failure
+// paths included (RAII; a namespace left after `down` fails the test), and
+// namespaces left by a test process that was killed are removed by the next
+// run (their tag carries the dead pid).
+//
+// Needs root (ip netns); skipped with the reason otherwise. CI runs as root.
+// DDS domains (one per test; the multi-host tests own 160..169):
+//   160 LockstepOscillatoryAcrossThreeHostsMatchesLoopback
+//   161 SigintStopsTheComponentsOfEveryHost
+//   162 KilledLauncherTakesItsNamespaceChildrenAlong
+//   163 the loopback run of LockstepOscillatoryAcrossThreeHostsMatchesLoopback
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <regex>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "../integration/process_util.h"
+
+namespace nrmc::itest {
+namespace {
+
+constexpr unsigned kDomainLockstep = 160;
+constexpr unsigned kDomainSigint = 161;
+constexpr unsigned kDomainKill = 162;
+constexpr unsigned kDomainLocal = 163;  // the loopback run the lockstep test compares with
+
+// The in-process value of record for compose/oscillatory.pbtxt (seed 1, README), for the log.
+constexpr double kKnownOscillatoryRho = 0.01744949759;
+
+std::string IpBinary() {
+  for (const char* p : {"/usr/sbin/ip", "/sbin/ip", "/usr/bin/ip", "/bin/ip"}) {
+    if (access(p, X_OK) == 0) return p;
+  }
+  return "";
+}
+
+// Why these tests cannot run here, or "".
+std::string Unsupported() {
+  if (geteuid() != 0) return "needs root: it creates network namespaces (ip netns add); CI runs it as root";
+  return "";
+}
+
+#define NRMC_REQUIRE_NETNS()                                                                    \
+  do {                                                                                          \
+    const std::string why = Unsupported();                                                      \
+    if (!why.empty()) {                                                                         \
+      std::printf("[multihost] skipped: %s\n", why.c_str());                                    \
+      GTEST_SKIP() << why;                                                                      \
+    }                                                                                           \
+    ASSERT_FALSE(IpBinary().empty()) << "no ip (iproute2) in /usr/sbin, /sbin, /usr/bin, /bin"; \
+  } while (0)
+
+std::string NetnsScript() { return SourceDir() + "/deploy/netns-hosts.sh"; }
+
+// The namespaces under /run/netns.
+std::vector<std::string> Namespaces() {
+  std::vector<std::string> names;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator("/run/netns", ec)) names.push_back(entry.path().filename());
+  return names;
+}
+
+// Removes the namespaces of earlier runs of this test program that died
+// before their cleanup (tag "mh<pid><letter>" with a pid that is gone).
+void RemoveStaleHosts() {
+  static const std::regex re("^nrmc-(mh([0-9]+)[a-z])-(br|h[0-9]+)$");
+  std::set<std::string> stale;
+  for (const std::string& ns : Namespaces()) {
+    std::smatch m;
+    if (!std::regex_match(ns, m, re)) continue;
+    const pid_t pid = static_cast<pid_t>(std::stol(m[2].str()));
+    if (pid != getpid() && ProcessGone(pid)) stale.insert(m[1].str());
+  }
+  for (const std::string& tag : stale) {
+    std::printf("[multihost] removing namespaces left by a dead run: tag %s\n", tag.c_str());
+    RunCommand({"/bin/bash", NetnsScript(), "down", tag}, 60);
+  }
+}
+
+// N namespace hosts for the lifetime of the object (deploy/netns-hosts.sh up
+// in the constructor, down in the destructor, whatever happened between).
+class NetnsHosts {
+ public:
+  NetnsHosts(char letter, int n, const std::string& inventory) : tag_("mh" + std::to_string(getpid()) + letter) {
+    RemoveStaleHosts();
+    const RunResult r = RunCommand({"/bin/bash", NetnsScript(), "up", tag_, std::to_string(n), inventory}, 60);
+    output_ = r.output;
+    ok_ = r.exit_code == 0;
+  }
+  ~NetnsHosts() {
+    const RunResult r = RunCommand({"/bin/bash", NetnsScript(), "down", tag_}, 60);
+    if (r.exit_code != 0) std::fprintf(stderr, "[multihost] down %s: %s\n", tag_.c_str(), r.output.c_str());
+    for (const std::string& ns : Existing()) ADD_FAILURE() << "namespace " << ns << " is left after down";
+  }
+  NetnsHosts(const NetnsHosts&) = delete;
+  NetnsHosts& operator=(const NetnsHosts&) = delete;
+
+  bool ok() const { return ok_; }
+  const std::string& output() const { return output_; }
+  const std::string& tag() const { return tag_; }
+  std::string Host(int i) const { return "nrmc-" + tag_ + "-h" + std::to_string(i); }
+  std::string Bridge() const { return "nrmc-" + tag_ + "-br"; }
+  // The namespaces of this tag that exist now.
+  std::vector<std::string> Existing() const {
+    std::vector<std::string> out;
+    for (const std::string& ns : Namespaces()) {
+      if (ns.rfind("nrmc-" + tag_ + "-", 0) == 0) out.push_back(ns);
+    }
+    return out;
+  }
+
+ private:
+  std::string tag_;
+  bool ok_ = false;
+  std::string output_;
+};
+
+// A counter of a device in a namespace (/sys/class/net/<dev>/statistics/<what>).
+long long Counter(const std::string& ns, const std::string& dev, const std::string& what) {
+  const RunResult r =
+      RunCommand({IpBinary(), "netns", "exec", ns, "cat", "/sys/class/net/" + dev + "/statistics/" + what}, 10);
+  if (r.exit_code != 0) return -1;
+  return std::atoll(r.output.c_str());
+}
+
+// The pids of the processes in a namespace (`ip netns pids`).
+std::vector<pid_t> PidsIn(const std::string& ns) {
+  const RunResult r = RunCommand({IpBinary(), "netns", "pids", ns}, 10);
+  std::vector<pid_t> pids;
+  std::istringstream in(r.output);
+  for (long pid; in >> pid;) pids.push_back(static_cast<pid_t>(pid));
+  return pids;
+}
+
+// Gone, or a zombie waiting for a reaper (an orphan's parent may not reap at once).
+bool Dead(pid_t pid) {
+  if (ProcessGone(pid)) return true;
+  const std::string stat = ReadFile("/proc/" + std::to_string(pid) + "/stat");
+  const size_t paren = stat.rfind(')');
+  return paren != std::string::npos && paren + 2 < stat.size() && stat[paren + 2] == 'Z';
+}
+
+bool SameFile(const std::string& a, const std::string& b) {
+  struct stat sa {
+  }, sb{};
+  return stat(a.c_str(), &sa) == 0 && stat(b.c_str(), &sb) == 0 && sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
+}
+
+// Checks a just-started component: once `ip netns exec` and `env` have
+// exec'd it (its /proc/<pid>/exe is the component), it runs in the host's
+// namespace with the host's Cyclone configuration. Keeps reading the
+// launcher's output meanwhile so the launcher never blocks on its pipe.
+void ExpectInNamespace(Process* launcher, const Started& s, const NetnsHosts& hosts, const std::string& out_dir) {
+  const std::string host = s.name.substr(0, s.name.find('/'));
+  const std::string component = s.name.substr(s.name.find('/') + 1);
+  const std::string proc = "/proc/" + std::to_string(s.pid);
+  // The exe link changes early in execve, the new environment is readable
+  // only once the new stack is set up: wait for both.
+  const auto start = Clock::now();
+  std::error_code ec;
+  auto execd = [&] {
+    return fs::read_symlink(proc + "/exe", ec) == fs::path(ComponentBinary(component)) &&
+           !ReadFile(proc + "/environ").empty();
+  };
+  while (!execd() && SecondsSince(start) < 10) launcher->Pump(0.02);
+  ASSERT_TRUE(execd()) << s.name << " never exec'd " << ComponentBinary(component);
+  const std::string ns = "nrmc-" + hosts.tag() + "-" + host;
+  EXPECT_TRUE(SameFile(proc + "/ns/net", "/run/netns/" + ns)) << s.name << " is not in namespace " << ns;
+  EXPECT_FALSE(SameFile(proc + "/ns/net", "/proc/self/ns/net")) << s.name << " runs in the test's namespace";
+  std::string environ_text = "\n" + ReadFile(proc + "/environ");
+  for (char& c : environ_text) c = c == '\0' ? '\n' : c;
+  EXPECT_NE(environ_text.find("\nCYCLONEDDS_URI=file://" + out_dir + "/cyclonedds-" + host + ".xml\n"),
+            std::string::npos)
+      << s.name << " environment:\n"
+      << environ_text;
+}
+
+// Launches with the inventory, checking each component as it starts; reads
+// until `stop_at` appears (then returns with the launcher running) or EOF.
+struct CheckedRun {
+  std::unique_ptr<Process> launcher;
+  std::vector<Started> started;
+  int checked = 0;
+};
+CheckedRun StartChecked(const std::string& compose, const std::string& inventory, unsigned domain,
+                        const std::string& out, const NetnsHosts& hosts, bool quiet, const std::string& stop_at,
+                        double timeout_s) {
+  CheckedRun run;
+  std::vector<std::string> argv = {LaunchBinary(),         compose, "--inventory", inventory,   "--domain",
+                                   std::to_string(domain), "--out", out,           "--timeout", "240"};
+  if (quiet) argv.push_back("--quiet");
+  std::string error;
+  run.launcher = Process::Start(argv, &error);
+  EXPECT_TRUE(run.launcher) << error;
+  if (!run.launcher) return run;
+  const auto start = Clock::now();
+  while (SecondsSince(start) < timeout_s) {
+    const std::optional<std::string> line = run.launcher->ReadLine(timeout_s - SecondsSince(start));
+    if (!line) break;
+    const std::vector<Started> s = StartedPids({*line});
+    if (!s.empty()) {
+      run.started.push_back(s[0]);
+      ExpectInNamespace(run.launcher.get(), s[0], hosts, out);
+      ++run.checked;
+    }
+    if (!stop_at.empty() && line->find(stop_at) != std::string::npos) break;
+  }
+  return run;
+}
+
+std::string TenDigits(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.10g", v);
+  return buf;
+}
+
+TEST(MultihostTest, LockstepOscillatoryAcrossThreeHostsMatchesLoopback) {
+  NRMC_REQUIRE_NETNS();
+  TempDir tmp("nrmc-multihost");
+  ASSERT_TRUE(tmp.ok());
+  const std::string inventory = tmp / "inventory.pbtxt";
+  NetnsHosts hosts('a', 3, inventory);
+  ASSERT_TRUE(hosts.ok()) << hosts.output();
+  std::map<std::string, long long> before;
+  for (int i = 1; i <= 3; ++i) {
+    for (const char* what : {"rx_bytes", "tx_bytes"}) {
+      before["veth-h" + std::to_string(i) + what] = Counter(hosts.Bridge(), "veth-h" + std::to_string(i), what);
+    }
+  }
+
+  const std::string compose = ComposeFile("oscillatory.pbtxt");
+  const std::string out = tmp / "out";
+  const auto t0 = Clock::now();
+  CheckedRun run = StartChecked(compose, inventory, kDomainLockstep, out, hosts, /*quiet=*/false, "", 270);
+  ASSERT_TRUE(run.launcher);
+  ASSERT_TRUE(run.launcher->Wait(30)) << Tail(run.launcher->lines());
+  const double seconds = SecondsSince(t0);
+  const std::vector<std::string>& lines = run.launcher->lines();
+  std::printf("[multihost] nrmc-launch --inventory (3 namespace hosts): exit %d after %.1f s\n",
+              run.launcher->exit_code(), seconds);
+  ASSERT_EQ(run.launcher->exit_code(), 0) << Tail(lines);
+
+  // Placement as the script's inventory says, each component checked in its namespace.
+  std::map<std::string, std::string> expected = {{"camera-sim", "h1"},
+                                                 {"feature-tracker", "h2"},
+                                                 {"manifold-learner", "h2"},
+                                                 {"predictor", "h3"},
+                                                 {"servo-controller", "h3"}};
+  ASSERT_EQ(run.started.size(), 5u) << Tail(lines);
+  EXPECT_EQ(run.checked, 5);
+  for (const Started& s : run.started) {
+    const std::string component = s.name.substr(s.name.find('/') + 1);
+    EXPECT_EQ(s.name, expected[component] + "/" + component);
+    EXPECT_TRUE(Dead(s.pid)) << s.name << " (pid " << s.pid << ") is left";
+  }
+  EXPECT_GE(FindLine(lines, "launcher: host h2 (netns " + hosts.Host(2) +
+                                "): 10.213.0.12 on eth0, cyclonedds-h2.xml: feature-tracker, manifold-learner"),
+            0)
+      << Tail(lines);
+  EXPECT_GE(FindLine(lines, "[h1/camera-sim] "), 0) << "output prefix host/component";
+  EXPECT_GE(FindLine(lines, "launcher: learning 100%"), 0);
+  for (int i = 1; i <= 3; ++i) {
+    const std::string xml = ReadFile(out + "/cyclonedds-h" + std::to_string(i) + ".xml");
+    EXPECT_NE(xml.find("<NetworkInterface address=\"10.213.0.1" + std::to_string(i) + "\" name=\"eth0\"/>"),
+              std::string::npos)
+        << xml;
+    EXPECT_NE(xml.find("<Domain id=\"160\">"), std::string::npos);
+  }
+
+  // The same numbers as the same graph on loopback (lockstep is
+  // deterministic), to the digits summary.json keeps: the deployment across
+  // hosts changes nothing but the wire. (tests/integration ties the loopback
+  // graph to the in-process driver.)
+  const std::string summary = ReadFile(out + "/summary.json");
+  ASSERT_FALSE(summary.empty()) << "no summary.json in " << out;
+  const auto t1 = Clock::now();
+  const LaunchResult local = Launch(compose, kDomainLocal, tmp / "local", 240,
+                                    {"--quiet", "--cyclone-config", SourceDir() + "/deploy/cyclonedds-loopback.xml"});
+  ASSERT_EQ(local.run.exit_code, 0) << Tail(local.lines);
+  ASSERT_FALSE(local.summary.empty()) << Tail(local.lines);
+  const std::optional<double> rho = JsonNumber(summary, "ratio"), local_rho = JsonNumber(local.summary, "ratio");
+  ASSERT_TRUE(rho.has_value() && local_rho.has_value()) << summary << local.summary;
+  std::printf("[multihost] rho across hosts %s, on loopback %s (local run %.1f s); in-process value of record %s\n",
+              TenDigits(*rho).c_str(), TenDigits(*local_rho).c_str(), SecondsSince(t1),
+              TenDigits(kKnownOscillatoryRho).c_str());
+  EXPECT_EQ(TenDigits(*rho), TenDigits(*local_rho));
+  EXPECT_LE(std::abs(*rho - *local_rho), 1e-9 * *local_rho);
+  EXPECT_LT(*rho, 0.05);
+  // Every result of the run, not only rho (timing and latency fields aside).
+  for (const char* key : {"frames", "learn_frames", "cancel_frames", "k", "energy_kept", "period_estimated_s",
+                          "manifold_fit_rms", "residual_rms_px", "passive_rms_px", "ratio_db", "prediction_rms_px",
+                          "max_residual_px", "rho_late", "model_version", "model_updates", "twists_received",
+                          "frames_without_twist", "frames_dropped", "dropped_samples"}) {
+    const std::optional<double> a = JsonNumber(summary, key), b = JsonNumber(local.summary, key);
+    if (!b) continue;  // a field this build's camera-sim does not write
+    ASSERT_TRUE(a.has_value()) << key << " missing across hosts";
+    EXPECT_EQ(TenDigits(*a), TenDigits(*b)) << key;
+  }
+  EXPECT_EQ(JsonNumber(summary, "frames").value_or(-1), 3000);
+  EXPECT_EQ(JsonNumber(summary, "twists_received").value_or(-1), 3000);  // lockstep: one twist per frame
+
+  // The traffic went over the veths: every 307 kB image leaves h1 (the
+  // bridge's port veth-h1 receives it) and reaches the tracker on h2 (veth-h2
+  // transmits it); h3's predictions and twists leave through veth-h3.
+  const long long image_bytes = 3000LL * 640 * 480;
+  const auto delta = [&](int i, const char* what) {
+    const std::string key = "veth-h" + std::to_string(i) + what;
+    return Counter(hosts.Bridge(), "veth-h" + std::to_string(i), what) - before[key];
+  };
+  const long long h1_out = delta(1, "rx_bytes"), h2_in = delta(2, "tx_bytes"), h3_out = delta(3, "rx_bytes");
+  std::printf("[multihost] bytes over the veths: h1 out %.1f MB, h2 in %.1f MB, h3 out %.2f MB\n", h1_out / 1e6,
+              h2_in / 1e6, h3_out / 1e6);
+  EXPECT_GT(h1_out, image_bytes);
+  EXPECT_GT(h2_in, image_bytes);
+  EXPECT_GT(h3_out, 3000LL * 100);  // at least 100 bytes of twist and prediction per frame
+}
+
+// Ctrl-C: the launcher SIGTERMs its children, which are the components
+// themselves (ip netns exec and env exec), so nothing is left in any host.
+TEST(MultihostTest, SigintStopsTheComponentsOfEveryHost) {
+  NRMC_REQUIRE_NETNS();
+  TempDir tmp("nrmc-multihost");
+  ASSERT_TRUE(tmp.ok());
+  const std::string inventory = tmp / "inventory.pbtxt";
+  NetnsHosts hosts('b', 3, inventory);
+  ASSERT_TRUE(hosts.ok()) << hosts.output();
+  CheckedRun run = StartChecked(ComposeFile("oscillatory.pbtxt"), inventory, kDomainSigint, tmp / "out", hosts,
+                                /*quiet=*/true, "launcher: learning 10%", 90);
+  ASSERT_TRUE(run.launcher);
+  ASSERT_EQ(run.started.size(), 5u) << Tail(run.launcher->lines());
+  // Learning progress means camera-sim's start gate opened across the hosts
+  // and frames flow from h1 through h2.
+  ASSERT_GE(FindLine(run.launcher->lines(), "launcher: learning 10%"), 0) << Tail(run.launcher->lines());
+  ASSERT_EQ(run.launcher->Signal(SIGINT), 0);
+  ASSERT_TRUE(run.launcher->Wait(30)) << Tail(run.launcher->lines());
+  EXPECT_EQ(run.launcher->exit_code(), 130) << Tail(run.launcher->lines());
+  for (const Started& s : run.started) EXPECT_TRUE(Dead(s.pid)) << s.name << " (pid " << s.pid << ") is left";
+  for (int i = 1; i <= 3; ++i) EXPECT_TRUE(PidsIn(hosts.Host(i)).empty()) << hosts.Host(i) << " still has processes";
+}
+
+// SIGKILL of the launcher: PR_SET_PDEATHSIG survives both execs, so the
+// components in the namespaces get SIGTERM and exit.
+TEST(MultihostTest, KilledLauncherTakesItsNamespaceChildrenAlong) {
+  NRMC_REQUIRE_NETNS();
+  TempDir tmp("nrmc-multihost");
+  ASSERT_TRUE(tmp.ok());
+  const std::string inventory = tmp / "inventory.pbtxt";
+  NetnsHosts hosts('c', 3, inventory);
+  ASSERT_TRUE(hosts.ok()) << hosts.output();
+  CheckedRun run = StartChecked(ComposeFile("oscillatory.pbtxt"), inventory, kDomainKill, tmp / "out", hosts,
+                                /*quiet=*/true, "launcher: started h3/servo-controller", 60);
+  ASSERT_TRUE(run.launcher);
+  ASSERT_EQ(run.started.size(), 5u) << Tail(run.launcher->lines());
+  ASSERT_EQ(kill(run.launcher->pid(), SIGKILL), 0);  // the launcher only, not its process group
+  ASSERT_TRUE(run.launcher->Wait(10));
+  const auto start = Clock::now();
+  auto all_dead = [&] {
+    for (const Started& s : run.started) {
+      if (!Dead(s.pid)) return false;
+    }
+    return true;
+  };
+  while (!all_dead() && SecondsSince(start) < 15) usleep(50 * 1000);
+  std::printf("[multihost] components gone %.2f s after the launcher was killed\n", SecondsSince(start));
+  for (const Started& s : run.started) EXPECT_TRUE(Dead(s.pid)) << s.name << " (pid " << s.pid << ") is left";
+  for (int i = 1; i <= 3; ++i) EXPECT_TRUE(PidsIn(hosts.Host(i)).empty()) << hosts.Host(i) << " still has processes";
+}
+
+}  // namespace
+}  // namespace nrmc::itest
