@@ -20,18 +20,8 @@ mkdir -p "$out"
 echo "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), $(uname -r)"
 echo "cyclone: $(dpkg-query -W -f='${Version}' cyclonedds-dev 2>/dev/null), config $CYCLONEDDS_URI"
 
-# One-way latency (us) from ddsperf at a rate and payload size: "p50 p99" of the last full second.
-ddsperf_oneway() {
-  local rate=$1 size=$2 d=$((domain + 1))
-  timeout 12 ddsperf -i "$d" pong >/dev/null 2>&1 &
-  local pong=$!
-  sleep 0.5
-  timeout 8 ddsperf -i "$d" -D 6 ping "${rate}Hz" size "$size" 2>/dev/null |
-    awk '/ size / && / 50% / { for (i = 1; i <= NF; i++) { if ($i == "50%") p50 = $(i+1); if ($i == "99%") p99 = $(i+1) } }
-         END { gsub("us", "", p50); gsub("us", "", p99); printf "%s %s", p50, p99 }'
-  kill "$pong" 2>/dev/null || true
-  wait "$pong" 2>/dev/null || true
-}
+# ddsperf_oneway DOMAIN RATE SIZE SECONDS -> "p50 p99" (us): the same measurement as deploy/ddsperf.sh.
+source deploy/ddsperf.sh
 
 window=${WINDOW_PX:-0}
 for rate in "${rates[@]}"; do
@@ -56,7 +46,7 @@ for rate in "${rates[@]}"; do
   echo "  ddsperf one-way latency at ${rate} Hz, same configuration (p50 / p99, us):"
   for spec in "image:307400" "features:400" "prediction:300" "twist:200"; do
     name=${spec%%:*}; size=${spec##*:}
-    read -r p50 p99 <<<"$(ddsperf_oneway "$rate" "$size")"
+    read -r p50 p99 <<<"$(ddsperf_oneway "$((domain + 1))" "$rate" "$size" 8)"
     printf "    %-10s %7s B   p50 %8s   p99 %8s\n" "$name" "$size" "${p50:-n/a}" "${p99:-n/a}"
   done
 done

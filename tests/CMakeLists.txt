@@ -68,6 +68,13 @@ nrmc_add_tests(integration PREFIX integration_ LIBS nrmc_runtime nrmc_config nrm
   DEFINES ${NRMC_GRAPH_DEFINES}
   DEPENDS ${NRMC_GRAPH_BINARIES})
 
+# deploy/ddsperf.sh: the transport baseline on the project's configuration
+# (issue 6's DDS tools); domain 176; it must print a one-way latency.
+add_test(NAME DdsperfScript.PrintsOneWayLatency
+  COMMAND bash ${PROJECT_SOURCE_DIR}/deploy/ddsperf.sh --domain 176 --seconds 3 200)
+set_tests_properties(DdsperfScript.PrintsOneWayLatency PROPERTIES
+  LABELS integration RUN_SERIAL TRUE TIMEOUT 60 PASS_REGULAR_EXPRESSION "200 B   p50 +[0-9.]+   p99 +[0-9.]+")
+
 # tests/multihost: nrmc-launch --inventory across network namespace hosts the
 # tests create themselves (deploy/netns-hosts.sh: veth pairs to a bridge in its
 # own namespace, nothing in the root namespace); lockstep equivalence with the
