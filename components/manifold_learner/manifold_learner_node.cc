@@ -18,8 +18,7 @@ namespace topics = runtime::topics;
 Ports::Ports(const config::ManifoldLearnerConfig&) {
   features = {topics::kFeatures, QosProfile::kStream, QosParams{256}};
   model = {topics::kModel, QosProfile::kLatched};
-  update = {{topics::kUpdateRequest, QosProfile::kStream, QosParams{8}},
-            {topics::kUpdateReply, QosProfile::kStream, QosParams{8}}};
+  update = runtime::UpdateServicePorts();
 }
 
 runtime::NodeInfo Info() {

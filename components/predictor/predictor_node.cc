@@ -21,8 +21,7 @@ Ports::Ports(const config::PredictorConfig&) {
   features = {topics::kFeatures, QosProfile::kStream, QosParams{256}};
   model = {topics::kModel, QosProfile::kLatched};
   prediction = {topics::kPrediction, QosProfile::kStream, QosParams{64}};
-  update = {{topics::kUpdateRequest, QosProfile::kStream, QosParams{8}},
-            {topics::kUpdateReply, QosProfile::kStream, QosParams{8}}};
+  update = runtime::UpdateServicePorts();
 }
 
 runtime::NodeInfo Info() {

@@ -7,6 +7,7 @@
 #include "control.h"
 #include "model.h"
 #include "runtime/endpoint.h"
+#include "runtime/service.h"
 #include "system.h"
 #include "vision.h"
 
@@ -36,3 +37,11 @@ inline constexpr const char* kPrediction = "nrmc/control/prediction";
 inline constexpr const char* kTwist = "nrmc/control/twist";
 inline constexpr const char* kStatus = "nrmc/system/status";
 }  // namespace nrmc::runtime::topics
+
+namespace nrmc::runtime {
+// The model update service's topics (predictor <-> manifold-learner): reliable, volatile, keep-last 8.
+inline ServicePorts UpdateServicePorts() {
+  return {{topics::kUpdateRequest, QosProfile::kStream, QosParams{8}},
+          {topics::kUpdateReply, QosProfile::kStream, QosParams{8}}};
+}
+}  // namespace nrmc::runtime

@@ -103,10 +103,7 @@ class Peer {
         *participant_, {runtime::topics::kModel, runtime::QosProfile::kLatched});
     EXPECT_TRUE(r.ok());
     model_r_ = std::move(r).value();
-    auto c = Client::Create(*participant_,
-                            {{runtime::topics::kUpdateRequest, runtime::QosProfile::kStream, runtime::QosParams{8}},
-                             {runtime::topics::kUpdateReply, runtime::QosProfile::kStream, runtime::QosParams{8}}},
-                            "learner-service-test-client");
+    auto c = Client::Create(*participant_, runtime::UpdateServicePorts(), "learner-service-test-client");
     EXPECT_TRUE(c.ok());
     client_ = std::move(c).value();
   }

@@ -6,36 +6,23 @@
 // and camera-sim's summary fetched from it after, and the setup errors
 // (exit 2, nothing written). Network namespace hosts need root and are
 // tested for real in tests/multihost.
-#include <fcntl.h>
-#include <gtest/gtest.h>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <string>
 #include <vector>
 
-extern char** environ;
+#include <gtest/gtest.h>
+
+#include "launch_util.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 
-std::string ReadFile(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-void WriteExecutable(const fs::path& path, const std::string& text) {
-  std::ofstream(path) << text;
-  fs::permissions(path, fs::perms::owner_all);
-}
+using nrmc::launch_test::Launched;
+using nrmc::launch_test::ReadFile;
+using nrmc::launch_test::WriteExecutable;
 
 // Each stand-in records its argv and CYCLONEDDS_URI next to its config
 // ($2 = the config path: the output directory, or the ssh host's work_dir).
@@ -70,11 +57,6 @@ for last; do :; done
 dest=$(strip "$last")
 while [ $# -gt 1 ]; do cp "$(strip "$1")" "$dest" || exit 1; shift; done
 )sh";
-
-struct Launched {
-  int exit_code = -1;
-  std::string out, err;
-};
 
 class LaunchInventoryTest : public testing::Test {
  protected:
@@ -116,12 +98,6 @@ component { name: "camera-sim" host: "m3" start_delay_s: 0.1 }
 
   // Runs nrmc-launch with the fake ssh/scp first on PATH.
   Launched Launch(std::vector<std::string> args) {
-    Launched result;
-    const fs::path out_file = root_ / "stdout.txt", err_file = root_ / "stderr.txt";
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, out_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     std::vector<std::string> env;
     for (char** e = environ; *e != nullptr; ++e) {
       const std::string entry = *e;
@@ -130,22 +106,7 @@ component { name: "camera-sim" host: "m3" start_delay_s: 0.1 }
     const char* path = std::getenv("PATH");
     env.push_back("PATH=" + (root_ / "fakebin").string() + ":" + (path != nullptr ? path : "/usr/bin:/bin"));
     env.push_back("NRMC_FAKE_SSH_LOG=" + (root_ / "ssh.log").string());
-    args.insert(args.begin(), NRMC_LAUNCH_BINARY);
-    std::vector<char*> argv, envp;
-    for (std::string& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    for (std::string& e : env) envp.push_back(e.data());
-    envp.push_back(nullptr);
-    pid_t pid = -1;
-    EXPECT_EQ(posix_spawn(&pid, NRMC_LAUNCH_BINARY, &actions, nullptr, argv.data(), envp.data()), 0);
-    posix_spawn_file_actions_destroy(&actions);
-    int status = 0;
-    while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-    }
-    result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-    result.out = ReadFile(out_file);
-    result.err = ReadFile(err_file);
-    return result;
+    return nrmc::launch_test::RunCaptured(NRMC_LAUNCH_BINARY, std::move(args), root_, &env);
   }
 
   std::vector<std::string> Args(std::vector<std::string> extra = {}) const {

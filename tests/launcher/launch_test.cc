@@ -19,7 +19,7 @@
 #include <string>
 #include <vector>
 
-extern char** environ;
+#include "launch_util.h"
 
 namespace {
 
@@ -28,12 +28,8 @@ namespace fs = std::filesystem;
 const char* const kComponents[] = {"camera-sim", "feature-tracker", "manifold-learner", "predictor",
                                    "servo-controller"};
 
-std::string ReadFile(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using nrmc::launch_test::Launched;
+using nrmc::launch_test::ReadFile;
 
 void WriteFile(const fs::path& path, const std::string& text) {
   std::ofstream(path) << text;
@@ -60,11 +56,6 @@ echo "learning: done progress=1.00"
 exec sleep 100
 )";
 constexpr const char* kIdle = "exec sleep 100\n";
-
-struct Launched {
-  int exit_code = -1;
-  std::string out, err;
-};
 
 class LaunchTest : public testing::Test {
  protected:
@@ -99,19 +90,7 @@ component { name: "camera-sim" start_delay_s: 0.1 }
   // Runs nrmc-launch to completion with stdout/stderr captured.
   Launched Launch(std::vector<std::string> args, const std::string& binary = NRMC_LAUNCH_BINARY,
                   const std::string& cwd = "") {
-    Launched result;
-    const fs::path out_file = root_ / "stdout.txt", err_file = root_ / "stderr.txt";
-    posix_spawn_file_actions_t actions;
-    posix_spawn_file_actions_init(&actions);
-    posix_spawn_file_actions_addopen(&actions, STDOUT_FILENO, out_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    posix_spawn_file_actions_addopen(&actions, STDERR_FILENO, err_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-    if (!cwd.empty()) posix_spawn_file_actions_addchdir_np(&actions, cwd.c_str());
-    const pid_t pid = Spawn(binary, &args, &actions);
-    posix_spawn_file_actions_destroy(&actions);
-    result.exit_code = Wait(pid);
-    result.out = ReadFile(out_file);
-    result.err = ReadFile(err_file);
-    return result;
+    return nrmc::launch_test::RunCaptured(binary, std::move(args), root_, nullptr, cwd);
   }
 
   static pid_t Spawn(const std::string& binary, std::vector<std::string>* args, posix_spawn_file_actions_t* actions) {

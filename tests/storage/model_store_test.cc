@@ -28,22 +28,16 @@
 #include "core/random.h"
 #include "model_store.pb.h"
 #include "storage/record_io.h"
+#include "scratch_dir.h"
 
 namespace nrmc {
 namespace {
 
 namespace fs = std::filesystem;
 
-class ModelStoreTest : public ::testing::Test {
+class ModelStoreTest : public ScratchDirTest {
  protected:
-  void SetUp() override {
-    std::string templ = ::testing::TempDir() + "model_store_XXXXXX";
-    ASSERT_NE(::mkdtemp(templ.data()), nullptr);
-    root_ = templ;
-  }
-  void TearDown() override { fs::remove_all(root_); }
-
-  std::string root_;
+  ModelStoreTest() : ScratchDirTest("model_store") {}
 };
 
 Eigen::MatrixXd Gaussian(Eigen::Index rows, Eigen::Index cols, uint64_t seed) {
@@ -147,9 +141,9 @@ bool Contains(const std::string& haystack, const std::string& needle) {
 }
 
 TEST_F(ModelStoreTest, RoundTripIsBitExact) {
-  auto store = ModelStore::Open(root_ + "/a/b/models");
+  auto store = ModelStore::Open(dir_ + "/a/b/models");
   ASSERT_TRUE(store.ok()) << store.status().ToString();
-  EXPECT_EQ(store->dir(), root_ + "/a/b/models");
+  EXPECT_EQ(store->dir(), dir_ + "/a/b/models");
   for (uint32_t version : {1u, 2u}) {
     const int r = version == 1 ? 0 : 5;  // without and with an incremental PCA state
     const StoredModel saved = MakeModel(version, 16, 4, 8, r, 11);
@@ -175,7 +169,7 @@ TEST_F(ModelStoreTest, RoundTripIsBitExact) {
 }
 
 TEST_F(ModelStoreTest, LoadLatestPicksTheHighestVersion) {
-  auto store = ModelStore::Open(root_);
+  auto store = ModelStore::Open(dir_);
   ASSERT_TRUE(store.ok());
   for (uint32_t v : {3u, 1u, 12u, 5u}) ASSERT_TRUE(store->Save(MakeModel(v, 8, 2, 6, 3, v)).ok());
   EXPECT_EQ(store->Versions(), (std::vector<uint32_t>{1, 3, 5, 12}));
@@ -194,7 +188,7 @@ TEST_F(ModelStoreTest, LoadLatestPicksTheHighestVersion) {
 }
 
 TEST_F(ModelStoreTest, TruncatedNewestFileIsRejectedAndThePreviousLoaded) {
-  auto store = ModelStore::Open(root_);
+  auto store = ModelStore::Open(dir_);
   ASSERT_TRUE(store.ok());
   ASSERT_TRUE(store->Save(MakeModel(1, 16, 4, 8, 5, 1)).ok());
   ASSERT_TRUE(store->Save(MakeModel(2, 16, 4, 8, 5, 2)).ok());
@@ -224,7 +218,7 @@ TEST_F(ModelStoreTest, TruncatedNewestFileIsRejectedAndThePreviousLoaded) {
 }
 
 TEST_F(ModelStoreTest, CorruptedByteIsRejected) {
-  auto store = ModelStore::Open(root_);
+  auto store = ModelStore::Open(dir_);
   ASSERT_TRUE(store.ok());
   ASSERT_TRUE(store->Save(MakeModel(1, 16, 4, 8, 5, 1)).ok());
   ASSERT_TRUE(store->Save(MakeModel(2, 16, 4, 8, 5, 2)).ok());
@@ -255,7 +249,7 @@ struct Mutation {
 };
 
 TEST_F(ModelStoreTest, InconsistentProtobufIsRejectedNamingTheField) {
-  auto store = ModelStore::Open(root_);
+  auto store = ModelStore::Open(dir_);
   ASSERT_TRUE(store.ok());
   ASSERT_TRUE(store->Save(MakeModel(1, 8, 2, 6, 3, 1)).ok());
   const store::PersistedModel good = ToProto(MakeModel(2, 8, 2, 6, 3, 2));
@@ -353,7 +347,7 @@ TEST_F(ModelStoreTest, InconsistentProtobufIsRejectedNamingTheField) {
 }
 
 TEST_F(ModelStoreTest, SaveRefusesAModelThatCouldNotBeLoaded) {
-  auto store = ModelStore::Open(root_);
+  auto store = ModelStore::Open(dir_);
   ASSERT_TRUE(store.ok());
   StoredModel bad = MakeModel(4, 8, 2, 6, 3, 1);
   bad.model.subspace.mean(2) = std::numeric_limits<double>::quiet_NaN();
@@ -364,11 +358,11 @@ TEST_F(ModelStoreTest, SaveRefusesAModelThatCouldNotBeLoaded) {
   StoredModel no_dt = MakeModel(4, 8, 2, 6, 3, 1);
   no_dt.dt = 0;
   EXPECT_FALSE(store->Save(no_dt).ok());
-  EXPECT_TRUE(fs::is_empty(root_)) << "a refused model leaves nothing behind";
+  EXPECT_TRUE(fs::is_empty(dir_)) << "a refused model leaves nothing behind";
 }
 
 TEST_F(ModelStoreTest, SaveIoErrorNamesThePathAndLeavesNoTemporary) {
-  auto store = ModelStore::Open(root_);
+  auto store = ModelStore::Open(dir_);
   ASSERT_TRUE(store.ok());
   ASSERT_TRUE(store->Save(MakeModel(1, 8, 2, 6, 3, 1)).ok());
   // A directory in the way of the final name: the rename fails.
@@ -385,14 +379,14 @@ TEST_F(ModelStoreTest, SaveIoErrorNamesThePathAndLeavesNoTemporary) {
 }
 
 TEST_F(ModelStoreTest, LeftoverTemporaryFilesAndOtherNamesAreIgnored) {
-  auto store = ModelStore::Open(root_);
+  auto store = ModelStore::Open(dir_);
   ASSERT_TRUE(store.ok());
   ASSERT_TRUE(store->Save(MakeModel(1, 8, 2, 6, 3, 1)).ok());
   const std::string full = ReadBytes(store->PathOf(1));
   WriteBytes(store->PathOf(2) + ".tmp", full.substr(0, full.size() / 2));  // a save killed half-way
   WriteBytes(store->PathOf(3) + ".tmp", "");
-  WriteBytes(root_ + "/model-12.nrmcm", "junk");
-  WriteBytes(root_ + "/notes.txt", "junk");
+  WriteBytes(dir_ + "/model-12.nrmcm", "junk");
+  WriteBytes(dir_ + "/notes.txt", "junk");
   EXPECT_EQ(store->Versions(), (std::vector<uint32_t>{1}));
   auto loaded = store->LoadLatest();
   ASSERT_TRUE(loaded.ok() && loaded->model.has_value());
@@ -407,7 +401,7 @@ TEST_F(ModelStoreTest, LeftoverTemporaryFilesAndOtherNamesAreIgnored) {
 }
 
 TEST_F(ModelStoreTest, EmptyOrMissingDirectoryHasNoModel) {
-  const std::string dir = root_ + "/fresh/models";
+  const std::string dir = dir_ + "/fresh/models";
   auto store = ModelStore::Open(dir);
   ASSERT_TRUE(store.ok()) << store.status().ToString();
   EXPECT_TRUE(fs::is_directory(dir));
@@ -423,13 +417,13 @@ TEST_F(ModelStoreTest, EmptyOrMissingDirectoryHasNoModel) {
   EXPECT_FALSE(loaded->model.has_value());
   EXPECT_TRUE(store->Versions().empty());
 
-  WriteBytes(root_ + "/plain-file", "x");
-  auto not_dir = ModelStore::Open(root_ + "/plain-file");
+  WriteBytes(dir_ + "/plain-file", "x");
+  auto not_dir = ModelStore::Open(dir_ + "/plain-file");
   ASSERT_FALSE(not_dir.ok());
-  EXPECT_TRUE(Contains(not_dir.status().message(), root_ + "/plain-file")) << not_dir.status().message();
-  auto under_file = ModelStore::Open(root_ + "/plain-file/models");
+  EXPECT_TRUE(Contains(not_dir.status().message(), dir_ + "/plain-file")) << not_dir.status().message();
+  auto under_file = ModelStore::Open(dir_ + "/plain-file/models");
   ASSERT_FALSE(under_file.ok());
-  EXPECT_TRUE(Contains(under_file.status().message(), root_ + "/plain-file/models"));
+  EXPECT_TRUE(Contains(under_file.status().message(), dir_ + "/plain-file/models"));
   EXPECT_FALSE(ModelStore::Open("").ok());
 }
 
@@ -451,7 +445,7 @@ TEST_F(ModelStoreTest, SaverKilledAtRandomMomentsLeavesALoadableLatestVersion) {
   // How long a save takes here, to spread the kills over it.
   double save_s = 0;
   {
-    auto scratch = ModelStore::Open(root_ + "/scratch");
+    auto scratch = ModelStore::Open(dir_ + "/scratch");
     ASSERT_TRUE(scratch.ok());
     const auto t0 = std::chrono::steady_clock::now();
     for (uint32_t v = 1; v <= 3; ++v) ASSERT_TRUE(scratch->Save(with_version(v)).ok());
@@ -462,7 +456,7 @@ TEST_F(ModelStoreTest, SaverKilledAtRandomMomentsLeavesALoadableLatestVersion) {
   std::mt19937_64 rng(1234567);
   int stale_temporaries = 0, unacknowledged_loaded = 0;
   for (int round = 0; round < 30; ++round) {
-    const std::string dir = root_ + "/round-" + std::to_string(round);
+    const std::string dir = dir_ + "/round-" + std::to_string(round);
     int fds[2];
     ASSERT_EQ(::pipe(fds), 0);
     const pid_t pid = ::fork();

@@ -23,6 +23,8 @@
 
 #include <gtest/gtest.h>
 
+#include "scratch_dir.h"
+
 namespace nrmc {
 namespace {
 
@@ -30,17 +32,9 @@ namespace fs = std::filesystem;
 
 constexpr char kFormat[] = "nrmc.recording";
 
-class RecordIoTest : public ::testing::Test {
+class RecordIoTest : public ScratchDirTest {
  protected:
-  void SetUp() override {
-    std::string templ = ::testing::TempDir() + "record_io_XXXXXX";
-    ASSERT_NE(::mkdtemp(templ.data()), nullptr);
-    dir_ = templ;
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string Path(const std::string& name) const { return dir_ + "/" + name; }
-
-  std::string dir_;
+  RecordIoTest() : ScratchDirTest("record_io") {}
 };
 
 // Deterministic payload i: length from a small set (empty, tiny, around the
