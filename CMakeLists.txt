@@ -37,6 +37,8 @@ add_subdirectory(components/servo_controller)
 add_subdirectory(components/simulate)
 add_subdirectory(components/experiment)
 add_subdirectory(components/launcher)
+add_subdirectory(components/monitor)
+add_subdirectory(components/recorder)
 
 if(NRMC_BUILD_TESTS)
   enable_testing()

@@ -17,7 +17,7 @@ foreach(module camera vision model control)
   target_link_libraries(nrmc_idl_${module} PUBLIC nrmc_idl_common)
 endforeach()
 
-set(NRMC_PROTOS options config compose model_store inventory)
+set(NRMC_PROTOS options config compose model_store inventory recording)
 set(NRMC_PROTO_SOURCES)
 foreach(p IN LISTS NRMC_PROTOS)
   set(src ${CMAKE_CURRENT_SOURCE_DIR}/${p}.proto)

@@ -62,11 +62,28 @@ set(NRMC_GRAPH_DEFINES
   NRMC_FEATURE_TRACKER_BINARY="$<TARGET_FILE:feature-tracker>"
   NRMC_MANIFOLD_LEARNER_BINARY="$<TARGET_FILE:manifold-learner>"
   NRMC_PREDICTOR_BINARY="$<TARGET_FILE:predictor>"
-  NRMC_SERVO_CONTROLLER_BINARY="$<TARGET_FILE:servo-controller>")
+  NRMC_SERVO_CONTROLLER_BINARY="$<TARGET_FILE:servo-controller>"
+  NRMC_MONITOR_BINARY="$<TARGET_FILE:nrmc-monitor>")
+# nrmc-launch --inventory starts nrmc-monitor as each host's watcher.
+list(APPEND NRMC_GRAPH_BINARIES nrmc-monitor)
 nrmc_add_tests(integration PREFIX integration_ LIBS nrmc_runtime nrmc_config nrmc_core nrmc_storage TIMEOUT 300
   LABEL integration SERIAL
   DEFINES ${NRMC_GRAPH_DEFINES}
   DEPENDS ${NRMC_GRAPH_BINARIES})
+
+# tests/monitor: nrmc-monitor (discovery snapshots, QoS compatibility, hz,
+# echo, latency) against real graphs on loopback. DDS domains 180..189.
+nrmc_add_tests(monitor PREFIX monitor_ LIBS nrmc_monitor nrmc_runtime nrmc_config nrmc_core TIMEOUT 300
+  LABEL integration SERIAL
+  DEFINES ${NRMC_GRAPH_DEFINES}
+  DEPENDS ${NRMC_GRAPH_BINARIES})
+# tests/recorder: nrmc-record / nrmc-replay / nrmc-record inspect (framed
+# recordings of serialized samples, SIGKILLed recorders, truncated files,
+# bit-identical lockstep replay through tracker and predictor). DDS domains 190..199.
+nrmc_add_tests(recorder PREFIX recorder_ LIBS nrmc_recorder nrmc_runtime nrmc_storage nrmc_config nrmc_core TIMEOUT 300
+  LABEL integration SERIAL
+  DEFINES ${NRMC_GRAPH_DEFINES} NRMC_RECORD_BINARY="$<TARGET_FILE:nrmc-record>" NRMC_REPLAY_BINARY="$<TARGET_FILE:nrmc-replay>"
+  DEPENDS ${NRMC_GRAPH_BINARIES} nrmc-record nrmc-replay)
 
 # deploy/ddsperf.sh: the transport baseline on the project's configuration
 # (issue 6's DDS tools); domain 176; it must print a one-way latency.

@@ -386,14 +386,33 @@ Status CameraSimNode::OnTick() {
     for (int i = 0; i < 6; ++i) v[i] = latest_twist_->velocity[i];
     if (PhaseOf(k_) == nrmc_common_PHASE_CANCELLING)
       max_applied_age_ms_ = std::max(max_applied_age_ms_, (now - latest_twist_rx_ns_) * 1e-6);
+    if (stopped_since_k_ >= 0) {
+      std::printf("camera-sim: twists again at frame %lld after %lld stopped frames: camera moving\n",
+                  static_cast<long long>(k_), static_cast<long long>(k_ - stopped_since_k_));
+      std::fflush(stdout);
+      stopped_since_k_ = -1;
+    }
   } else if (PhaseOf(k_) == nrmc_common_PHASE_CANCELLING) {
     ++stale_stops_;  // no fresh command: the camera stops
+    if (stopped_since_k_ < 0) {
+      // Said once per episode (a servo restart, a lost host), not per tick.
+      std::printf("camera-sim: no twist younger than %.0f ms at frame %lld: camera stopped\n",
+                  config_.run().stale_twist_s() * 1e3, static_cast<long long>(k_));
+      std::fflush(stdout);
+      stopped_since_k_ = k_;
+    }
   }
   if (PhaseOf(k_) == nrmc_common_PHASE_CANCELLING && last_twist_frame_ < k_) ++frames_without_twist_;
   NRMC_RETURN_IF_ERROR(Advance(v));
   if (done_) return Status::Ok();
-  const dds_time_t next = published_ns_ + static_cast<dds_duration_t>(Dt() * 1e9);
-  loop_.SetTimer(std::max<dds_time_t>(next, dds_time()), [this] { return OnTick(); });
+  // A fixed-rate schedule (tick i at frame 0's time + i dt), not "last capture + dt": the
+  // wake-up and render time would add up every frame (3-5 % slow at 100 Hz). After a stall of
+  // more than a frame the schedule restarts from now rather than bursting to catch up.
+  const dds_time_t dt_ns = static_cast<dds_duration_t>(Dt() * 1e9);
+  next_tick_ns_ += dt_ns;
+  const dds_time_t after = dds_time();
+  if (next_tick_ns_ < after - dt_ns) next_tick_ns_ = after;
+  loop_.SetTimer(std::max<dds_time_t>(next_tick_ns_, after), [this] { return OnTick(); });
   return Status::Ok();
 }
 
@@ -504,7 +523,8 @@ Status CameraSimNode::Start() {
   if (Lockstep()) {
     loop_.SetTimer(dds_time() + static_cast<dds_duration_t>(0.25e9), [this] { return OnResend(); });
   } else {
-    loop_.SetTimer(published_ns_ + static_cast<dds_duration_t>(Dt() * 1e9), [this] { return OnTick(); });
+    next_tick_ns_ = published_ns_ + static_cast<dds_duration_t>(Dt() * 1e9);
+    loop_.SetTimer(next_tick_ns_, [this] { return OnTick(); });
   }
   return Status::Ok();
 }

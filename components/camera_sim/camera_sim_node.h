@@ -118,6 +118,8 @@ class CameraSimNode {
   int64_t twists_received_ = 0,
           frames_without_twist_ = 0,  // realtime: ticks at which the twist for the frame had not come yet
           stale_stops_ = 0, resends_ = 0;
+  int64_t next_tick_ns_ = 0;      // realtime: when the next frame is due (fixed-rate schedule)
+  int64_t stopped_since_k_ = -1;  // realtime: the camera has been stopped (stale twist) since this frame, or -1
   int64_t last_twist_frame_ = -1;
   double max_applied_age_ms_ = 0;  // realtime: the oldest command ever applied
   HopLatencies latency_;

@@ -44,6 +44,7 @@ void BlockShutdownSignals() {
     sigemptyset(&set);
     sigaddset(&set, SIGINT);
     sigaddset(&set, SIGTERM);
+    sigaddset(&set, SIGHUP);  // a remote component's ssh session hung up (nrmc-launch's ssh hosts)
     pthread_sigmask(SIG_BLOCK, &set, nullptr);
     std::thread(SignalThread, set).detach();
   });

@@ -2,7 +2,7 @@
 // timer, and a guard condition that stops it.
 //
 // Shutdown: BlockShutdownSignals() (first thing in main, before DDS starts
-// its threads) blocks SIGINT/SIGTERM in every thread and starts one thread
+// its threads) blocks SIGINT/SIGTERM/SIGHUP in every thread and starts one thread
 // that sigwait()s for them and triggers the guard condition of every live
 // Loop. Nothing runs inside a signal handler, and no loop sleep-polls.
 // A Loop is used from one thread; Stop() may be called from any thread.
@@ -20,7 +20,8 @@
 
 namespace nrmc::runtime {
 
-// Blocks SIGINT and SIGTERM and starts the signal thread (idempotent).
+// Blocks SIGINT, SIGTERM and SIGHUP (an ssh session's hang-up) and starts
+// the signal thread (idempotent).
 void BlockShutdownSignals();
 // The signal that stopped the process, or 0.
 int ShutdownSignal();

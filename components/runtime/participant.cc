@@ -1,9 +1,18 @@
 #include "runtime/participant.h"
 
+#include <errno.h>  // program_invocation_short_name
+#include <unistd.h>
+
 #include <cstdlib>
 #include <mutex>
 #include <set>
 
+// ddsi_xqos_add_property_if_unset: the one call that sets a property's
+// "propagate" flag. dds_qset_prop leaves it false, and Cyclone sends only
+// propagated properties in discovery: other processes would not see them.
+#include <dds/ddsi/ddsi_xqos.h>
+
+#include "runtime/builtin.h"
 #include "runtime/dds_error.h"
 #include "runtime/qos.h"
 
@@ -38,6 +47,20 @@ Status EnsureDomain(uint32_t domain_id) {
   return Status::Ok();
 }
 
+// Properties every participant advertises in discovery, for tools (nrmc-monitor):
+// nrmc.component and nrmc.host (runtime/builtin.h). Cyclone adds __Hostname,
+// __Pid and __ProcessName itself only when the application sets no property,
+// so they are set here as well, with the same values.
+void AddDiscoveryProperties(dds_qos_t* qos, const std::string& component) {
+  char host[256] = "";
+  if (gethostname(host, sizeof(host) - 1) != 0) host[0] = '\0';
+  ddsi_xqos_add_property_if_unset(qos, true, kPropertyComponent, component.c_str());
+  ddsi_xqos_add_property_if_unset(qos, true, kPropertyHost, ChooseHostName(std::getenv("NRMC_HOST"), host).c_str());
+  ddsi_xqos_add_property_if_unset(qos, true, kPropertyCycloneProcessName, program_invocation_short_name);
+  ddsi_xqos_add_property_if_unset(qos, true, kPropertyCyclonePid, std::to_string(getpid()).c_str());
+  if (host[0] != '\0') ddsi_xqos_add_property_if_unset(qos, true, kPropertyCycloneHostname, host);
+}
+
 }  // namespace
 
 Result<Participant> Participant::Create(uint32_t domain_id, const std::string& name) {
@@ -47,6 +70,7 @@ Result<Participant> Participant::Create(uint32_t domain_id, const std::string& n
   NRMC_RETURN_IF_ERROR(EnsureDomain(domain_id));
   Qos qos(dds_create_qos());
   dds_qset_entity_name(qos.get(), name.c_str());
+  AddDiscoveryProperties(qos.get(), name);
   const dds_entity_t p = dds_create_participant(domain_id, qos.get(), nullptr);
   if (p < 0) return DdsCheck(p, "dds_create_participant");
   return Participant(Entity(p), domain_id, name);

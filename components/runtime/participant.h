@@ -25,6 +25,8 @@ constexpr uint32_t kMaxDomainId = 230;
 class Participant {
  public:
   // Creates the participant on `domain_id`, named `name` (entity name, seen by tools).
+  // It advertises the discovery properties nrmc.component = `name` and
+  // nrmc.host = NRMC_HOST, else gethostname() (runtime/builtin.h; nrmc-monitor).
   // Errors: domain id out of range, any failing dds_* call (named).
   static Result<Participant> Create(uint32_t domain_id, const std::string& name);
 

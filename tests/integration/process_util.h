@@ -54,6 +54,7 @@ inline std::string ComponentBinary(const std::string& name) {
   if (name == "manifold-learner") return NRMC_MANIFOLD_LEARNER_BINARY;
   if (name == "predictor") return NRMC_PREDICTOR_BINARY;
   if (name == "servo-controller") return NRMC_SERVO_CONTROLLER_BINARY;
+  if (name == "nrmc-monitor" || name == "watch") return NRMC_MONITOR_BINARY;  // "watch": nrmc-launch's host watcher
   return "";
 }
 inline const std::vector<std::string>& ComponentNames() {

@@ -1,0 +1,12 @@
+# nrmc_recorder: recordings of DDS samples (recording.h, on storage/record_io),
+# the recorder, the replay and its lockstep pacing, and `inspect`; the DDS
+# calls themselves are runtime/raw_topic's. nrmc-record and nrmc-replay are
+# thin mains over it.
+add_library(nrmc_recorder STATIC recording.cc inspect.cc recorder.cc replay.cc)
+target_include_directories(nrmc_recorder PUBLIC ${PROJECT_SOURCE_DIR}/components)
+target_link_libraries(nrmc_recorder PUBLIC nrmc_runtime nrmc_storage nrmc_proto)
+
+add_executable(nrmc-record record_main.cc)
+target_link_libraries(nrmc-record PRIVATE nrmc_recorder)
+add_executable(nrmc-replay replay_main.cc)
+target_link_libraries(nrmc-replay PRIVATE nrmc_recorder)

@@ -1,0 +1,49 @@
+// Flag values of nrmc-record and nrmc-replay: numbers and topic names, each
+// rejected with the flag and the reason (usage errors, exit 2).
+#pragma once
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <string>
+
+#include "core/status.h"
+#include "runtime/participant.h"
+#include "runtime/raw_topic.h"
+
+namespace nrmc::recorder::cli {
+
+// Seconds > 0 (>= 0 with allow_zero).
+inline Result<double> Seconds(const std::string& flag, const std::string& v, bool allow_zero = false) {
+  char* end = nullptr;
+  errno = 0;
+  const double d = std::strtod(v.c_str(), &end);
+  if (v.empty() || *end != '\0' || errno != 0 || !std::isfinite(d) || d < 0 || (d == 0 && !allow_zero))
+    return Status::InvalidArgument(flag + " " + v + ": not a number of seconds " + (allow_zero ? ">= 0" : "> 0"));
+  return d;
+}
+
+inline Result<uint32_t> Domain(const std::string& v) {
+  char* end = nullptr;
+  errno = 0;
+  const long d = std::strtol(v.c_str(), &end, 10);
+  if (v.empty() || *end != '\0' || errno != 0 || d < 0 || d > static_cast<long>(runtime::kMaxDomainId))
+    return Status::InvalidArgument("--domain " + v + ": not an integer in [0, " + std::to_string(runtime::kMaxDomainId) +
+                                   "]");
+  return static_cast<uint32_t>(d);
+}
+
+// All topic names, for error messages.
+inline std::string TopicList() {
+  std::string all;
+  for (const runtime::TopicInfo& t : runtime::KnownTopics()) all += std::string(all.empty() ? "" : ", ") + t.name;
+  return all;
+}
+
+inline Status KnownTopic(const std::string& flag, const std::string& name) {
+  if (runtime::FindTopic(name) == nullptr)
+    return Status::InvalidArgument(flag + " " + name + ": not a topic of the graph (known: " + TopicList() + ")");
+  return Status::Ok();
+}
+
+}  // namespace nrmc::recorder::cli

@@ -1,0 +1,291 @@
+// The issue's acceptance test: a lockstep run of the whole graph recorded by
+// nrmc-record, then replayed by nrmc-replay (lockstep: after each image, the
+// answers the original run gave) into a fresh feature-tracker and predictor
+// only: their features and predictions are bit-identical to the recorded
+// ones, frame by frame. Then the same with the recording cut in the middle
+// of a record: the replay stops at the last whole record with a warning
+// naming the file and offset, and what came out until then is still
+// identical.
+//
+// Bit-identical means: the serialized bytes are equal once the wall-clock
+// stamps each node writes when it handles a frame are set to 0 on both sides
+// -- Stamps.tracker_in_ns / tracker_out_ns (features and predictions) and
+// Stamps.predictor_in_ns / predictor_out_ns (predictions). Everything else is
+// compared byte for byte, capture_ns included (it comes with the replayed
+// image). The test checks that those stamps really differ, and that
+// re-encoding a recorded sample reproduces its bytes exactly (so the
+// comparison is of the recorded bytes themselves).
+//
+// The scenario is compose/oscillatory.pbtxt shortened (4 s learning, 3 s
+// cancelling, a 320x240 camera): 700 frames, 300 of them predicted.
+//
+// DDS domains: 190 the original run, 191 the replay, 192 the truncated replay.
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "../integration/process_util.h"
+#include "recorder/recording.h"
+#include "runtime/participant.h"
+#include "runtime/raw_topic.h"
+#include "runtime/types.h"
+
+namespace nrmc::itest {
+namespace {
+
+constexpr unsigned kDomainGraph = 190;
+constexpr unsigned kDomainReplay = 191;
+constexpr unsigned kDomainTruncated = 192;
+
+namespace topics = runtime::topics;
+
+std::string RecordBinary() { return NRMC_RECORD_BINARY; }
+std::string ReplayBinary() { return NRMC_REPLAY_BINARY; }
+
+std::string Replace(std::string s, const std::string& from, const std::string& to) {
+  const size_t at = s.find(from);
+  EXPECT_NE(at, std::string::npos) << "\"" << from << "\" not in the compose file";
+  if (at != std::string::npos) s.replace(at, from.size(), to);
+  return s;
+}
+
+// compose/oscillatory.pbtxt, shortened for the test.
+std::string ShortCompose() {
+  std::string c = ReadFile(ComposeFile("oscillatory.pbtxt"));
+  c = Replace(c, "learn_seconds: 10", "learn_seconds: 4");
+  c = Replace(c, "cancel_seconds: 20", "cancel_seconds: 3");
+  c = Replace(c, "settle_seconds: 2", "settle_seconds: 1");
+  c = Replace(c, "camera_sim {\n", "camera_sim {\n  camera { fx: 400 fy: 400 cx: 160 cy: 120 width: 320 height: 240 }\n");
+  return c;
+}
+
+// The serialized samples of one topic, in order.
+using Samples = std::vector<std::string>;
+
+struct Recorded {
+  Samples images, features, predictions;
+  std::vector<uint64_t> offsets;       // of every record
+  std::vector<std::string> topic_of;   // topic of every record
+  uint64_t file_bytes = 0;
+};
+
+Recorded Load(const std::string& path) {
+  Recorded r;
+  auto reader = recorder::RecordingReader::Open(path);
+  EXPECT_TRUE(reader.ok()) << reader.status().ToString();
+  if (!reader.ok()) return r;
+  recording::Sample s;
+  uint64_t offset = 0;
+  for (;;) {
+    auto more = reader->Next(&s, &offset);
+    EXPECT_TRUE(more.ok()) << more.status().ToString();
+    if (!more.ok() || !*more) break;
+    const std::string& topic = reader->header().topics(static_cast<int>(s.topic())).name();
+    r.offsets.push_back(offset);
+    r.topic_of.push_back(topic);
+    if (s.state() != recording::VALID) continue;
+    if (topic == topics::kImage) r.images.push_back(s.cdr());
+    if (topic == topics::kFeatures) r.features.push_back(s.cdr());
+    if (topic == topics::kPrediction) r.predictions.push_back(s.cdr());
+  }
+  r.file_bytes = fs::file_size(path);
+  return r;
+}
+
+const dds_topic_descriptor_t* Desc(const char* topic) { return runtime::FindTopic(topic)->descriptor; }
+
+// The bytes with the per-node wall-clock stamps zeroed (see the file comment).
+std::string Canonical(const char* topic, const std::string& cdr) {
+  auto d = runtime::DecodeCdr(Desc(topic), cdr);
+  EXPECT_TRUE(d.ok()) << d.status().ToString();
+  if (!d.ok()) return "";
+  EXPECT_EQ(runtime::EncodeCdr(Desc(topic), d->get()), cdr) << "re-encoding changed the bytes";
+  nrmc_common_Stamps* stamps = std::string(topic) == topics::kFeatures
+                                   ? &d->as<nrmc_vision_Features>()->stamps
+                                   : &d->as<nrmc_control_Prediction>()->stamps;
+  stamps->tracker_in_ns = stamps->tracker_out_ns = 0;
+  if (std::string(topic) == topics::kPrediction) stamps->predictor_in_ns = stamps->predictor_out_ns = 0;
+  return runtime::EncodeCdr(Desc(topic), d->get());
+}
+
+uint64_t FrameOf(const char* topic, const std::string& cdr) {
+  auto d = runtime::DecodeCdr(Desc(topic), cdr);
+  if (!d.ok()) return UINT64_MAX;
+  if (std::string(topic) == topics::kImage) return d->as<nrmc_camera_Image>()->state.frame;
+  if (std::string(topic) == topics::kFeatures) return d->as<nrmc_vision_Features>()->state.frame;
+  return d->as<nrmc_control_Prediction>()->frame;
+}
+
+int64_t TrackerOut(const char* topic, const std::string& cdr) {
+  auto d = runtime::DecodeCdr(Desc(topic), cdr);
+  if (!d.ok()) return 0;
+  return std::string(topic) == topics::kFeatures ? d->as<nrmc_vision_Features>()->stamps.tracker_out_ns
+                                                 : d->as<nrmc_control_Prediction>()->stamps.tracker_out_ns;
+}
+
+// Compares replayed with recorded samples frame by frame; `prefix`: the
+// replay may stop early (a truncated recording) -- then only its samples are
+// compared with the recording's first ones. Returns the number compared.
+size_t ExpectIdentical(const char* topic, const Samples& recorded, const Samples& replayed, bool prefix) {
+  if (!prefix) {
+    EXPECT_EQ(replayed.size(), recorded.size()) << topic;
+  }
+  EXPECT_LE(replayed.size(), recorded.size()) << topic;
+  const size_t n = std::min(recorded.size(), replayed.size());
+  size_t differ = 0, stamps_differ = 0;
+  for (size_t i = 0; i < n; ++i) {
+    if (Canonical(topic, recorded[i]) != Canonical(topic, replayed[i])) {
+      if (++differ <= 5)
+        ADD_FAILURE() << topic << " #" << i << ": recorded frame " << FrameOf(topic, recorded[i]) << " and replayed frame "
+                      << FrameOf(topic, replayed[i]) << " differ beyond the wall-clock stamps";
+    }
+    stamps_differ += TrackerOut(topic, recorded[i]) != TrackerOut(topic, replayed[i]);
+  }
+  EXPECT_EQ(differ, 0u) << topic << ": " << differ << " of " << n << " samples differ";
+  // The excluded stamps are real wall-clock times of two different runs.
+  if (n > 0) {
+    EXPECT_GT(stamps_differ, n / 2) << topic << ": the excluded stamps do not differ?";
+  }
+  std::printf("[recorder] %s: %zu of %zu replayed samples identical to the recording (%zu recorded)\n", topic,
+              n - differ, replayed.size(), recorded.size());
+  return n;
+}
+
+struct ReplayRun {
+  RunResult replay;
+  Samples features, predictions;
+};
+
+// A fresh feature-tracker and predictor on `domain` (configured as the
+// launcher configured them), fed by nrmc-replay in lockstep; their outputs
+// are collected by this process's readers (matched before the replay starts).
+ReplayRun ReplayThrough(const std::string& recording, unsigned domain, const std::string& config_dir) {
+  ReplayRun out;
+  auto participant = runtime::Participant::Create(domain, "replay-test");
+  EXPECT_TRUE(participant.ok()) << participant.status().ToString();
+  if (!participant.ok()) return out;
+  const runtime::TopicInfo* features = runtime::FindTopic(topics::kFeatures);
+  const runtime::TopicInfo* prediction = runtime::FindTopic(topics::kPrediction);
+  runtime::Qos fq = runtime::RecorderReaderQos(features->lockstep), pq = runtime::RecorderReaderQos(prediction->lockstep);
+  auto fr = runtime::RawReader::Create(*participant, *features, fq.get());
+  auto pr = runtime::RawReader::Create(*participant, *prediction, pq.get());
+  EXPECT_TRUE(fr.ok() && pr.ok());
+  if (!fr.ok() || !pr.ok()) return out;
+  const std::string d = std::to_string(domain);
+  std::unique_ptr<Process> tracker = Process::Start(
+      {ComponentBinary("feature-tracker"), "--config", config_dir + "/feature-tracker.pbtxt", "--domain", d});
+  std::unique_ptr<Process> predictor =
+      Process::Start({ComponentBinary("predictor"), "--config", config_dir + "/predictor.pbtxt", "--domain", d});
+  EXPECT_TRUE(tracker && predictor);
+  if (!tracker || !predictor) return out;
+  const auto start = Clock::now();
+  while ((fr->Matched() == 0 || pr->Matched() == 0) && SecondsSince(start) < 20) {
+    tracker->Pump(0.01);
+    predictor->Pump(0.01);
+  }
+  EXPECT_GT(fr->Matched(), 0) << "the tracker's features writer did not match";
+  EXPECT_GT(pr->Matched(), 0) << "the predictor's prediction writer did not match";
+  out.replay = RunCommand({ReplayBinary(), recording, "--domain", d, "--topic", topics::kImage, "--topic",
+                           topics::kObjectModel, "--topic", topics::kModel, "--rate", "max", "--step-after",
+                           topics::kImage, "--wait-for", topics::kFeatures, "--wait-for", topics::kPrediction},
+                          180);
+  std::printf("[recorder] nrmc-replay (domain %u): exit %d after %.1f s\n%s", domain, out.replay.exit_code,
+              out.replay.seconds, out.replay.output.c_str());
+  tracker->ReadFor(0.3);  // answers to the last image still on their way
+  std::vector<runtime::RawSample> got;
+  EXPECT_TRUE(fr->Take(&got).ok());
+  for (const auto& s : got)
+    if (s.kind == runtime::SampleKind::kData) out.features.push_back(s.cdr);
+  got.clear();
+  EXPECT_TRUE(pr->Take(&got).ok());
+  for (const auto& s : got)
+    if (s.kind == runtime::SampleKind::kData) out.predictions.push_back(s.cdr);
+  for (Process* p : {tracker.get(), predictor.get()}) {
+    p->Signal(SIGINT);
+    EXPECT_TRUE(p->Wait(20));
+    EXPECT_EQ(p->exit_code(), 0) << p->output();
+  }
+  return out;
+}
+
+TEST(recorder_LockstepReplay, TrackerAndPredictorReproduceTheRunBitForBit) {
+  TempDir tmp("nrmc-lockstep-replay");
+  ASSERT_TRUE(tmp.ok());
+  const auto t0 = Clock::now();
+  WriteFile(tmp / "short.pbtxt", ShortCompose());
+
+  // 1. The original run, recorded from before its start.
+  const std::string recording = tmp / "run.nrec";
+  std::unique_ptr<Process> recorder =
+      Process::Start({RecordBinary(), "--domain", std::to_string(kDomainGraph), "--out", recording});
+  ASSERT_TRUE(recorder);
+  ASSERT_TRUE(recorder->WaitForLine("nrmc-record: recording 12 topics", 20)) << recorder->output();
+  const LaunchResult run = Launch(tmp / "short.pbtxt", kDomainGraph, tmp / "out", 120, {"--quiet"});
+  ASSERT_EQ(run.run.exit_code, 0) << Tail(run.lines);
+  ASSERT_EQ(recorder->Signal(SIGINT), 0);
+  ASSERT_TRUE(recorder->Wait(30));
+  EXPECT_EQ(recorder->exit_code(), 0) << recorder->output();
+  EXPECT_NE(recorder->output().find("stopped by SIGINT; closed cleanly"), std::string::npos) << recorder->output();
+  std::printf("[recorder] original run recorded in %.1f s: %s", SecondsSince(t0), recorder->output().c_str());
+
+  const Recorded original = Load(recording);
+  // The recording is complete: every frame's image and features, a prediction per cancelling frame.
+  ASSERT_EQ(original.images.size(), 700u) << "the recorder lost images";
+  ASSERT_EQ(original.features.size(), 700u) << "the recorder lost features";
+  ASSERT_EQ(original.predictions.size(), 300u) << "the recorder lost predictions";
+  for (size_t k = 0; k < 700; ++k) {
+    ASSERT_EQ(FrameOf(topics::kImage, original.images[k]), k);
+    ASSERT_EQ(FrameOf(topics::kFeatures, original.features[k]), k);
+  }
+  for (size_t k = 0; k < 300; ++k) ASSERT_EQ(FrameOf(topics::kPrediction, original.predictions[k]), 400 + k);
+
+  // 2. Replayed through a fresh tracker and predictor.
+  const auto t1 = Clock::now();
+  const ReplayRun replay = ReplayThrough(recording, kDomainReplay, tmp / "out");
+  std::printf("[recorder] lockstep replay through feature-tracker + predictor: %.1f s\n", SecondsSince(t1));
+  ASSERT_EQ(replay.replay.exit_code, 0) << replay.replay.output;
+  EXPECT_NE(replay.replay.output.find("answers nrmc/vision/features 700/700 nrmc/control/prediction 300/300"),
+            std::string::npos)
+      << replay.replay.output;
+  ExpectIdentical(topics::kFeatures, original.features, replay.features, false);
+  ExpectIdentical(topics::kPrediction, original.predictions, replay.predictions, false);
+
+  // 3. The recording cut in the middle of a record three quarters in (cancelling phase).
+  const size_t victim = original.offsets.size() * 3 / 4;
+  ASSERT_LT(victim + 1, original.offsets.size());
+  const uint64_t at = original.offsets[victim];
+  const uint64_t cut = at + (original.offsets[victim + 1] - at) / 2;
+  const std::string truncated = tmp / "truncated.nrec";
+  fs::copy_file(recording, truncated);
+  fs::resize_file(truncated, cut);
+  size_t features_before = 0, predictions_before = 0;
+  for (size_t i = 0; i < victim; ++i) {
+    features_before += original.topic_of[i] == topics::kFeatures;
+    predictions_before += original.topic_of[i] == topics::kPrediction;
+  }
+  ASSERT_GT(predictions_before, 0u) << "the cut is not in the cancelling phase";
+  const auto t2 = Clock::now();
+  const ReplayRun cut_replay = ReplayThrough(truncated, kDomainTruncated, tmp / "out");
+  std::printf("[recorder] truncated replay (cut at byte %llu, in the record at offset %llu): %.1f s\n",
+              static_cast<unsigned long long>(cut), static_cast<unsigned long long>(at), SecondsSince(t2));
+  EXPECT_EQ(cut_replay.replay.exit_code, 0) << cut_replay.replay.output;
+  EXPECT_NE(cut_replay.replay.output.find("warning: " + truncated + ": truncated record at offset " + std::to_string(at)),
+            std::string::npos)
+      << cut_replay.replay.output;
+  // Up to the cut: what the recording holds before it, plus at most the
+  // answers to the last image (whose recorded answers were cut off).
+  EXPECT_GE(cut_replay.features.size(), features_before);
+  EXPECT_LE(cut_replay.features.size(), features_before + 1);
+  EXPECT_GE(cut_replay.predictions.size(), predictions_before);
+  EXPECT_LE(cut_replay.predictions.size(), predictions_before + 1);
+  ExpectIdentical(topics::kFeatures, original.features, cut_replay.features, true);
+  ExpectIdentical(topics::kPrediction, original.predictions, cut_replay.predictions, true);
+  std::printf("[recorder] whole test: %.1f s\n", SecondsSince(t0));
+}
+
+}  // namespace
+}  // namespace nrmc::itest
