@@ -2,7 +2,7 @@
 # policies, signal-driven stop) and the multi-host deploy pieces (inventory
 # loading and placement, per-host Cyclone configuration, per-host command
 # lines); no DDS. nrmc-launch runs a compose file's process graph with it.
-add_library(nrmc_launcher STATIC supervisor.cc inventory.cc cyclone_config.cc host_exec.cc)
+add_library(nrmc_launcher STATIC supervisor.cc inventory.cc cyclone_config.cc host_exec.cc host_watch.cc)
 target_include_directories(nrmc_launcher PUBLIC ${PROJECT_SOURCE_DIR}/components)
 target_link_libraries(nrmc_launcher PUBLIC nrmc_config)
 

@@ -1,7 +1,9 @@
 // Per-host Cyclone DDS configuration (see cyclone_config.h).
 #include "launcher/cyclone_config.h"
 
+#include <algorithm>
 #include <cassert>
+#include <cmath>
 
 namespace nrmc::launcher {
 namespace {
@@ -25,6 +27,12 @@ std::string XmlEscape(const std::string& s) {
 std::string CommentSafe(std::string s) {
   for (size_t at; (at = s.find("--")) != std::string::npos;) s.replace(at, 2, "- -");
   return s;
+}
+
+// A Cyclone duration in whole milliseconds ("2500 ms"; at least 1 ms).
+std::string Millis(double seconds) {
+  const long long ms = std::max(1LL, std::llround(seconds * 1000.0));
+  return std::to_string(ms) + " ms";
 }
 
 }  // namespace
@@ -58,6 +66,8 @@ std::string CycloneConfigXml(const deploy::Inventory& inventory, int host_index,
   line("      <ParticipantIndex>auto</ParticipantIndex>");
   line("      <MaxAutoParticipantIndex>" + std::to_string(inventory.max_auto_participant_index()) +
        "</MaxAutoParticipantIndex>");
+  line("      <LeaseDuration>" + Millis(inventory.lease_duration_s()) + "</LeaseDuration>");
+  line("      <SPDPInterval>" + Millis(inventory.spdp_interval_s()) + "</SPDPInterval>");
   line("      <Peers>");
   // Its own address first: the host's other processes are found there.
   line("        <Peer address=\"" + XmlEscape(self.address()) + "\"/>");

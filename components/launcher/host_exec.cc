@@ -34,18 +34,24 @@ std::vector<std::string> ComponentArgv(const std::string& exe, const std::string
   return {exe, "--config", config_path, "--domain", std::to_string(domain)};
 }
 
+std::vector<std::string> HostEnv(const std::string& cyclone_uri, const std::string& host_name) {
+  return {"CYCLONEDDS_URI=" + cyclone_uri, "NRMC_HOST=" + host_name};
+}
+
 std::vector<std::string> NetnsArgv(const std::string& ip_binary, const std::string& netns,
-                                   const std::string& cyclone_uri, const std::vector<std::string>& command) {
-  std::vector<std::string> argv = {ip_binary, "netns", "exec", netns, "env", "CYCLONEDDS_URI=" + cyclone_uri};
+                                   const std::vector<std::string>& env, const std::vector<std::string>& command) {
+  std::vector<std::string> argv = {ip_binary, "netns", "exec", netns, "env"};
+  argv.insert(argv.end(), env.begin(), env.end());
   argv.insert(argv.end(), command.begin(), command.end());
   return argv;
 }
 
 std::vector<std::string> SshArgv(const std::string& ssh_binary, const std::string& target,
-                                 const std::string& cyclone_uri, const std::vector<std::string>& command) {
+                                 const std::vector<std::string>& env, const std::vector<std::string>& command) {
   std::vector<std::string> argv = {ssh_binary, "-tt"};
   argv.insert(argv.end(), SshOptions().begin(), SshOptions().end());
-  std::vector<std::string> remote = {"exec", "env", "CYCLONEDDS_URI=" + cyclone_uri};
+  std::vector<std::string> remote = {"exec", "env"};
+  remote.insert(remote.end(), env.begin(), env.end());
   remote.insert(remote.end(), command.begin(), command.end());
   argv.push_back(target);
   argv.push_back(ShellJoin(remote));

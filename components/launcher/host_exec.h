@@ -2,9 +2,9 @@
 // ones that copy its files there (nrmc-launch --inventory).
 //
 //   local host:  <exe> --config <cfg> --domain N       (CYCLONEDDS_URI in the child's environment)
-//   netns host:  ip netns exec <ns> env CYCLONEDDS_URI=file://<xml> <exe> --config <cfg> --domain N
+//   netns host:  ip netns exec <ns> env CYCLONEDDS_URI=file://<xml> NRMC_HOST=<host> <exe> --config <cfg> --domain N
 //   ssh host:    ssh -tt -o BatchMode=yes -o ConnectTimeout=10 <target>
-//                    'exec env CYCLONEDDS_URI=file://<xml> <bin_dir>/<exe> --config <cfg> --domain N'
+//                    'exec env CYCLONEDDS_URI=file://<xml> NRMC_HOST=<host> <bin_dir>/<exe> --config <cfg> --domain N'
 //
 // Why these shapes. `ip netns exec` and `env` both exec (no fork), so the pid
 // the supervisor holds is the component's own: its SIGTERM, SIGKILL and
@@ -41,12 +41,17 @@ std::string ShellJoin(const std::vector<std::string>& words);
 
 // {exe, "--config", config_path, "--domain", N}: what every component takes.
 std::vector<std::string> ComponentArgv(const std::string& exe, const std::string& config_path, unsigned domain);
-// ip netns exec <netns> env CYCLONEDDS_URI=<uri> <command...>
+// What every process on an inventory host gets in its environment:
+// {"CYCLONEDDS_URI=<uri>", "NRMC_HOST=<host name>"}. NRMC_HOST names the
+// host in the participant's discovery data (runtime::Participant), because
+// namespace hosts share one hostname; nrmc-monitor shows it.
+std::vector<std::string> HostEnv(const std::string& cyclone_uri, const std::string& host_name);
+// ip netns exec <netns> env <NAME=value...> <command...>
 std::vector<std::string> NetnsArgv(const std::string& ip_binary, const std::string& netns,
-                                   const std::string& cyclone_uri, const std::vector<std::string>& command);
-// ssh -tt <options> <target> "exec env CYCLONEDDS_URI=<uri> <command...>"
+                                   const std::vector<std::string>& env, const std::vector<std::string>& command);
+// ssh -tt <options> <target> "exec env <NAME=value...> <command...>"
 std::vector<std::string> SshArgv(const std::string& ssh_binary, const std::string& target,
-                                 const std::string& cyclone_uri, const std::vector<std::string>& command);
+                                 const std::vector<std::string>& env, const std::vector<std::string>& command);
 // ssh <options> <target> "mkdir -p <dir>"
 std::vector<std::string> SshMkdirArgv(const std::string& ssh_binary, const std::string& target, const std::string& dir);
 // scp -q <options> <files...> <target>:<dir>/

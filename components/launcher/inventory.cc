@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -158,8 +159,19 @@ Status CheckHost(const Inventory& inv, int i, const Errors& err) {
   return Status::Ok();
 }
 
+// "2.5 s".
+std::string Seconds(double s) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g s", s);
+  return buf;
+}
+
 Status CheckInventory(const Inventory& inv, const Errors& err) {
   if (inv.host_size() == 0) return err.Top("host", "no host (an inventory needs host { name address interface })");
+  if (!(inv.spdp_interval_s() < inv.lease_duration_s())) {
+    return err.Top("spdp_interval_s", "must be shorter than lease_duration_s (" + Seconds(inv.lease_duration_s()) +
+                                          "): a participant must announce itself within its lease");
+  }
   for (int i = 0; i < inv.host_size(); ++i) {
     NRMC_RETURN_IF_ERROR(CheckHost(inv, i, err));
     for (int j = 0; j < i; ++j) {

@@ -25,6 +25,7 @@
 #include "config/config.h"
 #include "launcher/cyclone_config.h"
 #include "launcher/host_exec.h"
+#include "launcher/host_watch.h"
 #include "launcher/inventory.h"
 #include "launcher/supervisor.h"
 
@@ -136,7 +137,20 @@ struct Plan {
   std::vector<std::string> hosts;  // multi-host: one "launcher: host ..." line per host used
   std::vector<Step> before;        // multi-host: copies to ssh hosts
   std::vector<Step> after;         // multi-host: camera-sim's summary back from an ssh host
+  std::vector<std::string> watched_hosts;  // multi-host: the hosts with an nrmc-monitor watch child
+  std::vector<std::string> notes;          // announced before the run
 };
+
+// nrmc-monitor next to the components: <bin_dir>/nrmc-monitor (an install),
+// else <bin_dir>/../monitor/nrmc-monitor (the build tree).
+Result<std::string> FindMonitor(const std::string& bin_dir) {
+  const Result<std::string> direct = FindExecutable(bin_dir, "nrmc-monitor");
+  if (direct.ok()) return direct;
+  const fs::path tree = (fs::path(bin_dir) / ".." / "monitor" / "nrmc-monitor").lexically_normal();
+  std::error_code ec;
+  if (fs::is_regular_file(tree, ec) && access(tree.c_str(), X_OK) == 0) return fs::absolute(tree, ec).string();
+  return Status::NotFound("no nrmc-monitor in " + bin_dir + " or " + tree.string());
+}
 
 // Runs argv[0] (an absolute path) with stdin from /dev/null and this
 // process's stdout/stderr (ssh and scp report their own errors); waits.
@@ -323,15 +337,16 @@ Result<Plan> MakePlan(const LaunchOptions& options, const config::Compose& loade
       const std::string xml = (out / CycloneConfigFileName(*host)).string();
       spec.label = host->name() + "/" + component.name();
       if (!host->netns().empty()) {
-        spec.argv = NetnsArgv(hosts.ip, host->netns(), FileUri(xml), spec.argv);
+        spec.argv = NetnsArgv(hosts.ip, host->netns(), HostEnv(FileUri(xml), host->name()), spec.argv);
       } else if (!host->ssh().empty()) {
         const std::string remote = RemoteDir(*host, out);
-        spec.argv = SshArgv(hosts.ssh, host->ssh(), FileUri(remote + "/" + CycloneConfigFileName(*host)),
+        spec.argv = SshArgv(hosts.ssh, host->ssh(),
+                            HostEnv(FileUri(remote + "/" + CycloneConfigFileName(*host)), host->name()),
                             ComponentArgv(exe, remote + "/" + component.name() + ".pbtxt", domain));
         if (host_files[index].empty()) host_files[index].push_back(xml);
         host_files[index].push_back(config_path);
       } else {
-        spec.env = {{"CYCLONEDDS_URI", FileUri(xml)}};
+        spec.env = {{"CYCLONEDDS_URI", FileUri(xml)}, {"NRMC_HOST", host->name()}};
       }
       host_components[index].push_back(component.name());
     }
@@ -345,6 +360,60 @@ Result<Plan> MakePlan(const LaunchOptions& options, const config::Compose& loade
   }
   plan.description = "compose " + name + ": " + names + "; domain " + std::to_string(domain) + "; output " +
                      plan.out_dir;
+  if (inventory && inventory->watch_hosts() && host_components.size() >= 2) {
+    // One watcher per host that runs components, started before them (they see every participant join).
+    std::vector<ChildSpec> watchers;
+    std::vector<std::string> missing;
+    std::string watch_commands;
+    for (const auto& [index, components] : host_components) {
+      const deploy::Host& host = inventory->host(index);
+      std::string exe;
+      if (!host.ssh().empty()) {
+        exe = host.bin_dir() + "/nrmc-monitor";
+      } else {
+        const Result<std::string> found = FindMonitor(host.has_bin_dir() ? host.bin_dir() : bin_dir);
+        if (!found.ok()) {
+          missing.push_back(host.name() + ": " + found.status().message());
+          continue;
+        }
+        exe = *found;
+      }
+      ChildSpec w;
+      w.name = "watch-" + host.name();
+      w.label = host.name() + "/watch";
+      w.auxiliary = true;
+      w.echo = false;  // its lines become "launcher: host ..." lines; all of them are in <out>/watch-<host>.log
+      // Host liveness only: a watcher subscribing to the periodic topics (for deadlines) would pull
+      // one more copy of every 307 kB image onto the wire per host.
+      const std::vector<std::string> argv = {exe, "watch", "--domain", std::to_string(domain), "--deadline-topics",
+                                             "none"};
+      const std::string xml = (out / CycloneConfigFileName(host)).string();
+      if (!host.netns().empty()) {
+        w.argv = NetnsArgv(hosts.ip, host.netns(), HostEnv(FileUri(xml), host.name()), argv);
+      } else if (!host.ssh().empty()) {
+        w.argv = SshArgv(hosts.ssh, host.ssh(),
+                         HostEnv(FileUri(RemoteDir(host, out) + "/" + CycloneConfigFileName(host)), host.name()), argv);
+      } else {
+        w.argv = argv;
+        w.env = {{"CYCLONEDDS_URI", FileUri(xml)}, {"NRMC_HOST", host.name()}};
+      }
+      for (const auto& [key, value] : w.env) watch_commands += ShellQuote(key + "=" + value) + " ";
+      watch_commands += ShellJoin(w.argv) + "\n";
+      plan.watched_hosts.push_back(host.name());
+      watchers.push_back(std::move(w));
+    }
+    if (!missing.empty()) {
+      std::string list;
+      for (const std::string& m : missing) list += (list.empty() ? "" : "; ") + m;
+      plan.notes.push_back("no host watch (" + list + "): a lost host shows only as its components' silence");
+      watchers.clear();
+      plan.watched_hosts.clear();
+    } else {
+      commands += watch_commands;
+    }
+    plan.children.insert(plan.children.begin(), std::make_move_iterator(watchers.begin()),
+                         std::make_move_iterator(watchers.end()));
+  }
   if (inventory) {
     NRMC_RETURN_IF_ERROR(WriteText((out / "commands.txt").string(), commands));
     plan.description += "; inventory " + options.inventory_path + " (" + std::to_string(inventory->host_size()) +
@@ -475,8 +544,18 @@ int RunLaunch(const LaunchOptions& options) {
   sup_options.log_dir = plan->out_dir;
   sup_options.timeout_s = options.timeout_s;
   ProgressWatcher progress(stdout);
-  sup_options.on_line = [&progress](const std::string& name, const std::string& line) { progress.OnLine(name, line); };
+  HostWatch host_watch(plan->watched_hosts);
+  bool stopping = false;  // from then on components leave on purpose: hosts "lost" then are no news
+  sup_options.on_stopping = [&stopping] { stopping = true; };
+  Supervisor* announcer = nullptr;
+  sup_options.on_line = [&](const std::string& name, const std::string& line) {
+    progress.OnLine(name, line);
+    if (stopping || name.rfind("watch-", 0) != 0 || announcer == nullptr) return;
+    for (const std::string& message : host_watch.OnLine(name.substr(std::strlen("watch-")), line))
+      announcer->Announce(message);
+  };
   Supervisor supervisor(sup_options);
+  announcer = &supervisor;
   for (const ChildSpec& spec : plan->children) {
     const Status st = supervisor.Add(spec);
     if (!st.ok()) {
@@ -486,6 +565,12 @@ int RunLaunch(const LaunchOptions& options) {
   }
   supervisor.Announce(plan->description);
   for (const std::string& line : plan->hosts) supervisor.Announce(line);
+  if (!plan->watched_hosts.empty()) {
+    std::string list;
+    for (const std::string& h : plan->watched_hosts) list += (list.empty() ? "" : ", ") + h;
+    supervisor.Announce("watching hosts " + list + " (nrmc-monitor watch; logs watch-<host>.log)");
+  }
+  for (const std::string& note : plan->notes) supervisor.Announce(note);
   for (const Step& step : plan->before) {
     supervisor.Announce(step.what);
     if (const Status st = RunStep(step); !st.ok()) {

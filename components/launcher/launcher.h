@@ -18,7 +18,12 @@
 // scp first and camera-sim's summary fetched after), see host_exec.h; output
 // lines and lifecycle messages name it "host/component". Every child's command
 // line is written to <out>/commands.txt. The DDS domain is --domain, else the
-// inventory's domain_id, else the compose file's.
+// inventory's domain_id, else the compose file's. Every process on a host gets
+// NRMC_HOST=<host name> (its name in discovery, see nrmc-monitor). With two or
+// more hosts, `nrmc-monitor watch` runs beside the components on each of them
+// (auxiliary children, logs in <out>/watch-<host>.log) and their reports
+// become "launcher: host <h> unreachable from <w> ..." and, when most other
+// hosts agree, "launcher: host <h> is gone ..." / "... is back" (host_watch.h).
 //
 // Exit codes: 0 run complete, 1 run failed, 2 usage or setup error (bad
 // flags, invalid compose file, missing executable), 130/143 interrupted by

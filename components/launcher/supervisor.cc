@@ -335,7 +335,7 @@ class RunLoop {
 
   void EmitLine(const Child& c, std::string line) const {
     if (!line.empty() && line.back() == '\r') line.pop_back();  // a terminal's "\r\n" (ssh -tt)
-    if (options_.echo_child_output) WriteLine(options_.out, "[" + c.label() + "] " + line);
+    if (options_.echo_child_output && c.spec->echo) WriteLine(options_.out, "[" + c.label() + "] " + line);
     if (c.log_fd >= 0) WriteAll(c.log_fd, line + "\n");
     if (options_.on_line) options_.on_line(c.spec->name, line);
   }
@@ -468,6 +468,7 @@ class RunLoop {
       }
       return;
     }
+    if (c->spec->auxiliary) return;  // reported above; the run goes on without it
     const RestartPolicy& policy = c->spec->restart;
     if (policy.when == RestartPolicy::When::kOnFailure && c->restarts < policy.max_restarts) {
       ++c->restarts;
@@ -488,6 +489,7 @@ class RunLoop {
     if (stopping_) return;
     stopping_ = true;
     result_ = std::move(reason);
+    if (options_.on_stopping) options_.on_stopping();
     for (Child& c : children_) {
       if (c.state == Child::State::kWaiting || c.state == Child::State::kBackoff) c.state = Child::State::kDone;
     }

@@ -64,6 +64,10 @@ struct ChildSpec {
   RestartPolicy restart;
   double start_delay_s = 0;  // after the previous child's first start (or Run's start for the first)
   bool ends_run = false;     // this child exiting 0 completes the run
+  // A tool beside the run (the launcher's host watchers): its exit is
+  // reported, never restarted, and never fails the run.
+  bool auxiliary = false;
+  bool echo = true;  // false: its lines reach only on_line and its log file, even without --quiet
 };
 
 struct SupervisorOptions {
@@ -75,6 +79,8 @@ struct SupervisorOptions {
   bool handle_interrupts = true;   // SIGINT/SIGTERM to this process stop the run
   // Called for every complete child line (stdout and stderr), without prefix.
   std::function<void(const std::string& name, const std::string& line)> on_line;
+  // Called once when the run begins to stop (completion, failure, signal, timeout), before the SIGTERMs.
+  std::function<void()> on_stopping;
 };
 
 class Supervisor {

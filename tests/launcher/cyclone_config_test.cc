@@ -49,6 +49,7 @@ TEST(CycloneConfigTest, SecondHostOfThree) {
             "<AllowMulticast>false</AllowMulticast></General>"
             "<Discovery><ParticipantIndex>auto</ParticipantIndex>"
             "<MaxAutoParticipantIndex>60</MaxAutoParticipantIndex>"
+            "<LeaseDuration>10000 ms</LeaseDuration><SPDPInterval>2000 ms</SPDPInterval>"
             "<Peers><Peer address=\"10.213.0.12\"/><Peer address=\"10.213.0.11\"/><Peer address=\"192.168.7.3\"/>"
             "</Peers></Discovery></Domain></CycloneDDS>");
   EXPECT_EQ(
@@ -86,6 +87,9 @@ TEST(CycloneConfigTest, LoopbackHostMatchesTheLoopbackFile) {
   std::string generated = Compact(CycloneConfigXml(inv, 0, 0));
   generated = std::regex_replace(generated, std::regex("<Domain id=\"0\">"), "<Domain id=\"any\">");
   generated = std::regex_replace(generated, std::regex(" name=\"lo\""), "");
+  // The inventory's discovery timing (lease, SPDP interval) is what a
+  // multi-host run adds; the loopback default keeps Cyclone's.
+  generated = std::regex_replace(generated, std::regex("<LeaseDuration>[^<]*</LeaseDuration><SPDPInterval>[^<]*</SPDPInterval>"), "");
   // tests/launcher/ → the source tree (CMake compiles with absolute paths).
   const std::filesystem::path file =
       std::filesystem::path(__FILE__).parent_path().parent_path().parent_path() / "deploy/cyclonedds-loopback.xml";
@@ -94,6 +98,13 @@ TEST(CycloneConfigTest, LoopbackHostMatchesTheLoopbackFile) {
   std::stringstream ss;
   ss << in.rdbuf();
   EXPECT_EQ(generated, Compact(ss.str()));
+}
+
+TEST(CycloneConfigTest, DiscoveryTimingFromTheInventory) {
+  const deploy::Inventory inv = Parse(std::string(kThreeHosts) + "lease_duration_s: 3\nspdp_interval_s: 0.5\n");
+  const std::string xml = Compact(CycloneConfigXml(inv, 0, 7));
+  EXPECT_NE(xml.find("<LeaseDuration>3000 ms</LeaseDuration><SPDPInterval>500 ms</SPDPInterval>"), std::string::npos)
+      << xml;
 }
 
 TEST(CycloneConfigTest, CommentStaysWellFormed) {

@@ -21,21 +21,22 @@ TEST(HostExecTest, ComponentArgv) {
 }
 
 TEST(HostExecTest, NetnsExecsEnvThenTheComponent) {
-  EXPECT_EQ(NetnsArgv("/usr/sbin/ip", "nrmc-t-h2", "file:///out/cyclonedds-h2.xml",
+  EXPECT_EQ(NetnsArgv("/usr/sbin/ip", "nrmc-t-h2", HostEnv("file:///out/cyclonedds-h2.xml", "h2"),
                       ComponentArgv("/b/predictor", "/out/predictor.pbtxt", 160)),
             (Argv{"/usr/sbin/ip", "netns", "exec", "nrmc-t-h2", "env", "CYCLONEDDS_URI=file:///out/cyclonedds-h2.xml",
-                  "/b/predictor", "--config", "/out/predictor.pbtxt", "--domain", "160"}));
+                  "NRMC_HOST=h2", "/b/predictor", "--config", "/out/predictor.pbtxt", "--domain", "160"}));
 }
 
 TEST(HostExecTest, SshRunsOneQuotedRemoteCommandOnATerminal) {
-  EXPECT_EQ(SshArgv("/usr/bin/ssh", "nrmc@m2", "file:///tmp/nrmc-run/cyclonedds-m2.xml",
+  EXPECT_EQ(SshArgv("/usr/bin/ssh", "nrmc@m2", HostEnv("file:///tmp/nrmc-run/cyclonedds-m2.xml", "m2"),
                     ComponentArgv("/opt/nrmc/bin/camera-sim", "/tmp/nrmc-run/camera-sim.pbtxt", 5)),
             (Argv{"/usr/bin/ssh", "-tt", "-o", "BatchMode=yes", "-o", "ConnectTimeout=10", "nrmc@m2",
-                  "exec env CYCLONEDDS_URI=file:///tmp/nrmc-run/cyclonedds-m2.xml /opt/nrmc/bin/camera-sim --config "
-                  "/tmp/nrmc-run/camera-sim.pbtxt --domain 5"}));
+                  "exec env CYCLONEDDS_URI=file:///tmp/nrmc-run/cyclonedds-m2.xml NRMC_HOST=m2 /opt/nrmc/bin/camera-sim "
+                  "--config /tmp/nrmc-run/camera-sim.pbtxt --domain 5"}));
   // Words a shell would split or expand are quoted.
-  const Argv argv = SshArgv("ssh", "m2", "file:///a b/x.xml", {"/opt/my bin/predictor", "--config", "$HOME/c"});
-  EXPECT_EQ(argv.back(), "exec env 'CYCLONEDDS_URI=file:///a b/x.xml' '/opt/my bin/predictor' --config '$HOME/c'");
+  const Argv argv = SshArgv("ssh", "m2", HostEnv("file:///a b/x.xml", "m2"), {"/opt/my bin/predictor", "--config", "$HOME/c"});
+  EXPECT_EQ(argv.back(),
+            "exec env 'CYCLONEDDS_URI=file:///a b/x.xml' NRMC_HOST=m2 '/opt/my bin/predictor' --config '$HOME/c'");
 }
 
 TEST(HostExecTest, CopiesAndFetchesWithScp) {

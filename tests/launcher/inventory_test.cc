@@ -133,6 +133,17 @@ TEST(InventoryTest, RejectsIncompleteOrInconsistentHosts) {
             std::string::npos);
 }
 
+TEST(InventoryTest, SpdpIntervalMustBeShorterThanTheLease) {
+  const std::string host = "host { name: \"h\" address: \"10.0.0.1\" interface: \"e\" }\n";
+  EXPECT_EQ(Error(host + "lease_duration_s: 3\nspdp_interval_s: 3\n"),
+            "inv.pbtxt:3: field spdp_interval_s: must be shorter than lease_duration_s (3 s): a participant must "
+            "announce itself within its lease");
+  EXPECT_NE(Error(host + "lease_duration_s: 0.5\n").find("lease_duration_s"), std::string::npos);
+  const Result<deploy::Inventory> ok = ParseInventory(host + "lease_duration_s: 3\nspdp_interval_s: 1\n", "inv.pbtxt");
+  ASSERT_TRUE(ok.ok()) << ok.status().message();
+  EXPECT_EQ(ok->lease_duration_s(), 3);
+}
+
 TEST(InventoryTest, RejectsBadPlacementLists) {
   EXPECT_EQ(Error("host { name: \"h1\" address: \"10.0.0.1\" interface: \"e\"\n  component: \"camera-sim\"\n"
                   "  component: \"tracker\" }\n"),

@@ -25,6 +25,8 @@
 //   161 SigintStopsTheComponentsOfEveryHost
 //   162 KilledLauncherTakesItsNamespaceChildrenAlong
 //   163 the loopback run of LockstepOscillatoryAcrossThreeHostsMatchesLoopback
+//   164 CutLinkIsReportedByHostAndDiscoveryRecovers
+//   165 TsharkSeesTheTopicNamesOnAHostInterface
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/stat.h>
@@ -47,6 +49,8 @@ constexpr unsigned kDomainLockstep = 160;
 constexpr unsigned kDomainSigint = 161;
 constexpr unsigned kDomainKill = 162;
 constexpr unsigned kDomainLocal = 163;  // the loopback run the lockstep test compares with
+constexpr unsigned kDomainCut = 164;
+constexpr unsigned kDomainTshark = 165;
 
 // The in-process value of record for compose/oscillatory.pbtxt (seed 1, README), for the log.
 constexpr double kKnownOscillatoryRho = 0.01744949759;
@@ -197,13 +201,17 @@ void ExpectInNamespace(Process* launcher, const Started& s, const NetnsHosts& ho
             std::string::npos)
       << s.name << " environment:\n"
       << environ_text;
+  EXPECT_NE(environ_text.find("\nNRMC_HOST=" + host + "\n"), std::string::npos)
+      << s.name << " environment:\n"
+      << environ_text;
 }
 
 // Launches with the inventory, checking each component as it starts; reads
 // until `stop_at` appears (then returns with the launcher running) or EOF.
 struct CheckedRun {
   std::unique_ptr<Process> launcher;
-  std::vector<Started> started;
+  std::vector<Started> started;   // the components
+  std::vector<Started> watchers;  // the launcher's host watchers ("h1/watch": nrmc-monitor watch)
   int checked = 0;
 };
 CheckedRun StartChecked(const std::string& compose, const std::string& inventory, unsigned domain,
@@ -223,9 +231,10 @@ CheckedRun StartChecked(const std::string& compose, const std::string& inventory
     if (!line) break;
     const std::vector<Started> s = StartedPids({*line});
     if (!s.empty()) {
-      run.started.push_back(s[0]);
+      const bool watcher = s[0].name.size() > 6 && s[0].name.substr(s[0].name.size() - 6) == "/watch";
+      (watcher ? run.watchers : run.started).push_back(s[0]);
       ExpectInNamespace(run.launcher.get(), s[0], hosts, out);
-      ++run.checked;
+      if (!watcher) ++run.checked;
     }
     if (!stop_at.empty() && line->find(stop_at) != std::string::npos) break;
   }
@@ -272,6 +281,12 @@ TEST(MultihostTest, LockstepOscillatoryAcrossThreeHostsMatchesLoopback) {
                                                  {"servo-controller", "h3"}};
   ASSERT_EQ(run.started.size(), 5u) << Tail(lines);
   EXPECT_EQ(run.checked, 5);
+  // One watcher per host, started before the components; no host was lost in a healthy run.
+  ASSERT_EQ(run.watchers.size(), 3u) << Tail(lines);
+  for (const Started& w : run.watchers) EXPECT_TRUE(Dead(w.pid)) << w.name << " (pid " << w.pid << ") is left";
+  EXPECT_GE(FindLine(lines, "launcher: watching hosts h1, h2, h3"), 0) << Tail(lines);
+  EXPECT_LT(FindLine(lines, " is gone"), 0) << Tail(lines);
+  EXPECT_LT(FindLine(lines, " unreachable from "), 0) << Tail(lines);
   for (const Started& s : run.started) {
     const std::string component = s.name.substr(s.name.find('/') + 1);
     EXPECT_EQ(s.name, expected[component] + "/" + component);
@@ -336,6 +351,9 @@ TEST(MultihostTest, LockstepOscillatoryAcrossThreeHostsMatchesLoopback) {
               h2_in / 1e6, h3_out / 1e6);
   EXPECT_GT(h1_out, image_bytes);
   EXPECT_GT(h2_in, image_bytes);
+  // One copy of each image only: the tracker is its one reader across hosts (the launcher's
+  // host watchers subscribe to no periodic topic; one that did tripled this).
+  EXPECT_LT(h1_out, image_bytes * 3 / 2);
   EXPECT_GT(h3_out, 3000LL * 100);  // at least 100 bytes of twist and prediction per frame
 }
 
@@ -359,6 +377,7 @@ TEST(MultihostTest, SigintStopsTheComponentsOfEveryHost) {
   ASSERT_TRUE(run.launcher->Wait(30)) << Tail(run.launcher->lines());
   EXPECT_EQ(run.launcher->exit_code(), 130) << Tail(run.launcher->lines());
   for (const Started& s : run.started) EXPECT_TRUE(Dead(s.pid)) << s.name << " (pid " << s.pid << ") is left";
+  for (const Started& w : run.watchers) EXPECT_TRUE(Dead(w.pid)) << w.name << " (pid " << w.pid << ") is left";
   for (int i = 1; i <= 3; ++i) EXPECT_TRUE(PidsIn(hosts.Host(i)).empty()) << hosts.Host(i) << " still has processes";
 }
 
@@ -379,8 +398,10 @@ TEST(MultihostTest, KilledLauncherTakesItsNamespaceChildrenAlong) {
   ASSERT_TRUE(run.launcher->Wait(10));
   const auto start = Clock::now();
   auto all_dead = [&] {
-    for (const Started& s : run.started) {
-      if (!Dead(s.pid)) return false;
+    for (const std::vector<Started>* list : {&run.started, &run.watchers}) {
+      for (const Started& s : *list) {
+        if (!Dead(s.pid)) return false;
+      }
     }
     return true;
   };
@@ -388,6 +409,197 @@ TEST(MultihostTest, KilledLauncherTakesItsNamespaceChildrenAlong) {
   std::printf("[multihost] components gone %.2f s after the launcher was killed\n", SecondsSince(start));
   for (const Started& s : run.started) EXPECT_TRUE(Dead(s.pid)) << s.name << " (pid " << s.pid << ") is left";
   for (int i = 1; i <= 3; ++i) EXPECT_TRUE(PidsIn(hosts.Host(i)).empty()) << hosts.Host(i) << " still has processes";
+}
+
+// Runs a command to completion while reading the launcher's output (so its
+// pipe never fills and it never blocks); at most timeout_s.
+RunResult RunBeside(Process* launcher, const std::vector<std::string>& argv, double timeout_s) {
+  RunResult r;
+  std::string error;
+  std::unique_ptr<Process> p = Process::Start(argv, &error);
+  if (!p) {
+    r.output = error;
+    return r;
+  }
+  r.started = true;
+  const auto start = Clock::now();
+  while (p->Running() && SecondsSince(start) < timeout_s) {
+    launcher->Pump(0.02);
+    p->Pump(0.02);
+  }
+  r.timed_out = p->Running();
+  if (r.timed_out) p->KillGroup();
+  p->Wait(5);
+  r.exit_code = p->exit_code();
+  r.seconds = SecondsSince(start);
+  r.output = p->output();
+  return r;
+}
+
+// Reads the launcher's lines until one contains `needle`; the line's index, or -1 (timeout, EOF).
+long WaitForLauncherLine(Process* launcher, const std::string& needle, double timeout_s, size_t from) {
+  const auto start = Clock::now();
+  for (;;) {
+    const long at = FindLine(launcher->lines(), needle, from);
+    if (at >= 0) return at;
+    if (SecondsSince(start) > timeout_s || !launcher->Running()) return FindLine(launcher->lines(), needle, from);
+    launcher->Pump(0.05);
+  }
+}
+
+// `nrmc-monitor ps` run on host h1 (its namespace and Cyclone configuration), as a user would beside a run.
+std::vector<std::string> MonitorPsArgv(const NetnsHosts& hosts, const std::string& out, unsigned domain) {
+  return {IpBinary(), "netns", "exec", hosts.Host(1), "env", "CYCLONEDDS_URI=file://" + out + "/cyclonedds-h1.xml",
+          "NRMC_HOST=h1-probe", ComponentBinary("nrmc-monitor"), "ps", "--domain", std::to_string(domain),
+          "--wait", "3"};
+}
+
+// The lines of `ps` output that name host h3.
+int LinesNaming(const std::string& output, const std::string& word) {
+  int n = 0;
+  std::istringstream in(output);
+  for (std::string line; std::getline(in, line);) n += line.find(word) != std::string::npos;
+  return n;
+}
+
+// A host's link is cut in the middle of a realtime run (the bridge's port of
+// h3, which runs predictor and servo-controller, set down), then restored.
+// The launcher's watchers on h1 and h2 both lose h3, so the launcher names it
+// ("host h3 is gone"); h3's own watcher loses h1 and h2, which alone condemns
+// nobody. nrmc-monitor ps from h1 no longer lists h3's components. The
+// camera on h1 gets no fresh twist and stops. When the link returns,
+// discovery finds h3 again within the SPDP interval: the launcher says
+// "back", ps lists h3 again, twists flow and the camera moves again; the run
+// completes. Lease 3 s, SPDP interval 0.5 s (inventory), so the test takes
+// seconds, not Cyclone's default 10 s / 30 s.
+TEST(MultihostTest, CutLinkIsReportedByHostAndDiscoveryRecovers) {
+  NRMC_REQUIRE_NETNS();
+  TempDir tmp("nrmc-multihost");
+  ASSERT_TRUE(tmp.ok());
+  const std::string inventory = tmp / "inventory.pbtxt";
+  NetnsHosts hosts('d', 3, inventory);
+  ASSERT_TRUE(hosts.ok()) << hosts.output();
+  WriteFile(inventory, ReadFile(inventory) + "lease_duration_s: 3\nspdp_interval_s: 0.5\n");
+  // The realtime default run with a longer cancelling phase: room for a cut and a recovery.
+  std::string compose_text = ReadFile(ComposeFile("oscillatory-realtime.pbtxt"));
+  compose_text = std::regex_replace(compose_text, std::regex("cancel_seconds: 20"), "cancel_seconds: 40");
+  ASSERT_NE(compose_text.find("cancel_seconds: 40"), std::string::npos);
+  const std::string compose = tmp / "cut.pbtxt";
+  WriteFile(compose, compose_text);
+  const std::string out = tmp / "out";
+  CheckedRun run = StartChecked(compose, inventory, kDomainCut, out, hosts, /*quiet=*/false,
+                                "[h1/camera-sim] model v1 received", 120);
+  ASSERT_TRUE(run.launcher);
+  Process* launcher = run.launcher.get();
+  ASSERT_GE(FindLine(launcher->lines(), "[h1/camera-sim] model v1 received"), 0) << Tail(launcher->lines());
+  ASSERT_EQ(run.watchers.size(), 3u) << Tail(launcher->lines());
+  launcher->ReadFor(4);  // cancelling for a few seconds, twists flowing
+
+  const RunResult ps_before = RunBeside(launcher, MonitorPsArgv(hosts, out, kDomainCut), 30);
+  std::printf("[multihost] nrmc-monitor ps before the cut (exit %d):\n%s", ps_before.exit_code,
+              ps_before.output.c_str());
+  EXPECT_EQ(ps_before.exit_code, 0) << ps_before.output;
+  EXPECT_GE(LinesNaming(ps_before.output, "h3"), 2) << ps_before.output;  // predictor, servo-controller (+ watcher)
+  for (const char* c : {"camera-sim", "feature-tracker", "manifold-learner", "predictor", "servo-controller"})
+    EXPECT_NE(ps_before.output.find(c), std::string::npos) << c << " missing:\n" << ps_before.output;
+
+  // Cut h3's link: its port on the bridge goes down (nothing outside the test's namespaces changes).
+  const size_t cut_line = launcher->lines().size();
+  const auto cut = Clock::now();
+  ASSERT_EQ(RunCommand({IpBinary(), "-n", hosts.Bridge(), "link", "set", "veth-h3", "down"}, 10).exit_code, 0);
+  const long gone = WaitForLauncherLine(launcher, "launcher: host h3 is gone", 20, cut_line);
+  const double detected_s = SecondsSince(cut);
+  ASSERT_GE(gone, 0) << Tail(launcher->lines(), 80);
+  std::printf("[multihost] link of h3 cut: \"%s\" after %.1f s\n", launcher->lines()[gone].c_str(), detected_s);
+  EXPECT_NE(launcher->lines()[gone].find("lost from h1 and h2"), std::string::npos) << launcher->lines()[gone];
+  EXPECT_GE(FindLine(launcher->lines(), "launcher: host h3 unreachable from h1 (", cut_line), 0);
+  // h3's own view (it lost everybody) does not make h1 or h2 "gone".
+  EXPECT_LT(FindLine(launcher->lines(), "launcher: host h1 is gone", cut_line), 0) << Tail(launcher->lines(), 80);
+  EXPECT_LT(FindLine(launcher->lines(), "launcher: host h2 is gone", cut_line), 0) << Tail(launcher->lines(), 80);
+  // The camera, on h1, stops for want of twists from h3.
+  EXPECT_GE(FindLine(launcher->lines(), "[h1/camera-sim] camera-sim: no twist younger than", cut_line), 0)
+      << Tail(launcher->lines(), 80);
+  const RunResult ps_cut = RunBeside(launcher, MonitorPsArgv(hosts, out, kDomainCut), 30);
+  std::printf("[multihost] nrmc-monitor ps during the cut (exit %d):\n%s", ps_cut.exit_code, ps_cut.output.c_str());
+  EXPECT_EQ(ps_cut.exit_code, 0) << ps_cut.output;
+  EXPECT_EQ(LinesNaming(ps_cut.output, "h3"), 0) << ps_cut.output;
+  EXPECT_NE(ps_cut.output.find("camera-sim"), std::string::npos) << ps_cut.output;
+  EXPECT_NE(ReadFile(out + "/watch-h1.log").find("nrmc-monitor: host lost: h3"), std::string::npos)
+      << ReadFile(out + "/watch-h1.log");
+
+  // The link returns: discovery finds h3 again, twists flow, the camera moves.
+  const size_t back_line = launcher->lines().size();
+  const auto restored = Clock::now();
+  ASSERT_EQ(RunCommand({IpBinary(), "-n", hosts.Bridge(), "link", "set", "veth-h3", "up"}, 10).exit_code, 0);
+  const long back = WaitForLauncherLine(launcher, "launcher: host h3 is back", 20, back_line);
+  ASSERT_GE(back, 0) << Tail(launcher->lines(), 80);
+  std::printf("[multihost] link of h3 restored: \"%s\" after %.1f s\n", launcher->lines()[back].c_str(),
+              SecondsSince(restored));
+  const long moving = WaitForLauncherLine(launcher, "[h1/camera-sim] camera-sim: twists again", 20, back_line);
+  EXPECT_GE(moving, 0) << Tail(launcher->lines(), 80);
+  if (moving >= 0) std::printf("[multihost] %s\n", launcher->lines()[moving].c_str());
+  const RunResult ps_back = RunBeside(launcher, MonitorPsArgv(hosts, out, kDomainCut), 30);
+  std::printf("[multihost] nrmc-monitor ps after the link returned (exit %d):\n%s", ps_back.exit_code,
+              ps_back.output.c_str());
+  EXPECT_GE(LinesNaming(ps_back.output, "h3"), 2) << ps_back.output;
+
+  // The run goes on to its end.
+  ASSERT_TRUE(launcher->Wait(120)) << Tail(launcher->lines(), 80);
+  EXPECT_EQ(launcher->exit_code(), 0) << Tail(launcher->lines(), 80);
+  const std::string summary = ReadFile(out + "/summary.json");
+  const double stops = JsonNumber(summary, "stale_twist_stops").value_or(-1);
+  std::printf("[multihost] stale-twist stops %.0f, rho %.4f (a cut run; the test asserts the events, not rho)\n",
+              stops, JsonNumber(summary, "ratio").value_or(-1));
+  EXPECT_GE(stops, 100 * 2.0) << summary;  // >= 2 s of the ~3+ s cut at 100 Hz
+  for (const Started& s : run.started) EXPECT_TRUE(Dead(s.pid)) << s.name << " (pid " << s.pid << ") is left";
+  for (const Started& w : run.watchers) EXPECT_TRUE(Dead(w.pid)) << w.name << " (pid " << w.pid << ") is left";
+}
+
+// tshark on a namespace host's interface sees the project's discovery
+// traffic and topic names. tshark is installed by deploy/tshark-capture.sh
+// --install where missing (Debian's package; CI runs as root).
+TEST(MultihostTest, TsharkSeesTheTopicNamesOnAHostInterface) {
+  NRMC_REQUIRE_NETNS();
+  TempDir tmp("nrmc-multihost");
+  ASSERT_TRUE(tmp.ok());
+  const std::string inventory = tmp / "inventory.pbtxt";
+  NetnsHosts hosts('e', 3, inventory);
+  ASSERT_TRUE(hosts.ok()) << hosts.output();
+  const std::string pcap = tmp / "h2.pcap";
+  std::string error;
+  // Capture on h2's eth0 (tracker and learner) for the domain's ports.
+  std::unique_ptr<Process> capture =
+      Process::Start({"/bin/bash", SourceDir() + "/deploy/tshark-capture.sh", "--install", "--netns", hosts.Host(2),
+                      "--interface", "eth0", "--domain", std::to_string(kDomainTshark), "--seconds", "20", "--pcap",
+                      pcap, "--discovery-only"},
+                     &error);
+  ASSERT_TRUE(capture) << error;
+  // The installation (first time) and tshark's start take a while: wait until it really captures.
+  ASSERT_TRUE(capture->WaitForLine("capturing on eth0", 240).has_value()) << capture->output();
+  CheckedRun run = StartChecked(ComposeFile("oscillatory.pbtxt"), inventory, kDomainTshark, tmp / "out", hosts,
+                                /*quiet=*/true, "launcher: learning 10%", 90);
+  ASSERT_TRUE(run.launcher);
+  ASSERT_GE(FindLine(run.launcher->lines(), "launcher: learning 10%"), 0) << Tail(run.launcher->lines());
+  ASSERT_EQ(run.launcher->Signal(SIGINT), 0);
+  ASSERT_TRUE(run.launcher->Wait(30));
+  ASSERT_TRUE(capture->Wait(60)) << capture->output();
+  std::printf("[multihost] deploy/tshark-capture.sh on h2/eth0:\n%s", capture->output().c_str());
+  ASSERT_EQ(capture->exit_code(), 0) << capture->output();
+  const std::string text = capture->output();
+  EXPECT_NE(text.find("SPDP (participants) "), std::string::npos) << text;
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(text, m, std::regex("SPDP \\(participants\\) ([0-9]+), SEDP publications ([0-9]+), "
+                                                    "SEDP subscriptions ([0-9]+)")))
+      << text;
+  EXPECT_GT(std::stol(m[1].str()), 0) << text;
+  EXPECT_GT(std::stol(m[2].str()), 0) << text;
+  EXPECT_GT(std::stol(m[3].str()), 0) << text;
+  // h2 runs the tracker (image, object model in; features out) and the learner (model out; update service).
+  for (const char* topic : {"nrmc/camera/image", "nrmc/camera/object_model", "nrmc/vision/features",
+                            "nrmc/model/appearance", "nrmc/system/status"}) {
+    EXPECT_TRUE(std::regex_search(text, std::regex(std::string("\n  ") + topic + " +nrmc::"))) << topic << "\n" << text;
+  }
+  EXPECT_TRUE(fs::exists(pcap)) << "the capture is kept with --pcap";
 }
 
 }  // namespace
