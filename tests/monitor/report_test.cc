@@ -235,7 +235,9 @@ TEST(MonitorArgs, DefaultsAndValues) {
   EXPECT_EQ(a->duration_s, 5) << "latency's default";
   a = Parse({"watch"});
   ASSERT_TRUE(a.ok());
-  EXPECT_EQ(a->deadline_topics.size(), 4u);
+  // Not the image by default (its bandwidth); the features stall with it.
+  EXPECT_EQ(a->deadline_topics,
+            (std::vector<std::string>{"nrmc/vision/features", "nrmc/control/prediction", "nrmc/control/twist"}));
   a = Parse({"watch", "--deadline-topics", "none"});
   ASSERT_TRUE(a.ok());
   EXPECT_TRUE(a->deadline_topics.empty());
