@@ -30,7 +30,7 @@
 set -euo pipefail
 
 domain=0 iface=lo netns="" seconds=10 pcap="" install=0 discovery_only=0
-usage() { sed -n '2,32p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,29p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 while [ $# -gt 0 ]; do
   case "$1" in
     --domain) domain="${2:-}"; shift 2 ;;
