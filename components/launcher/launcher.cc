@@ -240,6 +240,24 @@ std::string RemoteDir(const deploy::Host& host, const fs::path& out) {
   return host.has_work_dir() ? host.work_dir() : "/tmp/nrmc-" + SafeName(out.filename().string());
 }
 
+// Makes `spec` run `argv` on `host` (see host_exec.h): directly with the host's Cyclone
+// configuration and name in its environment, through `ip netns exec`, or over ssh
+// (`remote_argv`, with the paths of the files copied there).
+void OnHost(const HostPlan& hosts, const deploy::Host& host, const fs::path& out, const std::vector<std::string>& argv,
+            const std::vector<std::string>& remote_argv, ChildSpec* spec) {
+  const std::string xml = (out / CycloneConfigFileName(host)).string();
+  if (!host.netns().empty()) {
+    spec->argv = NetnsArgv(hosts.ip, host.netns(), HostEnv(FileUri(xml), host.name()), argv);
+  } else if (!host.ssh().empty()) {
+    spec->argv = SshArgv(hosts.ssh, host.ssh(),
+                         HostEnv(FileUri(RemoteDir(host, out) + "/" + CycloneConfigFileName(host)), host.name()),
+                         remote_argv);
+  } else {
+    spec->argv = argv;
+    spec->env = {{"CYCLONEDDS_URI", FileUri(xml)}, {"NRMC_HOST", host.name()}};
+  }
+}
+
 Result<Plan> MakePlan(const LaunchOptions& options, const config::Compose& loaded) {
   config::Compose compose = loaded;
   Plan plan;
@@ -336,17 +354,12 @@ Result<Plan> MakePlan(const LaunchOptions& options, const config::Compose& loade
       const int index = hosts.placement.at(component.name());
       const std::string xml = (out / CycloneConfigFileName(*host)).string();
       spec.label = host->name() + "/" + component.name();
-      if (!host->netns().empty()) {
-        spec.argv = NetnsArgv(hosts.ip, host->netns(), HostEnv(FileUri(xml), host->name()), spec.argv);
-      } else if (!host->ssh().empty()) {
-        const std::string remote = RemoteDir(*host, out);
-        spec.argv = SshArgv(hosts.ssh, host->ssh(),
-                            HostEnv(FileUri(remote + "/" + CycloneConfigFileName(*host)), host->name()),
-                            ComponentArgv(exe, remote + "/" + component.name() + ".pbtxt", domain));
+      const std::vector<std::string> remote_argv =
+          ComponentArgv(exe, RemoteDir(*host, out) + "/" + component.name() + ".pbtxt", domain);
+      OnHost(hosts, *host, out, spec.argv, remote_argv, &spec);
+      if (!host->ssh().empty()) {
         if (host_files[index].empty()) host_files[index].push_back(xml);
         host_files[index].push_back(config_path);
-      } else {
-        spec.env = {{"CYCLONEDDS_URI", FileUri(xml)}, {"NRMC_HOST", host->name()}};
       }
       host_components[index].push_back(component.name());
     }
@@ -387,16 +400,7 @@ Result<Plan> MakePlan(const LaunchOptions& options, const config::Compose& loade
       // one more copy of every 307 kB image onto the wire per host.
       const std::vector<std::string> argv = {exe, "watch", "--domain", std::to_string(domain), "--deadline-topics",
                                              "none"};
-      const std::string xml = (out / CycloneConfigFileName(host)).string();
-      if (!host.netns().empty()) {
-        w.argv = NetnsArgv(hosts.ip, host.netns(), HostEnv(FileUri(xml), host.name()), argv);
-      } else if (!host.ssh().empty()) {
-        w.argv = SshArgv(hosts.ssh, host.ssh(),
-                         HostEnv(FileUri(RemoteDir(host, out) + "/" + CycloneConfigFileName(host)), host.name()), argv);
-      } else {
-        w.argv = argv;
-        w.env = {{"CYCLONEDDS_URI", FileUri(xml)}, {"NRMC_HOST", host.name()}};
-      }
+      OnHost(hosts, host, out, argv, argv, &w);
       for (const auto& [key, value] : w.env) watch_commands += ShellQuote(key + "=" + value) + " ";
       watch_commands += ShellJoin(w.argv) + "\n";
       plan.watched_hosts.push_back(host.name());
@@ -547,15 +551,15 @@ int RunLaunch(const LaunchOptions& options) {
   HostWatch host_watch(plan->watched_hosts);
   bool stopping = false;  // from then on components leave on purpose: hosts "lost" then are no news
   sup_options.on_stopping = [&stopping] { stopping = true; };
-  Supervisor* announcer = nullptr;
   sup_options.on_line = [&](const std::string& name, const std::string& line) {
     progress.OnLine(name, line);
-    if (stopping || name.rfind("watch-", 0) != 0 || announcer == nullptr) return;
-    for (const std::string& message : host_watch.OnLine(name.substr(std::strlen("watch-")), line))
-      announcer->Announce(message);
+    if (stopping || name.rfind("watch-", 0) != 0) return;
+    for (const std::string& message : host_watch.OnLine(name.substr(std::strlen("watch-")), line)) {
+      std::fprintf(stdout, "launcher: %s\n", message.c_str());  // as ProgressWatcher's lines
+      std::fflush(stdout);
+    }
   };
   Supervisor supervisor(sup_options);
-  announcer = &supervisor;
   for (const ChildSpec& spec : plan->children) {
     const Status st = supervisor.Add(spec);
     if (!st.ok()) {

@@ -2,10 +2,12 @@
 // rejected with the flag and the reason (usage errors, exit 2).
 #pragma once
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
 #include <string>
+#include <vector>
 
 #include "core/status.h"
 #include "runtime/participant.h"
@@ -43,6 +45,19 @@ inline std::string TopicList() {
 inline Status KnownTopic(const std::string& flag, const std::string& name) {
   if (runtime::FindTopic(name) == nullptr)
     return Status::InvalidArgument(flag + " " + name + ": not a topic of the graph (known: " + TopicList() + ")");
+  return Status::Ok();
+}
+
+// The value after flag args[*i] (advancing *i). Error: the flag is last.
+inline Result<std::string> Value(const std::vector<std::string>& args, size_t* i) {
+  if (*i + 1 >= args.size()) return Status::InvalidArgument(args[*i] + " needs a value");
+  return args[++*i];
+}
+
+// Adds topic `name` (given with `flag`) to `list` once. Error: not a topic of the graph.
+inline Status AddTopic(const std::string& flag, const std::string& name, std::vector<std::string>* list) {
+  NRMC_RETURN_IF_ERROR(KnownTopic(flag, name));
+  if (std::find(list->begin(), list->end(), name) == list->end()) list->push_back(name);
   return Status::Ok();
 }
 

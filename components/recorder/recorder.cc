@@ -227,28 +227,21 @@ Result<RecordOptions> ParseRecordArgs(const std::vector<std::string>& args) {
   RecordOptions o;
   bool all = false;
   for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    std::string v;
-    auto value = [&](std::string* out) -> Status {
-      if (i + 1 >= args.size()) return Status::InvalidArgument(a + " needs a value");
-      *out = args[++i];
-      return Status::Ok();
-    };
+    const std::string a = args[i];
     if (a == "--help" || a == "-h") {
       o.help = true;
     } else if (a == "--out") {
-      NRMC_RETURN_IF_ERROR(value(&o.out));
+      NRMC_ASSIGN_OR_RETURN(o.out, cli::Value(args, &i));
     } else if (a == "--domain") {
-      NRMC_RETURN_IF_ERROR(value(&v));
+      NRMC_ASSIGN_OR_RETURN(const std::string v, cli::Value(args, &i));
       NRMC_ASSIGN_OR_RETURN(o.domain, cli::Domain(v));
     } else if (a == "--topic") {
-      NRMC_RETURN_IF_ERROR(value(&v));
-      NRMC_RETURN_IF_ERROR(cli::KnownTopic("--topic", v));
-      if (std::find(o.topics.begin(), o.topics.end(), v) == o.topics.end()) o.topics.push_back(v);
+      NRMC_ASSIGN_OR_RETURN(const std::string v, cli::Value(args, &i));
+      NRMC_RETURN_IF_ERROR(cli::AddTopic("--topic", v, &o.topics));
     } else if (a == "--all") {
       all = true;
     } else if (a == "--duration") {
-      NRMC_RETURN_IF_ERROR(value(&v));
+      NRMC_ASSIGN_OR_RETURN(const std::string v, cli::Value(args, &i));
       NRMC_ASSIGN_OR_RETURN(o.duration_s, cli::Seconds("--duration", v));
     } else if (a == "--realtime") {
       o.realtime = true;

@@ -505,42 +505,34 @@ Result<ReplayOptions> ParseReplayArgs(const std::vector<std::string>& args) {
   ReplayOptions o;
   bool domain = false;
   for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    std::string v;
-    auto value = [&](std::string* out) -> Status {
-      if (i + 1 >= args.size()) return Status::InvalidArgument(a + " needs a value");
-      *out = args[++i];
-      return Status::Ok();
-    };
+    const std::string a = args[i];
     if (a == "--help" || a == "-h") {
       o.help = true;
     } else if (a == "--domain") {
-      NRMC_RETURN_IF_ERROR(value(&v));
+      NRMC_ASSIGN_OR_RETURN(const std::string v, cli::Value(args, &i));
       NRMC_ASSIGN_OR_RETURN(o.domain, cli::Domain(v));
       domain = true;
     } else if (a == "--topic") {
-      NRMC_RETURN_IF_ERROR(value(&v));
-      NRMC_RETURN_IF_ERROR(cli::KnownTopic("--topic", v));
-      if (std::find(o.topics.begin(), o.topics.end(), v) == o.topics.end()) o.topics.push_back(v);
+      NRMC_ASSIGN_OR_RETURN(const std::string v, cli::Value(args, &i));
+      NRMC_RETURN_IF_ERROR(cli::AddTopic("--topic", v, &o.topics));
     } else if (a == "--rate") {
-      NRMC_RETURN_IF_ERROR(value(&v));
+      NRMC_ASSIGN_OR_RETURN(const std::string v, cli::Value(args, &i));
       if (v != "original" && v != "max") return Status::InvalidArgument("--rate " + v + ": expected original or max");
       o.max_rate = v == "max";
     } else if (a == "--step-after") {
-      NRMC_RETURN_IF_ERROR(value(&o.step_after));
+      NRMC_ASSIGN_OR_RETURN(o.step_after, cli::Value(args, &i));
       NRMC_RETURN_IF_ERROR(cli::KnownTopic("--step-after", o.step_after));
     } else if (a == "--wait-for") {
-      NRMC_RETURN_IF_ERROR(value(&v));
-      NRMC_RETURN_IF_ERROR(cli::KnownTopic("--wait-for", v));
-      if (std::find(o.wait_for.begin(), o.wait_for.end(), v) == o.wait_for.end()) o.wait_for.push_back(v);
+      NRMC_ASSIGN_OR_RETURN(const std::string v, cli::Value(args, &i));
+      NRMC_RETURN_IF_ERROR(cli::AddTopic("--wait-for", v, &o.wait_for));
     } else if (a == "--timeout") {
-      NRMC_RETURN_IF_ERROR(value(&v));
+      NRMC_ASSIGN_OR_RETURN(const std::string v, cli::Value(args, &i));
       NRMC_ASSIGN_OR_RETURN(o.timeout_s, cli::Seconds("--timeout", v));
     } else if (a == "--settle") {
-      NRMC_RETURN_IF_ERROR(value(&v));
+      NRMC_ASSIGN_OR_RETURN(const std::string v, cli::Value(args, &i));
       NRMC_ASSIGN_OR_RETURN(o.settle_s, cli::Seconds("--settle", v, true));
     } else if (a == "--match-timeout") {
-      NRMC_RETURN_IF_ERROR(value(&v));
+      NRMC_ASSIGN_OR_RETURN(const std::string v, cli::Value(args, &i));
       NRMC_ASSIGN_OR_RETURN(o.match_timeout_s, cli::Seconds("--match-timeout", v));
     } else if (!a.empty() && a[0] == '-') {
       return Status::InvalidArgument("unknown argument '" + a + "'");

@@ -228,56 +228,34 @@ struct Received {
   int64_t mono_ns = 0;
 };
 
+// A Reader<T> with a tool's QoS whose Take also says when the samples were taken.
 template <typename T>
 class TapReader {
  public:
   TapReader() = default;
   // Errors: a failing dds_* call, naming the topic.
   static Result<TapReader> Create(const Participant& p, const std::string& topic, const TapQos& tap) {
-    NRMC_ASSIGN_OR_RETURN(Entity t, internal::MakeTopic<T>(p, topic));
-    Qos qos = MakeTapQos(tap);
-    const dds_entity_t r = dds_create_reader(p.get(), t.get(), qos.get(), nullptr);
-    if (r < 0) return DdsCheck(r, ("dds_create_reader(" + topic + ")").c_str());
-    return TapReader(std::move(t), Entity(r), topic);
+    NRMC_ASSIGN_OR_RETURN(Reader<T> r, Reader<T>::Create(p, topic, MakeTapQos(tap)));
+    return TapReader(std::move(r));
   }
   // Takes everything available: f(const T&, const dds_sample_info_t&,
-  // const Received&) for each valid sample, in order. Returns their number.
+  // const Received&) for each valid sample, in order (the samples of one call
+  // share one reception time). Returns their number.
   template <typename F>
   Result<int> Take(F&& f) {
-    constexpr int kBatch = 32;
-    int valid = 0;
-    for (;;) {
-      void* samples[kBatch] = {nullptr};
-      dds_sample_info_t infos[kBatch];
-      const dds_return_t n = dds_take(reader_.get(), samples, infos, kBatch, kBatch);
-      if (n < 0) return DdsCheck(n, ("dds_take(" + topic_ + ")").c_str());
-      if (n == 0) break;
-      const Received when{dds_time(), std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                          std::chrono::steady_clock::now().time_since_epoch())
-                                          .count()};
-      for (int i = 0; i < n; ++i) {
-        if (!infos[i].valid_data) continue;
-        ++valid;
-        f(*static_cast<const T*>(samples[i]), infos[i], when);
-      }
-      dds_return_loan(reader_.get(), samples, n);
-      if (n < kBatch) break;
-    }
-    return valid;
+    const Received when{dds_time(), std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                        std::chrono::steady_clock::now().time_since_epoch())
+                                        .count()};
+    return reader_.Take([&](const T& sample, const dds_sample_info_t& info) { f(sample, info, when); });
   }
   // Writers currently matched.
-  int Matched() const {
-    dds_subscription_matched_status_t s{};
-    return dds_get_subscription_matched_status(reader_.get(), &s) < 0 ? 0 : static_cast<int>(s.current_count);
-  }
+  int Matched() const { return reader_.Matched(); }
   dds_entity_t get() const { return reader_.get(); }
-  const std::string& topic() const { return topic_; }
+  const std::string& topic() const { return reader_.topic(); }
 
  private:
-  TapReader(Entity topic, Entity reader, std::string name)
-      : topic_entity_(std::move(topic)), reader_(std::move(reader)), topic_(std::move(name)) {}
-  Entity topic_entity_, reader_;
-  std::string topic_;
+  explicit TapReader(Reader<T> reader) : reader_(std::move(reader)) {}
+  Reader<T> reader_;
 };
 
 }  // namespace nrmc::runtime

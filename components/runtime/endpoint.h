@@ -81,11 +81,14 @@ class Reader {
  public:
   Reader() = default;
   static Result<Reader> Create(const Participant& p, const Port& port) {
-    NRMC_ASSIGN_OR_RETURN(Entity topic, internal::MakeTopic<T>(p, port.topic));
-    Qos qos = MakeQos(port.qos, port.params);
+    return Create(p, port.topic, MakeQos(port.qos, port.params));
+  }
+  // With a QoS of the caller's (the tools' readers, runtime/builtin.h's TapReader).
+  static Result<Reader> Create(const Participant& p, const std::string& topic_name, const Qos& qos) {
+    NRMC_ASSIGN_OR_RETURN(Entity topic, internal::MakeTopic<T>(p, topic_name));
     const dds_entity_t r = dds_create_reader(p.get(), topic.get(), qos.get(), nullptr);
-    if (r < 0) return DdsCheck(r, (std::string("dds_create_reader(") + port.topic + ")").c_str());
-    return Reader(std::move(topic), Entity(r), port.topic);
+    if (r < 0) return DdsCheck(r, ("dds_create_reader(" + topic_name + ")").c_str());
+    return Reader(std::move(topic), Entity(r), topic_name);
   }
   // Takes everything available and calls f(const T&, const dds_sample_info_t&)
   // for each valid sample, in order. Returns the number of valid samples.

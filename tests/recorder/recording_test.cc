@@ -18,22 +18,15 @@
 
 #include <gtest/gtest.h>
 
+#include "../storage/scratch_dir.h"
 
 namespace nrmc::recorder {
 namespace {
 
-namespace fs = std::filesystem;
 
-class recorder_Recording : public ::testing::Test {
+class recorder_Recording : public ScratchDirTest {
  protected:
-  void SetUp() override {
-    std::string pattern = ::testing::TempDir() + "recording_XXXXXX";
-    ASSERT_NE(::mkdtemp(pattern.data()), nullptr);
-    dir_ = pattern;
-  }
-  void TearDown() override { fs::remove_all(dir_); }
-  std::string Path(const std::string& name) const { return dir_ + "/" + name; }
-  std::string dir_;
+  recorder_Recording() : ScratchDirTest("recording") {}
 };
 
 std::string ReadBytes(const std::string& path) {
