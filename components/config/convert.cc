@@ -7,12 +7,11 @@
 #include <Eigen/Core>
 
 #include "config/config.h"
+#include "core/stages/frame.h"
 
 namespace nrmc::config {
 
-double Horizon(const Run& run) {
-  return run.horizon_s() > 0 ? run.horizon_s() : (1 + run.delay_frames()) / run.rate_hz();
-}
+double Horizon(const Run& run) { return StageHorizon(run.horizon_s(), run.delay_frames(), run.rate_hz()); }
 
 namespace {
 

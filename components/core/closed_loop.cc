@@ -140,8 +140,7 @@ Status Loop::Cancel(int first, int frames) {
     in.xy = xy;
     in.xy_desired = xy_desired;
     in.depth = *z;
-    if (c_.compensate_delay)
-      for (const Vector6d& v : pending) in.committed += v * dt_;
+    for (const Vector6d& v : pending) in.committed += v * dt_;
     if (c_.control.mode == ControlMode::kPredictive || c_.control.mode == ControlMode::kOracle) {
       // Feed-forward: the object's motion over the frame interval this twist
       // will act on, ending at t + h; lead: its motion until then.
@@ -149,7 +148,7 @@ Status Loop::Cancel(int first, int frames) {
       // Without a usable prediction (no frame mapped yet, or the mapping back
       // fails) this frame falls back to feedback alone.
       auto ff = ObjectVelocity(t0, t1, T);
-      auto lead = c_.compensate_delay && t0 > t + 0.5 * dt_ ? ObjectVelocity(t, t0, T)
+      auto lead = t0 > t + 0.5 * dt_ ? ObjectVelocity(t, t0, T)
                                                              : Result<Eigen::VectorXd>(Eigen::VectorXd());
       if (ff.ok() && lead.ok()) {
         in.feedforward = std::move(ff).value();
@@ -218,55 +217,6 @@ Result<Learning> Loop::LearnOnly() {
 
 }  // namespace
 
-double RmsDistance(const Eigen::Matrix2Xd& a, const Eigen::Matrix2Xd& b) {
-  return std::sqrt((a - b).colwise().squaredNorm().mean());
-}
-
-Eigen::VectorXd TrueFeatureVelocity(const MotionModel& motion, const Pose& T, double t0, double t1, double dt) {
-  const int steps = std::max(1, static_cast<int>(std::lround((t1 - t0) / dt)));
-  Eigen::VectorXd v = Eigen::VectorXd::Zero(2 * motion.size());
-  for (int i = 0; i < steps; ++i) {
-    const double tm = t0 + (i + 0.5) * (t1 - t0) / steps;
-    // d/dt (X/Z, Y/Z) of the points moving with their velocity, camera static.
-    const Eigen::Matrix3Xd p = ToCamera(T, motion.Points(tm));
-    const Eigen::Matrix3Xd vel = T.linear() * motion.Velocities(tm);
-    Eigen::Matrix2Xd xy_dot(2, p.cols());
-    for (Eigen::Index j = 0; j < p.cols(); ++j) {
-      const double z = p(2, j);
-      xy_dot(0, j) = (vel(0, j) - p(0, j) / z * vel(2, j)) / z;
-      xy_dot(1, j) = (vel(1, j) - p(1, j) / z * vel(2, j)) / z;
-    }
-    v += Flatten(xy_dot);
-  }
-  return Eigen::VectorXd(v / steps);
-}
-
-Status ValidateSimulationConfig(const SimulationConfig& c) {
-  NRMC_RETURN_IF_ERROR(c.camera.Validate());
-  auto positive = [](double v) { return std::isfinite(v) && v > 0; };
-  if (!positive(c.frame_rate_hz) || c.frame_rate_hz > 10000)
-    return Status::InvalidArgument("frame_rate_hz = " + std::to_string(c.frame_rate_hz) + " is out of range (0, 10000]");
-  if (!positive(c.learn_seconds)) return Status::InvalidArgument("learn_seconds must be > 0");
-  if (!positive(c.cancel_seconds)) return Status::InvalidArgument("cancel_seconds must be > 0");
-  const double learn_frames = std::round(c.learn_seconds * c.frame_rate_hz);
-  if (learn_frames < 2.0 * c.learn.manifold.knots)
-    return Status::InvalidArgument("learn_seconds = " + std::to_string(c.learn_seconds) + " at " +
-                                   std::to_string(c.frame_rate_hz) + " Hz gives " + std::to_string(int(learn_frames)) +
-                                   " frames, too few for a " + std::to_string(c.learn.manifold.knots) +
-                                   "-knot manifold (need >= 2 per knot)");
-  if (!(c.settle_seconds >= 0 && c.settle_seconds < c.cancel_seconds))
-    return Status::InvalidArgument("settle_seconds must be in [0, cancel_seconds)");
-  if (c.delay_frames < 0 || c.delay_frames > 10000) return Status::InvalidArgument("delay_frames must be in [0, 10000]");
-  if (!(c.horizon_s >= 0) || !std::isfinite(c.horizon_s)) return Status::InvalidArgument("horizon_s must be >= 0");
-  if (!(c.intrinsics_error >= 0 && c.intrinsics_error < 0.5))
-    return Status::InvalidArgument("intrinsics_error must be in [0, 0.5)");
-  if (c.render.width != c.camera.width || c.render.height != c.camera.height)
-    return Status::InvalidArgument("render size must equal the camera's image size");
-  NRMC_RETURN_IF_ERROR(CheckFinite(c.reference_pose.matrix(), "reference_pose"));
-  NRMC_RETURN_IF_ERROR(CheckFinite(c.working_pose.matrix(), "working_pose"));
-  return ValidateControlOptions(c.control);
-}
-
 Result<SimulationResult> RunSimulation(const SimulationConfig& config) {
   NRMC_RETURN_IF_ERROR(ValidateSimulationConfig(config));
   NRMC_ASSIGN_OR_RETURN(std::unique_ptr<MotionModel> motion, MakeMotion(config.motion, config.object));
@@ -279,67 +229,6 @@ Result<Learning> LearnFromReference(const SimulationConfig& config) {
   NRMC_ASSIGN_OR_RETURN(std::unique_ptr<MotionModel> motion, MakeMotion(config.motion, config.object));
   Loop loop(config, std::move(motion));
   return loop.LearnOnly();
-}
-
-RhoWindows::RhoWindows(double metric_start_t, double end_t, double late_window_s, const MotionChange& change)
-    : start_(metric_start_t),
-      end_(end_t),
-      late_from_(std::max(metric_start_t, end_t - late_window_s)),
-      change_at_(change.at_s),
-      after_from_(change.at_s + change.transition_s) {}
-
-double RhoWindows::Sums::Rho() const { return p2 > 0 ? std::sqrt(r2 / p2) : 0.0; }
-
-void RhoWindows::Add(double t, double residual_px, double passive_px) {
-  if (t < start_) return;
-  // A frame time within 1e-9 s of a boundary belongs to the later window (k * dt rounding).
-  if (t >= late_from_ - 1e-9) late_.Add(residual_px, passive_px);
-  if (change_at_ < 0) return;
-  if (t < change_at_ - 1e-9) before_.Add(residual_px, passive_px);
-  if (t >= after_from_ - 1e-9) after_.Add(residual_px, passive_px);
-}
-
-void RhoWindows::Fill(SimulationResult* r) const {
-  r->rho_late = late_.Rho();
-  r->motion_changes = change_at_ >= 0;
-  r->rho_before_change = before_.Rho();
-  r->rho_after_change = after_.Rho();
-}
-
-JsonObject SummaryJson(const SimulationResult& r) {
-  JsonObject j;
-  j.Add("motion", r.motion).Add("mode", r.mode).Add("frames", r.frames).Add("learn_frames", r.learn_frames);
-  j.Add("cancel_frames", r.cancel_frames).Add("points", r.points).Add("k", r.k);
-  j.Add("energy_kept", r.energy_kept).Add("cumulative_energy", r.cumulative_energy);
-  j.Add("period_true_s", r.period_true_s).Add("period_estimated_s", r.period_estimated_s);
-  j.Add("manifold_fit_rms", r.manifold_fit_rms);
-  j.Add("residual_rms_px", r.residual_rms_px).Add("passive_rms_px", r.passive_rms_px);
-  j.Add("ratio", r.ratio).Add("ratio_db", r.ratio_db).Add("prediction_rms_px", r.prediction_rms_px);
-  j.Add("max_residual_px", r.max_residual_px).Add("limited_frames", r.limited_frames);
-  j.Add("lost_feature_frames", r.lost_feature_frames).Add("reacquisitions", r.reacquisitions);
-  j.Add("rejected_observations", r.rejected_observations).Add("feedforward_skipped", r.feedforward_skipped);
-  j.Add("rho_late", r.rho_late);
-  if (r.motion_changes) j.Add("rho_before_change", r.rho_before_change).Add("rho_after_change", r.rho_after_change);
-  return j;
-}
-
-std::string SummaryText(const SimulationResult& r) {
-  char buf[1024];
-  std::snprintf(buf, sizeof(buf),
-                "motion %s, mode %s: %d frames (%d learning, %d cancelling), %d points\n"
-                "  subspace: k = %d holding %.4f of the energy; period %.4f s (true %.4f s)\n"
-                "  residual RMS %.3f px vs passive %.3f px: rho = %.4f (%.1f dB)\n"
-                "  one-frame prediction error %.4f px RMS; max residual %.2f px\n",
-                r.motion.c_str(), r.mode.c_str(), r.frames, r.learn_frames, r.cancel_frames, r.points, r.k,
-                r.energy_kept, r.period_estimated_s, r.period_true_s, r.residual_rms_px, r.passive_rms_px, r.ratio,
-                r.ratio_db, r.prediction_rms_px, r.max_residual_px);
-  std::string text = buf;
-  if (r.motion_changes) {
-    std::snprintf(buf, sizeof(buf), "  motion change: rho %.4f before, %.4f after the change; %.4f in the late window\n",
-                  r.rho_before_change, r.rho_after_change, r.rho_late);
-    text += buf;
-  }
-  return text;
 }
 
 }  // namespace nrmc

@@ -1,6 +1,7 @@
 #include "runtime/messages.h"
 
 #include <cmath>
+#include <cstring>
 #include <string>
 
 #include <Eigen/Dense>
@@ -67,9 +68,13 @@ Result<CameraFrame> FromMsg(const nrmc_common_CameraState& m, int points) {
   f.frame = m.frame;
   f.t = m.t;
   if (!std::isfinite(m.t)) return Status::InvalidArgument("camera state: t is not finite");
-  if (m.phase < nrmc_common_PHASE_LEARNING || m.phase > nrmc_common_PHASE_DONE)
-    return Status::InvalidArgument("camera state: unknown phase " + std::to_string(static_cast<int>(m.phase)));
-  f.phase = m.phase;
+  // Read as an integer: loading an out-of-range value as the enum is undefined.
+  int32_t phase = 0;
+  static_assert(sizeof(m.phase) == sizeof(phase));
+  std::memcpy(&phase, &m.phase, sizeof(phase));
+  if (phase < nrmc_common_PHASE_LEARNING || phase > nrmc_common_PHASE_DONE)
+    return Status::InvalidArgument("camera state: unknown phase " + std::to_string(phase));
+  f.phase = static_cast<RunPhase>(phase);
   f.pose_jump = m.pose_jump;
   f.cancel_start = m.cancel_start;
   NRMC_ASSIGN_OR_RETURN(f.pose, FromMsg(m.pose));
@@ -83,7 +88,7 @@ Result<CameraFrame> FromMsg(const nrmc_common_CameraState& m, int points) {
 CameraStateMsg::CameraStateMsg(const CameraFrame& f) : depth(ToVector(f.depth)) {
   msg.frame = f.frame;
   msg.t = f.t;
-  msg.phase = f.phase;
+  msg.phase = static_cast<nrmc_common_RunPhase>(f.phase);
   msg.pose_jump = f.pose_jump;
   msg.cancel_start = f.cancel_start;
   msg.pose = ToMsg(f.pose);

@@ -15,6 +15,7 @@
 #include "core/appearance_model.h"
 #include "core/camera.h"
 #include "core/control.h"
+#include "core/stages/frame.h"
 #include "core/status.h"
 #include "runtime/types.h"
 
@@ -39,17 +40,8 @@ Result<Pose> FromMsg(const nrmc_common_Pose& m);
 nrmc_common_Intrinsics ToMsg(const Intrinsics& k);
 Result<Intrinsics> FromMsg(const nrmc_common_Intrinsics& m);
 
-// The camera state in core types.
-struct CameraFrame {
-  uint64_t frame = 0;
-  double t = 0;
-  nrmc_common_RunPhase phase = nrmc_common_PHASE_LEARNING;
-  bool pose_jump = false;
-  int64_t cancel_start = -1;  // the first cancelling frame, -1 before
-  Pose pose = Pose::Identity();
-  Intrinsics intrinsics;
-  Eigen::VectorXd depth;  // per point (may be empty when the source gives none)
-};
+// The camera state in core types (core/stages/frame.h).
+using CameraFrame = ::nrmc::CameraFrame;
 // Errors as the parts; `points` >= 0 requires depth of that length.
 Result<CameraFrame> FromMsg(const nrmc_common_CameraState& m, int points);
 
@@ -60,14 +52,9 @@ struct CameraStateMsg {
   std::vector<double> depth;
 };
 
-// A received feature frame.
-struct FeatureFrame {
+// A received feature frame: the core frame plus the hop stamps it carried.
+struct FeatureFrame : ::nrmc::FeatureFrame {
   nrmc_common_Stamps stamps{};
-  CameraFrame camera;
-  Eigen::Matrix2Xd px;            // by id
-  std::vector<bool> measured;
-  bool all_valid = true;
-  int unmeasured = 0;
 };
 // Errors: ids not 0..N-1 in order, N != expected (when > 0), non-finite
 // pixels, camera state errors.

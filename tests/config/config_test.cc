@@ -677,7 +677,6 @@ TEST(ToSimulationConfigTest, EmptyComposeIsTheCoreDefault) {
   EXPECT_EQ(s.intrinsics_error, d.intrinsics_error);
   EXPECT_EQ(s.horizon_s, d.horizon_s);
   EXPECT_EQ(s.delay_frames, d.delay_frames);
-  EXPECT_EQ(s.compensate_delay, d.compensate_delay);
   EXPECT_EQ(s.record_trace, d.record_trace);
   EXPECT_EQ(s.late_window_s, d.late_window_s);
   EXPECT_LT(s.motion.change.at_s, 0);  // no change unless configured
