@@ -81,5 +81,14 @@ double Horizon(const Run& run);
 // the reference the distributed graph must reproduce. Errors: a *_UNSPECIFIED
 // control mode or depth source (no core equivalent).
 Result<::nrmc::SimulationConfig> ToSimulationConfig(const Compose& compose);
+// A node's run in core types: its own section and `run` as a compose file
+// with every other section at its defaults, through the same mapping, so the
+// node builds its stage with the in-process driver's options
+// (core/stages/run_config.h: TrackerOptionsFor, ...).
+Result<::nrmc::SimulationConfig> ToSimulationConfig(const CameraSimConfig& c);
+Result<::nrmc::SimulationConfig> ToSimulationConfig(const FeatureTrackerConfig& c);
+Result<::nrmc::SimulationConfig> ToSimulationConfig(const ManifoldLearnerConfig& c);
+Result<::nrmc::SimulationConfig> ToSimulationConfig(const PredictorConfig& c);
+Result<::nrmc::SimulationConfig> ToSimulationConfig(const ServoControllerConfig& c);
 
 }  // namespace nrmc::config

@@ -214,7 +214,43 @@ Result<::nrmc::SimulationConfig> ToSimulationConfig(const Compose& compose) {
   s.horizon_s = run.horizon_s();
   s.delay_frames = run.delay_frames();
   s.late_window_s = sim.late_window_s();
+  s.detect_window_px = compose.feature_tracker().detect().window_px();
+  // The update needs both ends: the predictor's trigger and the learner's service.
+  s.update_enabled = compose.predictor().update().enabled() && compose.manifold_learner().update().enabled();
+  s.trigger = ToCore(compose.predictor().update());
+  s.model_update = ToCore(compose.manifold_learner().update(), compose.manifold_learner().pca(),
+                          compose.manifold_learner().manifold());
+  s.min_update_frames = compose.manifold_learner().update().min_frames();
+  s.max_update_frames = compose.manifold_learner().update().max_frames();
   return s;
+}
+
+namespace {
+// A compose file holding only `run` and one component's section.
+template <typename Section>
+Result<::nrmc::SimulationConfig> FromSection(const Section& c, Section* (Compose::*section)()) {
+  Compose compose;
+  *compose.mutable_run() = c.run();
+  *(compose.*section)() = c;
+  (compose.*section)()->clear_run();
+  return ToSimulationConfig(compose);
+}
+}  // namespace
+
+Result<::nrmc::SimulationConfig> ToSimulationConfig(const CameraSimConfig& c) {
+  return FromSection(c, &Compose::mutable_camera_sim);
+}
+Result<::nrmc::SimulationConfig> ToSimulationConfig(const FeatureTrackerConfig& c) {
+  return FromSection(c, &Compose::mutable_feature_tracker);
+}
+Result<::nrmc::SimulationConfig> ToSimulationConfig(const ManifoldLearnerConfig& c) {
+  return FromSection(c, &Compose::mutable_manifold_learner);
+}
+Result<::nrmc::SimulationConfig> ToSimulationConfig(const PredictorConfig& c) {
+  return FromSection(c, &Compose::mutable_predictor);
+}
+Result<::nrmc::SimulationConfig> ToSimulationConfig(const ServoControllerConfig& c) {
+  return FromSection(c, &Compose::mutable_servo_controller);
 }
 
 }  // namespace nrmc::config
