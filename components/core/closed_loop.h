@@ -1,15 +1,14 @@
-// The in-process closed-loop driver: motion -> camera -> render -> detect /
-// track -> learn -> predict -> control -> camera, in lockstep and without any
-// middleware. Deterministic for a configuration (every random draw is keyed
-// by the seed and the frame index). It is the reference the distributed
-// process graph must reproduce.
+// The in-process driver: the five stages of core/stages (camera world and
+// judge, tracker, learner, predictor with its update trigger, servo) composed
+// in lockstep without any middleware: each frame goes world -> tracker ->
+// learner / predictor -> servo -> world, and a model update is a direct call
+// from the predictor's request to the learner. The nodes run the same stage
+// objects over DDS, so the process graph computes what this computes
+// (docs/design.md, "Stages"). Deterministic for a configuration (every
+// random draw is keyed by the seed and the frame index).
 //
-// Run phases: learn from the reference pose for learn_seconds; move to the
-// working pose (the reference pose unless configured); capture s_d; cancel for
-// cancel_seconds. The residual r(t) = sqrt(mean_i |s_i - s_d,i|^2) (pixels) is
-// computed from the true projections; the passive residual from the same
-// truth with the camera left where cancelling began; rho = RMS r / RMS
-// r_passive over the window after settle_seconds (DESIGN.md §2).
+// Run phases, metric and conventions: docs/design.md ("Run phases",
+// "Metric"); the stages' headers say what each computes.
 #pragma once
 
 #include <cstdint>
@@ -39,7 +38,8 @@ struct Learning {
 Result<Learning> LearnFromReference(const SimulationConfig& config);
 
 // Runs the whole loop. Errors: invalid configuration, a failure in any stage
-// (e.g. a feature lost for good, a point behind the camera), with the frame.
+// (e.g. a feature lost for good, a point behind the camera), with the frame;
+// a frame a node would drop with a counted warning stops the run here.
 Result<SimulationResult> RunSimulation(const SimulationConfig& config);
 
 }  // namespace nrmc
