@@ -1,5 +1,11 @@
 include(GoogleTest)
 
+# tests/support: what every test folder shares (temporary directories,
+# spawning and reading processes); header-only.
+add_library(nrmc_test_support INTERFACE)
+target_include_directories(nrmc_test_support INTERFACE ${CMAKE_CURRENT_SOURCE_DIR}/support)
+target_link_libraries(nrmc_test_support INTERFACE GTest::gtest)
+
 # nrmc_add_tests(DIR LIBS ... [PREFIX p] [TIMEOUT s] [LABEL l] [SERIAL] [DEFINES ...] [DEPENDS ...]):
 # one GoogleTest executable per DIR/*_test.cc (mirroring components/), linked
 # with LIBS and registered with ctest.
@@ -20,7 +26,7 @@ function(nrmc_add_tests dir)
     get_filename_component(name ${source} NAME_WE)
     set(target ${T_PREFIX}${name})
     add_executable(${target} ${source})
-    target_link_libraries(${target} PRIVATE ${T_LIBS} GTest::gtest_main)
+    target_link_libraries(${target} PRIVATE ${T_LIBS} nrmc_test_support GTest::gtest_main)
     if(T_DEFINES)
       target_compile_definitions(${target} PRIVATE ${T_DEFINES})
     endif()

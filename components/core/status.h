@@ -45,7 +45,11 @@ class Result {
  public:
   using value_type = T;
   Result(T value) : value_(std::move(value)) {}                  // NOLINT: implicit by design
-  Result(Status status) : status_(std::move(status)) { assert(!status_.ok()); }  // NOLINT
+  // An OK status carries no value: it becomes an error in every build type
+  // (not an assert that release builds skip).
+  Result(Status status) : status_(std::move(status)) {  // NOLINT: implicit by design
+    if (status_.ok()) status_ = Status::Internal("a Result was built from an OK status (no value)");
+  }
   bool ok() const { return value_.has_value(); }
   const Status& status() const { return status_; }
   T& value() & { assert(ok()); return *value_; }

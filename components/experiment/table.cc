@@ -75,23 +75,6 @@ std::string Table::ToMarkdown() const {
   return md;
 }
 
-std::string Table::ToCsv() const {
-  auto quote = [](const std::string& c) {
-    if (c.find_first_of(",\"\n") == std::string::npos) return c;
-    std::string q = "\"";
-    for (char ch : c) q += ch == '"' ? std::string("\"\"") : std::string(1, ch);
-    return q + "\"";
-  };
-  auto line = [&](const std::vector<std::string>& cells) {
-    std::string s;
-    for (size_t i = 0; i < cells.size(); ++i) s += (i ? "," : "") + quote(cells[i]);
-    return s + "\n";
-  };
-  std::string csv = line(columns_);
-  for (const auto& r : rows_) csv += line(r);
-  return csv;
-}
-
 Status WriteText(const std::string& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary);
   out << text;

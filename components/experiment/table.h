@@ -32,7 +32,6 @@ class Table {
   // Errors: a row with the wrong number of cells.
   Status AddRow(std::vector<std::string> cells);
   std::string ToMarkdown() const;
-  std::string ToCsv() const;
   const std::string& title() const { return title_; }
 
  private:

@@ -206,7 +206,6 @@ Status RawWriter::WaitForAcks(double timeout_s) {
   return DdsCheck(rc, (std::string("dds_wait_for_acks(") + topic_->name + ")").c_str());
 }
 
-bool RawWriter::AllAcknowledged() const { return dds_wait_for_acks(writer_.get(), 0) == DDS_RETCODE_OK; }
 
 int RawWriter::Matched() const {
   dds_publication_matched_status_t s{};

@@ -137,8 +137,6 @@ class RawWriter {
   // Waits until every matched reliable reader acknowledged everything written
   // (dds_wait_for_acks). Error: timeout, naming the topic.
   Status WaitForAcks(double timeout_s);
-  // Whether every matched reader acknowledged everything written (no waiting).
-  bool AllAcknowledged() const;
   // Readers currently matched.
   int Matched() const;
   bool reliable() const { return reliable_; }

@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-#include "../integration/process_util.h"
+#include "process_util.h"
 
 namespace nrmc::itest {
 

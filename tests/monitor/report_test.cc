@@ -42,7 +42,7 @@ EndpointInfo E(uint64_t handle, uint64_t participant, const std::string& topic, 
   return e;
 }
 
-TEST(MonitorPs, RowsSortedByHostThenComponentWithTheirStatus) {
+TEST(MonitorPsTest, RowsSortedByHostThenComponentWithTheirStatus) {
   DiscoverySnapshot s;
   s.participants[1] = P(1, "nrmc-monitor", "hM", 9);
   s.participants[2] = P(2, "servo-controller", "h2", 30);
@@ -74,7 +74,7 @@ TEST(MonitorPs, RowsSortedByHostThenComponentWithTheirStatus) {
   EXPECT_NE(text.find("(no status)"), std::string::npos);
 }
 
-TEST(MonitorTopics, WarningsForIncompatiblePairsAndOneSidedTopics) {
+TEST(MonitorTopicsTest, WarningsForIncompatiblePairsAndOneSidedTopics) {
   DiscoverySnapshot s;
   s.participants[1] = P(1, "nrmc-monitor", "hM", 9);
   s.participants[2] = P(2, "camera-sim", "h1", 10);
@@ -101,7 +101,7 @@ TEST(MonitorTopics, WarningsForIncompatiblePairsAndOneSidedTopics) {
   EXPECT_NE(FormatTopics(s, 1, true).find("guid "), std::string::npos);
 }
 
-TEST(MonitorTopics, DifferentTypesOnOneTopicAreAProblem) {
+TEST(MonitorTopicsTest, DifferentTypesOnOneTopicAreAProblem) {
   EndpointInfo w = E(1, 1, "t", true), r = E(2, 2, "t", false);
   r.type = "other::T";
   const auto p = PairProblems(w, r);
@@ -110,7 +110,7 @@ TEST(MonitorTopics, DifferentTypesOnOneTopicAreAProblem) {
   EXPECT_TRUE(PairProblems(w, E(3, 2, "t", false)).empty());
 }
 
-TEST(MonitorHz, LineFormat) {
+TEST(MonitorHzTest, LineFormat) {
   RateStats r;
   r.samples = 500;
   r.rate_hz = 100.02;
@@ -128,7 +128,7 @@ TEST(MonitorHz, LineFormat) {
   EXPECT_EQ(summary.substr(summary.find("; frames")), "; frames 1000..1499, 0 not received") << summary;
 }
 
-TEST(MonitorEcho, TwistShowsItsSixValues) {
+TEST(MonitorEchoTest, TwistShowsItsSixValues) {
   nrmc_control_Twist t{};
   t.frame = 42;
   t.t = 0.42;
@@ -143,7 +143,7 @@ TEST(MonitorEcho, TwistShowsItsSixValues) {
       << body;
 }
 
-TEST(MonitorEcho, ImageShowsSizesNotPixels) {
+TEST(MonitorEchoTest, ImageShowsSizesNotPixels) {
   std::vector<uint8_t> pixels(640 * 480, 7);
   nrmc_camera_Image m{};
   m.width = 640;
@@ -159,7 +159,7 @@ TEST(MonitorEcho, ImageShowsSizesNotPixels) {
   EXPECT_LT(body.size(), 1000u) << "no pixel dump";
 }
 
-TEST(MonitorEcho, FeaturesShowTheFirstPointsAndStatusEveryField) {
+TEST(MonitorEchoTest, FeaturesShowTheFirstPointsAndStatusEveryField) {
   std::vector<nrmc_vision_Feature> pts(6);
   for (int i = 0; i < 6; ++i) pts[i] = {i, 100.0 + i, 200.0 + i, i != 2, true};
   nrmc_vision_Features f{};
@@ -189,7 +189,7 @@ TEST(MonitorEcho, FeaturesShowTheFirstPointsAndStatusEveryField) {
 }
 
 // The monitor's table is runtime::KnownTopics() (names, order, types, latched) plus its own columns.
-TEST(MonitorTopicTable, IsTheRuntimeTableWithTheMonitorsColumns) {
+TEST(MonitorTopicTableTest, IsTheRuntimeTableWithTheMonitorsColumns) {
   const std::vector<runtime::TopicInfo>& known = runtime::KnownTopics();
   ASSERT_EQ(OurTopics().size(), known.size());
   for (size_t i = 0; i < known.size(); ++i) {
@@ -203,7 +203,7 @@ TEST(MonitorTopicTable, IsTheRuntimeTableWithTheMonitorsColumns) {
   EXPECT_FALSE(FindOurTopic("nrmc/camera/image")->latched);
 }
 
-TEST(MonitorTopicTable, EveryRuntimeTopicWithItsType) {
+TEST(MonitorTopicTableTest, EveryRuntimeTopicWithItsType) {
   EXPECT_EQ(OurTopics().size(), 12u);
   ASSERT_NE(FindOurTopic("nrmc/camera/image"), nullptr);
   EXPECT_EQ(TypeName(FindOurTopic("nrmc/camera/image")->type), "nrmc::camera::Image");
@@ -218,7 +218,7 @@ TEST(MonitorTopicTable, EveryRuntimeTopicWithItsType) {
 
 Result<Args> Parse(std::vector<std::string> v) { return ParseArgs(v); }
 
-TEST(MonitorArgs, DefaultsAndValues) {
+TEST(MonitorArgsTest, DefaultsAndValues) {
   auto a = Parse({"ps"});
   ASSERT_TRUE(a.ok());
   EXPECT_EQ(a->command, Command::kPs);
@@ -248,7 +248,7 @@ TEST(MonitorArgs, DefaultsAndValues) {
   EXPECT_EQ(Parse({"echo", "--help"})->command, Command::kHelp);
 }
 
-TEST(MonitorArgs, ErrorsNameTheBadArgument) {
+TEST(MonitorArgsTest, ErrorsNameTheBadArgument) {
   auto message = [](std::vector<std::string> v) {
     auto a = ParseArgs(v);
     EXPECT_FALSE(a.ok());

@@ -16,7 +16,7 @@ namespace {
 
 constexpr int64_t kMs = 1000000;
 
-TEST(MonitorStatsPercentile, LinearInterpolationBetweenRanks) {
+TEST(MonitorStatsPercentileTest, LinearInterpolationBetweenRanks) {
   std::vector<double> v;
   for (int i = 101; i >= 1; --i) v.push_back(i);  // unsorted on purpose
   EXPECT_DOUBLE_EQ(Percentile(v, 0.5), 51);
@@ -30,7 +30,7 @@ TEST(MonitorStatsPercentile, LinearInterpolationBetweenRanks) {
   EXPECT_TRUE(std::isnan(Percentile({}, 0.5)));
 }
 
-TEST(MonitorStatsPercentile, SummarizeIsOneSortOfTheSame) {
+TEST(MonitorStatsPercentileTest, SummarizeIsOneSortOfTheSame) {
   std::vector<double> v;
   for (int i = 0; i < 1000; ++i) v.push_back(i * 0.001);  // 0 .. 0.999
   const Distribution d = Summarize(v);
@@ -43,7 +43,7 @@ TEST(MonitorStatsPercentile, SummarizeIsOneSortOfTheSame) {
   EXPECT_EQ(Summarize({}).count, 0u);
 }
 
-TEST(MonitorStatsRate, RegularArrivals) {
+TEST(MonitorStatsRateTest, RegularArrivals) {
   std::vector<int64_t> t;
   for (int i = 0; i <= 100; ++i) t.push_back(1000 + i * 10 * kMs);
   const RateStats r = ComputeRate(t);
@@ -55,7 +55,7 @@ TEST(MonitorStatsRate, RegularArrivals) {
   EXPECT_NEAR(r.std_interval_s, 0.0, 1e-12);
 }
 
-TEST(MonitorStatsRate, AlternatingIntervalsHaveAnalyticSpread) {
+TEST(MonitorStatsRateTest, AlternatingIntervalsHaveAnalyticSpread) {
   // 9 ms, 11 ms, 9 ms, ...: mean 10 ms, population std exactly 1 ms, 100 Hz.
   std::vector<int64_t> t = {0};
   for (int i = 0; i < 200; ++i) t.push_back(t.back() + (i % 2 ? 11 : 9) * kMs);
@@ -67,14 +67,14 @@ TEST(MonitorStatsRate, AlternatingIntervalsHaveAnalyticSpread) {
   EXPECT_NEAR(r.max_interval_s, 0.011, 1e-12);
 }
 
-TEST(MonitorStatsRate, TooFewSamplesHaveNoRate) {
+TEST(MonitorStatsRateTest, TooFewSamplesHaveNoRate) {
   EXPECT_EQ(ComputeRate({}).rate_hz, 0);
   EXPECT_EQ(ComputeRate({5}).samples, 1u);
   EXPECT_EQ(ComputeRate({5}).rate_hz, 0);
   EXPECT_EQ(RateTotal{}.Stats().rate_hz, 0);
 }
 
-TEST(MonitorStatsRate, WindowKeepsTheLastSecondsOnly) {
+TEST(MonitorStatsRateTest, WindowKeepsTheLastSecondsOnly) {
   RateWindow w(1.0);
   // 3 s at 100 Hz, then 1 s at 50 Hz.
   int64_t t = 0;
@@ -91,7 +91,7 @@ TEST(MonitorStatsRate, WindowKeepsTheLastSecondsOnly) {
   EXPECT_EQ(w.Stats(last + 5000 * kMs).samples, 0u);
 }
 
-TEST(MonitorStatsRate, TotalAgreesWithTheBatchComputation) {
+TEST(MonitorStatsRateTest, TotalAgreesWithTheBatchComputation) {
   std::mt19937 rng(7);
   std::uniform_int_distribution<int64_t> jitter(-3 * kMs, 3 * kMs);
   std::vector<int64_t> t;
@@ -115,7 +115,7 @@ TEST(MonitorStatsRate, TotalAgreesWithTheBatchComputation) {
   EXPECT_NEAR(b.rate_hz, 100.0, 0.5);
 }
 
-TEST(MonitorStatsFrames, CoverageCountsDistinctFramesAndGaps) {
+TEST(MonitorStatsFramesTest, CoverageCountsDistinctFramesAndGaps) {
   FrameCoverage c;
   EXPECT_TRUE(c.empty());
   EXPECT_EQ(c.missing(), 0u);

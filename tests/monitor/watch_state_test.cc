@@ -67,7 +67,7 @@ std::string Join(const std::vector<std::string>& lines) {
   return out;
 }
 
-TEST(MonitorWatchState, JoinsPrintParticipantsThenEachNewHostOnce) {
+TEST(MonitorWatchStateTest, JoinsPrintParticipantsThenEachNewHostOnce) {
   WatchState w = Make();
   const auto lines = w.OnDiscovery({Joined(kSelf, "nrmc-monitor", "hM", 5), Joined(10, "camera-sim", "hA", 100),
                                     Joined(11, "feature-tracker", "hA", 101), Joined(12, "predictor", "hB", 200)},
@@ -87,7 +87,7 @@ TEST(MonitorWatchState, JoinsPrintParticipantsThenEachNewHostOnce) {
   EXPECT_EQ(w.participants(), 4u);
 }
 
-TEST(MonitorWatchState, LeaseExpiryRemovesEndpointsWithTheParticipantsTimestamp) {
+TEST(MonitorWatchStateTest, LeaseExpiryRemovesEndpointsWithTheParticipantsTimestamp) {
   WatchState w = Make();
   w.OnDiscovery({Joined(10, "predictor", "hB", 200), Endpoint(100, 10, "t", true), Endpoint(101, 10, "u", false)}, 0);
   // Cyclone: the participant first, then its endpoints, all stamped with the expiry time.
@@ -98,7 +98,7 @@ TEST(MonitorWatchState, LeaseExpiryRemovesEndpointsWithTheParticipantsTimestamp)
                                              "nrmc-monitor: host lost: hB (predictor pid 200)"}));
 }
 
-TEST(MonitorWatchState, EndpointsRemovedInALaterBatchStillMeanLeaseExpiry) {
+TEST(MonitorWatchStateTest, EndpointsRemovedInALaterBatchStillMeanLeaseExpiry) {
   WatchState w = Make();
   w.OnDiscovery({Joined(10, "predictor", "hB", 200), Endpoint(100, 10, "t", true)}, 0);
   EXPECT_TRUE(w.OnDiscovery({Left(10, 5000)}, 1 * kMs).empty()) << "verdict waits for its endpoints";
@@ -107,7 +107,7 @@ TEST(MonitorWatchState, EndpointsRemovedInALaterBatchStillMeanLeaseExpiry) {
   EXPECT_EQ(lines[0], "nrmc-monitor: participant lost (lease expired): predictor on hB (pid 200)");
 }
 
-TEST(MonitorWatchState, EndpointsWithdrawnFirstMeanACleanLeave) {
+TEST(MonitorWatchStateTest, EndpointsWithdrawnFirstMeanACleanLeave) {
   WatchState w = Make();
   w.OnDiscovery({Joined(10, "predictor", "hB", 200), Joined(11, "servo-controller", "hB", 201),
                  Endpoint(100, 10, "t", true), Endpoint(101, 10, "u", false)},
@@ -121,7 +121,7 @@ TEST(MonitorWatchState, EndpointsWithdrawnFirstMeanACleanLeave) {
       << "hB still has the servo: no host line";
 }
 
-TEST(MonitorWatchState, EndpointsThatNeverGoAreALeaseExpiryAfterTheGrace) {
+TEST(MonitorWatchStateTest, EndpointsThatNeverGoAreALeaseExpiryAfterTheGrace) {
   WatchState w = Make(0.5);
   w.OnDiscovery({Joined(10, "predictor", "hB", 200), Endpoint(100, 10, "t", true)}, 0);
   EXPECT_TRUE(w.OnDiscovery({Left(10, 5000)}, 0).empty());
@@ -131,7 +131,7 @@ TEST(MonitorWatchState, EndpointsThatNeverGoAreALeaseExpiryAfterTheGrace) {
   EXPECT_EQ(lines[0], "nrmc-monitor: participant lost (lease expired): predictor on hB (pid 200)");
 }
 
-TEST(MonitorWatchState, ParticipantWithoutEndpointsIsGoneWithoutAVerdict) {
+TEST(MonitorWatchStateTest, ParticipantWithoutEndpointsIsGoneWithoutAVerdict) {
   WatchState w = Make();
   w.OnDiscovery({Joined(10, "ddsperf", "hB", 300)}, 0);
   const auto lines = w.OnDiscovery({Left(10, 1)}, 0);
@@ -140,7 +140,7 @@ TEST(MonitorWatchState, ParticipantWithoutEndpointsIsGoneWithoutAVerdict) {
   EXPECT_EQ(lines[1], "nrmc-monitor: host lost: hB (ddsperf pid 300)");
 }
 
-TEST(MonitorWatchState, HostLostListsEveryParticipantThatWentSinceItLastGainedOne) {
+TEST(MonitorWatchStateTest, HostLostListsEveryParticipantThatWentSinceItLastGainedOne) {
   WatchState w = Make();
   w.OnDiscovery({Joined(10, "predictor", "hB", 200), Joined(11, "servo-controller", "hB", 201),
                  Endpoint(100, 10, "t", true), Endpoint(110, 11, "t", false)},
@@ -162,7 +162,7 @@ TEST(MonitorWatchState, HostLostListsEveryParticipantThatWentSinceItLastGainedOn
   EXPECT_EQ(d[1], "nrmc-monitor: host lost: hB (predictor pid 250)");
 }
 
-TEST(MonitorWatchState, ARestartOnTheHostResetsTheList) {
+TEST(MonitorWatchStateTest, ARestartOnTheHostResetsTheList) {
   WatchState w = Make();
   w.OnDiscovery({Joined(10, "servo-controller", "hB", 200), Joined(11, "predictor", "hB", 201)}, 0);
   w.OnDiscovery({Left(10, 1)}, 0);                               // the old servo went
@@ -173,7 +173,7 @@ TEST(MonitorWatchState, ARestartOnTheHostResetsTheList) {
   EXPECT_EQ(lines[1], "nrmc-monitor: host lost: hB (predictor pid 201, servo-controller pid 202)");
 }
 
-TEST(MonitorWatchState, OwnHostIsNeverLost) {
+TEST(MonitorWatchStateTest, OwnHostIsNeverLost) {
   WatchState w = Make();
   w.OnDiscovery({Joined(10, "camera-sim", "hM", 100)}, 0);
   EXPECT_EQ(w.OnDiscovery({Left(10, 1)}, 0),
@@ -183,7 +183,7 @@ TEST(MonitorWatchState, OwnHostIsNeverLost) {
       << "no host back either";
 }
 
-TEST(MonitorWatchState, SelfIsLeftOut) {
+TEST(MonitorWatchStateTest, SelfIsLeftOut) {
   WatchState w = Make();
   EXPECT_TRUE(w.OnDiscovery({Joined(kSelf, "nrmc-monitor", "hM", 5), Endpoint(50, kSelf, "t", false)}, 0).empty());
   EXPECT_TRUE(w.OnDiscovery({Left(kSelf, 1)}, 0).empty());
@@ -200,7 +200,7 @@ StatusInfo Status(const std::string& component, nrmc_system_ComponentState state
   return s;
 }
 
-TEST(MonitorWatchState, StatusTransitionsUseTheDiscoveryHost) {
+TEST(MonitorWatchStateTest, StatusTransitionsUseTheDiscoveryHost) {
   WatchState w = Make();
   w.OnDiscovery({Joined(10, "camera-sim", "hA", 100), Endpoint(100, 10, "nrmc/system/status", true)}, 0);
   EXPECT_EQ(w.OnStatus(Status("camera-sim", nrmc_system_STATE_READY, "waiting"), 100, 0),
@@ -215,7 +215,7 @@ TEST(MonitorWatchState, StatusTransitionsUseTheDiscoveryHost) {
             (std::vector<std::string>{"nrmc-monitor: status: predictor on kernel-hostname (pid 100): STARTING"}));
 }
 
-TEST(MonitorWatchState, DeadlinesOnlyWhileTheGraphRuns) {
+TEST(MonitorWatchStateTest, DeadlinesOnlyWhileTheGraphRuns) {
   WatchState w = Make();  // deadline 5 periods, held 1 s
   const std::string image = "nrmc/camera/image";
   w.OnDiscovery({Joined(10, "camera-sim", "hA", 100), Endpoint(100, 10, "nrmc/system/status", true)}, 0);
@@ -253,7 +253,7 @@ TEST(MonitorWatchState, DeadlinesOnlyWhileTheGraphRuns) {
   EXPECT_TRUE(w.OnTick(last + 5000 * kMs).empty());
 }
 
-TEST(MonitorWatchState, CameraGoneMeansNotRunning) {
+TEST(MonitorWatchStateTest, CameraGoneMeansNotRunning) {
   WatchState w = Make();
   w.OnDiscovery({Joined(10, "camera-sim", "hA", 100), Endpoint(100, 10, "nrmc/system/status", true)}, 0);
   w.OnStatus(Status("camera-sim", nrmc_system_STATE_RUNNING, "learning"), 100, 0);
@@ -262,7 +262,7 @@ TEST(MonitorWatchState, CameraGoneMeansNotRunning) {
   EXPECT_FALSE(w.graph_running()) << "its status writer is gone";
 }
 
-TEST(MonitorWatchState, IncompatibleQosOncePerPair) {
+TEST(MonitorWatchStateTest, IncompatibleQosOncePerPair) {
   WatchState w = Make();
   runtime::QosSummary reliable;
   reliable.reliability = runtime::ReliabilityKind::kReliable;

@@ -40,7 +40,7 @@
 #include <string>
 #include <vector>
 
-#include "../integration/process_util.h"
+#include "process_util.h"
 
 namespace nrmc::itest {
 namespace {

@@ -28,7 +28,7 @@
 
 #include <gtest/gtest.h>
 
-#include "../integration/process_util.h"
+#include "process_util.h"
 #include "recorder/recording.h"
 #include "runtime/participant.h"
 #include "runtime/raw_topic.h"
@@ -212,7 +212,7 @@ ReplayRun ReplayThrough(const std::string& recording, unsigned domain, const std
   return out;
 }
 
-TEST(recorder_LockstepReplay, TrackerAndPredictorReproduceTheRunBitForBit) {
+TEST(RecorderLockstepReplayTest, TrackerAndPredictorReproduceTheRunBitForBit) {
   TempDir tmp("nrmc-lockstep-replay");
   ASSERT_TRUE(tmp.ok());
   const auto t0 = Clock::now();

@@ -84,7 +84,7 @@ std::vector<std::string> Drive(Pacer* p, const std::vector<recording::Sample>& r
   return log;
 }
 
-TEST(recorder_Pacer, AnswersDueBeforeEachWriteFollowSourceTime) {
+TEST(RecorderPacerTest, AnswersDueBeforeEachWriteFollowSourceTime) {
   Pacer p(LockstepConfig());
   const std::vector<std::string> log = Drive(&p, LockstepRun());
   const std::vector<std::string> want = {
@@ -104,7 +104,7 @@ TEST(recorder_Pacer, AnswersDueBeforeEachWriteFollowSourceTime) {
 
 // In file order (what a naive counter would use) frame 3's features come
 // before image 3: they must not be due before image 3 is written.
-TEST(recorder_Pacer, ReceptionOrderDoesNotMatter) {
+TEST(RecorderPacerTest, ReceptionOrderDoesNotMatter) {
   std::vector<recording::Sample> run = LockstepRun();
   Pacer p(LockstepConfig());
   for (const recording::Sample& s : run) p.Scanned(s);
@@ -124,7 +124,7 @@ TEST(recorder_Pacer, ReceptionOrderDoesNotMatter) {
   FAIL() << "image 3 not reached";
 }
 
-TEST(recorder_Pacer, MissingAnswersHoldTheNextWrite) {
+TEST(RecorderPacerTest, MissingAnswersHoldTheNextWrite) {
   Pacer p(LockstepConfig());
   const auto run = LockstepRun();
   for (const auto& s : run) p.Scanned(s);
@@ -143,7 +143,7 @@ TEST(recorder_Pacer, MissingAnswersHoldTheNextWrite) {
 
 // Answers written before the first step (a recorder that started late) are
 // not expected; the answers to an undecodable (skipped) step are not either.
-TEST(recorder_Pacer, AnswersBeforeTheFirstStepAndToSkippedStepsAreNotExpected) {
+TEST(RecorderPacerTest, AnswersBeforeTheFirstStepAndToSkippedStepsAreNotExpected) {
   Pacer p(LockstepConfig());
   std::vector<recording::Sample> run = {At(kFeatures, 5, 5), At(kFeatures, 6, 6), At(kImage, 10, 11),
                                         At(kFeatures, 15, 16), At(kImage, 20, 21), At(kFeatures, 25, 26),
@@ -163,7 +163,7 @@ TEST(recorder_Pacer, AnswersBeforeTheFirstStepAndToSkippedStepsAreNotExpected) {
   EXPECT_EQ(due, (std::vector<uint64_t>{0, 1, 1, 2}));
 }
 
-TEST(recorder_Pacer, AnAnswerTopicNotRecordedMeansOnePerStep) {
+TEST(RecorderPacerTest, AnAnswerTopicNotRecordedMeansOnePerStep) {
   Pacer::Config c = LockstepConfig();
   c.answers = {kFeatures, -1};
   Pacer p(c);
@@ -172,7 +172,7 @@ TEST(recorder_Pacer, AnAnswerTopicNotRecordedMeansOnePerStep) {
   EXPECT_EQ(p.expected()[1], 10u);  // one per image written
 }
 
-TEST(recorder_Pacer, SettleOnceBeforeANonStepSampleAfterTheSteps) {
+TEST(RecorderPacerTest, SettleOnceBeforeANonStepSampleAfterTheSteps) {
   Pacer::Config c = LockstepConfig();
   c.settle_ns = 1000;
   Pacer p(c);
@@ -195,7 +195,7 @@ TEST(recorder_Pacer, SettleOnceBeforeANonStepSampleAfterTheSteps) {
   EXPECT_EQ(p.Before(image6, 1050).until_ns, 0) << "steps do not settle";
 }
 
-TEST(recorder_Pacer, OriginalRateKeepsTheRecordedGaps) {
+TEST(RecorderPacerTest, OriginalRateKeepsTheRecordedGaps) {
   Pacer::Config c;
   c.replayed = {true, true};
   c.original_rate = true;
@@ -213,7 +213,7 @@ TEST(recorder_Pacer, OriginalRateKeepsTheRecordedGaps) {
   EXPECT_EQ(max.Before(b, 60).until_ns, 0) << "max: no delays";
 }
 
-TEST(recorder_Pacer, DisposeRecordsAreNotReplayed) {
+TEST(RecorderPacerTest, DisposeRecordsAreNotReplayed) {
   Pacer p(LockstepConfig());
   EXPECT_TRUE(p.Replays(At(kImage, 0, 0)));
   EXPECT_FALSE(p.Replays(At(kImage, 0, 0, recording::UNREGISTERED)));

@@ -5,9 +5,9 @@
 // recordings (torn tail, corrupt record, undecodable sample), lockstep
 // errors (no system under test, missing answers) and usage errors.
 //
-// DDS domains (one per test): 193 recorder_RecordReplay.RecordsAndInspects,
+// DDS domains (one per test): 193 RecordReplayTest.RecordsAndInspects,
 // 194 .SigkilledRecorder, 195 + 196 .ReplayGivesTheRecordedBytes,
-// 197 recorder_DamagedRecordings.*, 198 recorder_RecordReplay.LockstepErrors,
+// 197 RecorderDamagedRecordingsTest.*, 198 RecordReplayTest.LockstepErrors,
 // 199 .DurationEndsTheRecording.
 #include <signal.h>
 
@@ -24,7 +24,7 @@
 
 #include <gtest/gtest.h>
 
-#include "../integration/process_util.h"
+#include "process_util.h"
 #include "recorder/inspect.h"
 #include "recorder/recording.h"
 #include "runtime/endpoint.h"
@@ -201,7 +201,7 @@ std::map<std::string, std::vector<recording::Sample>> ReadRecording(const std::s
 // The recorder records what is published (the model from before it started,
 // through transient-local, too), and inspect reports the counts and the time
 // span; inspect's numbers agree with the recording itself.
-TEST(recorder_RecordReplay, RecordsAndInspects) {
+TEST(RecordReplayTest, RecordsAndInspects) {
   TempDir tmp("nrmc-record-inspect");
   ASSERT_TRUE(tmp.ok());
   Participant p = MakeParticipant(kDomainInspect, "record-test");
@@ -277,7 +277,7 @@ TEST(recorder_RecordReplay, RecordsAndInspects) {
 
 // A recorder SIGKILLed while samples stream in leaves a file that reads to
 // its last whole record; inspect reads it (exit 0) and says it was not closed.
-TEST(recorder_RecordReplay, SigkilledRecorder) {
+TEST(RecordReplayTest, SigkilledRecorder) {
   TempDir tmp("nrmc-record-kill");
   ASSERT_TRUE(tmp.ok());
   Participant p = MakeParticipant(kDomainKill, "kill-test");
@@ -360,7 +360,7 @@ struct Collector {
 // Samples of several types recorded by nrmc-record, replayed by nrmc-replay
 // to another domain: a reader there receives exactly the recorded bytes, in
 // order, at max rate; at original rate also with the recorded gaps.
-TEST(recorder_RecordReplay, ReplayGivesTheRecordedBytes) {
+TEST(RecordReplayTest, ReplayGivesTheRecordedBytes) {
   TempDir tmp("nrmc-replay-bytes");
   ASSERT_TRUE(tmp.ok());
   const std::string file = tmp / "bytes.nrec";
@@ -442,7 +442,7 @@ TEST(recorder_RecordReplay, ReplayGivesTheRecordedBytes) {
 
 // Recordings made by hand (RecordingWriter): a torn tail, a corrupt record,
 // a sample that does not decode.
-class recorder_DamagedRecordings : public ::testing::Test {
+class RecorderDamagedRecordingsTest : public ::testing::Test {
  protected:
   void SetUp() override { ASSERT_TRUE(tmp_.ok()); }
   // n features samples (frames 0..n-1); bad: indexes whose bytes are garbage.
@@ -496,7 +496,7 @@ std::vector<uint64_t> Frames(uint64_t from, uint64_t to) {
   return v;
 }
 
-TEST_F(recorder_DamagedRecordings, TornTailReplaysUpToTheLastWholeRecordWithAWarning) {
+TEST_F(RecorderDamagedRecordingsTest, TornTailReplaysUpToTheLastWholeRecordWithAWarning) {
   const std::string path = tmp_ / "torn.nrec";
   const std::vector<uint64_t> at = Write(path, 10);
   fs::resize_file(path, at[9] + 20);  // inside the last record
@@ -514,7 +514,7 @@ TEST_F(recorder_DamagedRecordings, TornTailReplaysUpToTheLastWholeRecordWithAWar
   EXPECT_EQ(Rows(inspect.output)[topics::kFeatures].count, 9u);
 }
 
-TEST_F(recorder_DamagedRecordings, CorruptRecordIsAnErrorAfterWhatCameBefore) {
+TEST_F(RecorderDamagedRecordingsTest, CorruptRecordIsAnErrorAfterWhatCameBefore) {
   const std::string path = tmp_ / "corrupt.nrec";
   const std::vector<uint64_t> at = Write(path, 10);
   std::string bytes = ReadFile(path);
@@ -531,7 +531,7 @@ TEST_F(recorder_DamagedRecordings, CorruptRecordIsAnErrorAfterWhatCameBefore) {
       << inspect.output;
 }
 
-TEST_F(recorder_DamagedRecordings, UndecodableSampleIsReportedAndSkipped) {
+TEST_F(RecorderDamagedRecordingsTest, UndecodableSampleIsReportedAndSkipped) {
   const std::string path = tmp_ / "undecodable.nrec";
   const std::vector<uint64_t> at = Write(path, 8, {3});
   auto [r, frames] = Replay(path);
@@ -543,7 +543,7 @@ TEST_F(recorder_DamagedRecordings, UndecodableSampleIsReportedAndSkipped) {
   EXPECT_EQ(frames, (std::vector<uint64_t>{0, 1, 2, 4, 5, 6, 7}));
 }
 
-TEST_F(recorder_DamagedRecordings, NotARecording) {
+TEST_F(RecorderDamagedRecordingsTest, NotARecording) {
   const std::string path = tmp_ / "garbage.nrec";
   WriteFile(path, "this is not a recording at all");
   const RunResult inspect = RunCommand({RecordBinary(), "inspect", path}, 30);
@@ -559,7 +559,7 @@ TEST_F(recorder_DamagedRecordings, NotARecording) {
 
 // Lockstep with nobody to answer: a clear error at the start; with a writer
 // that never answers: a clear error naming the step after --timeout.
-TEST(recorder_RecordReplay, LockstepErrors) {
+TEST(RecordReplayTest, LockstepErrors) {
   TempDir tmp("nrmc-replay-lockstep");
   ASSERT_TRUE(tmp.ok());
   const std::string path = tmp / "steps.nrec";
@@ -614,7 +614,7 @@ TEST(recorder_RecordReplay, LockstepErrors) {
 }
 
 // --duration: the recorder stops by itself, closing the file cleanly.
-TEST(recorder_RecordReplay, DurationEndsTheRecording) {
+TEST(RecordReplayTest, DurationEndsTheRecording) {
   TempDir tmp("nrmc-record-duration");
   ASSERT_TRUE(tmp.ok());
   const std::string file = tmp / "timed.nrec";
@@ -632,7 +632,7 @@ TEST(recorder_RecordReplay, DurationEndsTheRecording) {
   EXPECT_EQ(s->header.domain_id(), kDomainDuration);
 }
 
-TEST(recorder_RecordReplay, UsageErrors) {
+TEST(RecordReplayTest, UsageErrors) {
   struct Case {
     std::vector<std::string> argv;
     int exit_code;

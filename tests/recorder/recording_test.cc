@@ -18,15 +18,15 @@
 
 #include <gtest/gtest.h>
 
-#include "../storage/scratch_dir.h"
+#include "temp_dir.h"
 
 namespace nrmc::recorder {
 namespace {
 
 
-class recorder_Recording : public ScratchDirTest {
+class RecordingTest : public ScratchDirTest {
  protected:
-  recorder_Recording() : ScratchDirTest("recording") {}
+  RecordingTest() : ScratchDirTest("recording") {}
 };
 
 std::string ReadBytes(const std::string& path) {
@@ -103,7 +103,7 @@ ReadBack ReadAll(const std::string& path) {
   return r;
 }
 
-TEST_F(recorder_Recording, SamplesReadBackEqual) {
+TEST_F(RecordingTest, SamplesReadBackEqual) {
   const std::string path = Path("a.nrec");
   auto w = RecordingWriter::Create(path, TestHeader());
   ASSERT_TRUE(w.ok()) << w.status().ToString();
@@ -130,7 +130,7 @@ TEST_F(recorder_Recording, SamplesReadBackEqual) {
   EXPECT_FALSE(all.truncated);
 }
 
-TEST_F(recorder_Recording, SampleOfUnknownTopicIsRefused) {
+TEST_F(RecordingTest, SampleOfUnknownTopicIsRefused) {
   auto w = RecordingWriter::Create(Path("b.nrec"), TestHeader());
   ASSERT_TRUE(w.ok());
   recording::Sample s = TestSample(1);
@@ -143,7 +143,7 @@ TEST_F(recorder_Recording, SampleOfUnknownTopicIsRefused) {
 // A recorder killed while writing its last record: cut the file at every
 // byte of that record. Every cut reads the records before it, and every cut
 // inside it is reported as a torn tail at the record's offset.
-TEST_F(recorder_Recording, TornLastRecordAtEveryByte) {
+TEST_F(RecordingTest, TornLastRecordAtEveryByte) {
   const std::string path = Path("c.nrec");
   constexpr int kSamples = 6;
   uint64_t last_at = 0, end = 0;
@@ -188,7 +188,7 @@ TEST_F(recorder_Recording, TornLastRecordAtEveryByte) {
 
 // A flipped byte inside a record: the records before it read, then an error
 // naming the file and that record's offset.
-TEST_F(recorder_Recording, FlippedByteIsAnErrorWithItsOffset) {
+TEST_F(RecordingTest, FlippedByteIsAnErrorWithItsOffset) {
   const std::string path = Path("d.nrec");
   {
     auto w = RecordingWriter::Create(path, TestHeader());
@@ -210,7 +210,7 @@ TEST_F(recorder_Recording, FlippedByteIsAnErrorWithItsOffset) {
   EXPECT_NE(r.status.message().find("CRC mismatch"), std::string::npos) << r.status.message();
 }
 
-TEST_F(recorder_Recording, NotARecordingIsRefused) {
+TEST_F(RecordingTest, NotARecordingIsRefused) {
   const std::string path = Path("e.rec");
   {
     auto w = RecordWriter::Create(path, "nrmc.model");
@@ -235,7 +235,7 @@ TEST_F(recorder_Recording, NotARecordingIsRefused) {
 // A recorder process appends samples 0, 1, 2, ... and acknowledges each
 // through a pipe; it is SIGKILLed at a random moment. The file reads back
 // every acknowledged sample and at most one more, never an error, no trailer.
-TEST_F(recorder_Recording, RecorderKilledMidWriteLosesAtMostOneRecord) {
+TEST_F(RecordingTest, RecorderKilledMidWriteLosesAtMostOneRecord) {
   std::mt19937_64 rng(190);
   int torn = 0;
   for (int round = 0; round < 12; ++round) {

@@ -13,7 +13,7 @@
 #include <gtest/gtest.h>
 
 #include "config.pb.h"
-#include "../integration/process_util.h"
+#include "process_util.h"
 #include "runtime/raw_topic.h"
 
 namespace nrmc::itest {
@@ -39,7 +39,7 @@ std::vector<HelpPort> Ports(const std::string& node) {
   return out;
 }
 
-TEST(recorder_TopicTable, MatchesEveryNodesPorts) {
+TEST(RecorderTopicTableTest, MatchesEveryNodesPorts) {
   std::set<std::string> written;
   for (const std::string& node : ComponentNames()) {
     for (const HelpPort& p : Ports(node)) {
@@ -76,7 +76,7 @@ TEST(recorder_TopicTable, MatchesEveryNodesPorts) {
     EXPECT_EQ(written.count(t.name), 1u) << t.name << " is in the table but no node writes it";
 }
 
-TEST(recorder_TopicTable, NamesAreUniqueAndFound) {
+TEST(RecorderTopicTableTest, NamesAreUniqueAndFound) {
   std::set<std::string> names;
   for (const runtime::TopicInfo& t : runtime::KnownTopics()) {
     EXPECT_TRUE(names.insert(t.name).second) << t.name;

@@ -48,14 +48,14 @@ using V = std::vector<std::string>;
 
 // ---- the RxO table, each policy both ways ----------------------------------
 
-TEST(BuiltinQosRules, DefaultWriterServesDefaultReader) {
+TEST(BuiltinQosRulesTest, DefaultWriterServesDefaultReader) {
   EXPECT_TRUE(CheckQosCompatibility(QosSummary::WriterDefaults(), QosSummary::ReaderDefaults()).empty());
   // A default (best-effort) reader is served by a best-effort writer too; a default writer by a reliable reader.
   EXPECT_TRUE(CheckQosCompatibility(QosSummary::ReaderDefaults(), QosSummary::ReaderDefaults()).empty());
   EXPECT_TRUE(CheckQosCompatibility(QosSummary::WriterDefaults(), QosSummary::WriterDefaults()).empty());
 }
 
-TEST(BuiltinQosRules, Reliability) {
+TEST(BuiltinQosRulesTest, Reliability) {
   QosSummary best_effort, reliable;
   reliable.reliability = ReliabilityKind::kReliable;
   EXPECT_EQ(Policies(CheckQosCompatibility(best_effort, reliable)), V{"reliability"});
@@ -67,7 +67,7 @@ TEST(BuiltinQosRules, Reliability) {
   EXPECT_EQ(Describe(m[0]), "reliability: writer offers best-effort, reader requests reliable");
 }
 
-TEST(BuiltinQosRules, DurabilityOrderVolatileTransientLocalTransientPersistent) {
+TEST(BuiltinQosRulesTest, DurabilityOrderVolatileTransientLocalTransientPersistent) {
   const DurabilityKind kinds[] = {DurabilityKind::kVolatile, DurabilityKind::kTransientLocal,
                                   DurabilityKind::kTransient, DurabilityKind::kPersistent};
   for (int o = 0; o < 4; ++o) {
@@ -80,7 +80,7 @@ TEST(BuiltinQosRules, DurabilityOrderVolatileTransientLocalTransientPersistent) 
   }
 }
 
-TEST(BuiltinQosRules, DeadlineOfferedAtMostRequested) {
+TEST(BuiltinQosRulesTest, DeadlineOfferedAtMostRequested) {
   QosSummary w, r;
   w.deadline_ns = 10 * kMs;
   r.deadline_ns = 20 * kMs;
@@ -97,7 +97,7 @@ TEST(BuiltinQosRules, DeadlineOfferedAtMostRequested) {
   EXPECT_EQ(m[0].requested, "20 ms");
 }
 
-TEST(BuiltinQosRules, LatencyBudgetOfferedAtMostRequested) {
+TEST(BuiltinQosRulesTest, LatencyBudgetOfferedAtMostRequested) {
   QosSummary w, r;
   w.latency_budget_ns = 5 * kMs;
   r.latency_budget_ns = 1 * kMs;
@@ -106,7 +106,7 @@ TEST(BuiltinQosRules, LatencyBudgetOfferedAtMostRequested) {
   EXPECT_TRUE(CheckQosCompatibility(QosSummary{}, r).empty()) << "budget 0 serves any reader";
 }
 
-TEST(BuiltinQosRules, LivelinessKindAndLease) {
+TEST(BuiltinQosRulesTest, LivelinessKindAndLease) {
   const LivelinessKind kinds[] = {LivelinessKind::kAutomatic, LivelinessKind::kManualByParticipant,
                                   LivelinessKind::kManualByTopic};
   for (int o = 0; o < 3; ++o) {
@@ -128,7 +128,7 @@ TEST(BuiltinQosRules, LivelinessKindAndLease) {
   EXPECT_EQ(Policies(CheckQosCompatibility(QosSummary{}, r)), V{"liveliness"});
 }
 
-TEST(BuiltinQosRules, OwnershipMustBeEqual) {
+TEST(BuiltinQosRulesTest, OwnershipMustBeEqual) {
   QosSummary shared, exclusive;
   exclusive.ownership = OwnershipKind::kExclusive;
   EXPECT_EQ(Policies(CheckQosCompatibility(shared, exclusive)), V{"ownership"});
@@ -136,14 +136,14 @@ TEST(BuiltinQosRules, OwnershipMustBeEqual) {
   EXPECT_TRUE(CheckQosCompatibility(exclusive, exclusive).empty());
 }
 
-TEST(BuiltinQosRules, DestinationOrder) {
+TEST(BuiltinQosRulesTest, DestinationOrder) {
   QosSummary reception, source;
   source.destination_order = DestinationOrderKind::kBySourceTimestamp;
   EXPECT_EQ(Policies(CheckQosCompatibility(reception, source)), V{"destination order"});
   EXPECT_TRUE(CheckQosCompatibility(source, reception).empty());
 }
 
-TEST(BuiltinQosRules, PresentationScopeCoherentOrdered) {
+TEST(BuiltinQosRulesTest, PresentationScopeCoherentOrdered) {
   const PresentationScope scopes[] = {PresentationScope::kInstance, PresentationScope::kTopic,
                                       PresentationScope::kGroup};
   for (int o = 0; o < 3; ++o) {
@@ -163,7 +163,7 @@ TEST(BuiltinQosRules, PresentationScopeCoherentOrdered) {
   EXPECT_TRUE(CheckQosCompatibility(ordered, plain).empty());
 }
 
-TEST(BuiltinQosRules, PartitionsNeedACommonNameWildcardsOnOneSide) {
+TEST(BuiltinQosRulesTest, PartitionsNeedACommonNameWildcardsOnOneSide) {
   auto with = [](std::vector<std::string> p) {
     QosSummary q;
     q.partitions = std::move(p);
@@ -181,7 +181,7 @@ TEST(BuiltinQosRules, PartitionsNeedACommonNameWildcardsOnOneSide) {
   EXPECT_EQ(Policies(CheckQosCompatibility(with({"cam*"}), with({"model"}))), V{"partition"});
 }
 
-TEST(BuiltinQosRules, DataRepresentationTheWriterUsesMustBeAccepted) {
+TEST(BuiltinQosRulesTest, DataRepresentationTheWriterUsesMustBeAccepted) {
   QosSummary xcdr2, only1, both;
   xcdr2.data_representation = {DDS_DATA_REPRESENTATION_XCDR2};
   only1.data_representation = {DDS_DATA_REPRESENTATION_XCDR1};
@@ -193,7 +193,7 @@ TEST(BuiltinQosRules, DataRepresentationTheWriterUsesMustBeAccepted) {
   EXPECT_TRUE(CheckQosCompatibility(both, only1).empty()) << "the writer uses its first, XCDR1";
 }
 
-TEST(BuiltinQosRules, EveryMismatchIsReportedInOrder) {
+TEST(BuiltinQosRulesTest, EveryMismatchIsReportedInOrder) {
   QosSummary w, r;
   r.reliability = ReliabilityKind::kReliable;
   r.durability = DurabilityKind::kTransientLocal;
@@ -209,7 +209,7 @@ QosSummary Profile(QosProfile p, bool writer, QosParams params = {}) {
   return SummarizeQos(q.get(), writer);
 }
 
-TEST(BuiltinQosSummary, ProfilesReadBack) {
+TEST(BuiltinQosSummaryTest, ProfilesReadBack) {
   const QosSummary stream = Profile(QosProfile::kStream, true, QosParams{256});
   EXPECT_EQ(stream.reliability, ReliabilityKind::kReliable);
   EXPECT_EQ(stream.durability, DurabilityKind::kVolatile);
@@ -237,13 +237,13 @@ TEST(BuiltinQosSummary, ProfilesReadBack) {
   EXPECT_NE(DescribeQosFull(status).find("ownership shared"), std::string::npos);
 }
 
-TEST(BuiltinQosSummary, MissingQosGivesTheKindsDefaults) {
+TEST(BuiltinQosSummaryTest, MissingQosGivesTheKindsDefaults) {
   EXPECT_EQ(SummarizeQos(nullptr, true).reliability, ReliabilityKind::kReliable);
   EXPECT_EQ(SummarizeQos(nullptr, false).reliability, ReliabilityKind::kBestEffort);
   EXPECT_EQ(DescribeQosShort(SummarizeQos(nullptr, false)), "best-effort, volatile, keep-last 1");
 }
 
-TEST(BuiltinQosSummary, ProfilePairsAsTheGraphUsesThem) {
+TEST(BuiltinQosSummaryTest, ProfilePairsAsTheGraphUsesThem) {
   // Same profile both ends: every port of the graph matches itself.
   for (QosProfile p : {QosProfile::kStream, QosProfile::kStreamLatest, QosProfile::kState, QosProfile::kLatched,
                        QosProfile::kCommand, QosProfile::kStatus})
@@ -261,7 +261,7 @@ TEST(BuiltinQosSummary, ProfilePairsAsTheGraphUsesThem) {
             V{"deadline"});
 }
 
-TEST(BuiltinQosSummary, TheToolsReaderMatchesEveryProfile) {
+TEST(BuiltinQosSummaryTest, TheToolsReaderMatchesEveryProfile) {
   const QosSummary tap = SummarizeTapQos(TapQos{});
   EXPECT_EQ(DescribeQosShort(tap), "best-effort, volatile, keep-last 64");
   TapQos latched;
@@ -277,7 +277,7 @@ TEST(BuiltinQosSummary, TheToolsReaderMatchesEveryProfile) {
   EXPECT_TRUE(CheckQosCompatibility(Profile(QosProfile::kStatus, true), SummarizeTapQos(latched)).empty());
 }
 
-TEST(BuiltinQosSummary, FormatDuration) {
+TEST(BuiltinQosSummaryTest, FormatDuration) {
   EXPECT_EQ(FormatDuration(kInfiniteNs), "infinite");
   EXPECT_EQ(FormatDuration(0), "0");
   EXPECT_EQ(FormatDuration(3 * kS), "3 s");
@@ -290,7 +290,7 @@ TEST(BuiltinQosSummary, FormatDuration) {
 
 // ---- properties -------------------------------------------------------------
 
-TEST(BuiltinProperties, HostFromNrmcHostElseHostname) {
+TEST(BuiltinPropertiesTest, HostFromNrmcHostElseHostname) {
   EXPECT_EQ(ChooseHostName(nullptr, "vm"), "vm");
   EXPECT_EQ(ChooseHostName("", "vm"), "vm") << "an empty NRMC_HOST is unset";
   EXPECT_EQ(ChooseHostName("h2", "vm"), "h2");
@@ -304,7 +304,7 @@ TEST(BuiltinProperties, HostFromNrmcHostElseHostname) {
   EXPECT_EQ(LocalHostName(), host);
 }
 
-TEST(BuiltinProperties, ParticipantFallbacks) {
+TEST(BuiltinPropertiesTest, ParticipantFallbacks) {
   ParticipantInfo p;
   EXPECT_EQ(ParticipantHost(p), "?");
   EXPECT_EQ(ParticipantComponent(p), "?");
@@ -328,7 +328,7 @@ TEST(BuiltinProperties, ParticipantFallbacks) {
   }
 }
 
-TEST(BuiltinSnapshot, AppliesJoinsUpdatesAndRemovals) {
+TEST(BuiltinSnapshotTest, AppliesJoinsUpdatesAndRemovals) {
   DiscoverySnapshot s;
   DiscoveryEvent p;
   p.kind = DiscoveryEvent::Kind::kParticipant;
@@ -383,7 +383,7 @@ const ParticipantInfo* FindByName(const DiscoverySnapshot& s, const std::string&
   return nullptr;
 }
 
-TEST(BuiltinDds, SnapshotSeesTwoParticipantsWithTheirProperties) {
+TEST(BuiltinDdsTest, SnapshotSeesTwoParticipantsWithTheirProperties) {
   Participant a = Make(kDomainProperties, "builtin-test-a", "hA");
   Participant b = Make(kDomainProperties, "builtin-test-b", "hB");
   Participant tool = Make(kDomainProperties, "builtin-test-tool", nullptr);
@@ -418,7 +418,7 @@ TEST(BuiltinDds, SnapshotSeesTwoParticipantsWithTheirProperties) {
   EXPECT_EQ(snapshot->participants.size(), 3u);
 }
 
-TEST(BuiltinDds, SnapshotReadsBackEndpointQos) {
+TEST(BuiltinDdsTest, SnapshotReadsBackEndpointQos) {
   Participant pub = Make(kDomainEndpointQos, "builtin-test-pub", "h1");
   Participant sub = Make(kDomainEndpointQos, "builtin-test-sub", "h2");
   QosParams command;
@@ -474,7 +474,7 @@ TEST(BuiltinDds, SnapshotReadsBackEndpointQos) {
   EXPECT_EQ(publication, writer->handle);
 }
 
-TEST(BuiltinDds, IncompatiblePairIsReportedAndCycloneAgrees) {
+TEST(BuiltinDdsTest, IncompatiblePairIsReportedAndCycloneAgrees) {
   Participant pub = Make(kDomainIncompatible, "builtin-test-be-writer", nullptr);
   Participant sub = Make(kDomainIncompatible, "builtin-test-rel-reader", nullptr);
   // A realtime image writer (best-effort) and a lockstep image reader (reliable).
@@ -505,7 +505,7 @@ struct CycloneCase {
   std::function<void(dds_qos_t*)> writer, reader;
 };
 
-TEST(BuiltinDds, RulesAgreeWithCycloneMatching) {
+TEST(BuiltinDdsTest, RulesAgreeWithCycloneMatching) {
   auto reliable = [](dds_qos_t* q) { dds_qset_reliability(q, DDS_RELIABILITY_RELIABLE, DDS_MSECS(100)); };
   auto best_effort = [](dds_qos_t* q) { dds_qset_reliability(q, DDS_RELIABILITY_BEST_EFFORT, 0); };
   auto durability = [](dds_durability_kind_t k) { return [k](dds_qos_t* q) { dds_qset_durability(q, k); }; };

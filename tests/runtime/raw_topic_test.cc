@@ -5,9 +5,9 @@
 // never a crash.
 //
 // DDS domains (one per test, 76..79):
-//   76 RawTopic.RoundTripEveryTopic
-//   77 RawTopic.RecorderQosMatchesEveryWriter
-//   78 RawTopic.SampleInfoAndDispose
+//   76 RawTopicTest.RoundTripEveryTopic
+//   77 RawTopicTest.RecorderQosMatchesEveryWriter
+//   78 RawTopicTest.SampleInfoAndDispose
 #include "runtime/raw_topic.h"
 
 #include <cstring>
@@ -249,7 +249,7 @@ TypedPair MakeTyped(const Participant& wp, const Participant& rp, const TopicInf
 // Every topic: a typed writer's sample comes out of a RawReader as bytes;
 // those bytes through a RawWriter reach a typed reader as the same sample
 // and a RawReader as the same bytes.
-TEST(RawTopic, RoundTripEveryTopic) {
+TEST(RawTopicTest, RoundTripEveryTopic) {
   Participant a = MakeParticipant(kDomainRoundTrip, "raw-a");
   Participant b = MakeParticipant(kDomainRoundTrip, "raw-b");
   Storage storage;
@@ -318,7 +318,7 @@ TEST(RawTopic, RoundTripEveryTopic) {
 }
 
 // Spot checks of the decoded fields (the bytes comparison above covers them all).
-TEST(RawTopic, DecodeGivesTheFields) {
+TEST(RawTopicTest, DecodeGivesTheFields) {
   Storage storage;
   const TopicInfo* t = FindTopic(topics::kPrediction);
   ASSERT_NE(t, nullptr);
@@ -341,7 +341,7 @@ TEST(RawTopic, DecodeGivesTheFields) {
 }
 
 // The other byte order decodes to the same sample (normalised on the way in).
-TEST(RawTopic, BigEndianDecodesToTheSameSample) {
+TEST(RawTopicTest, BigEndianDecodesToTheSameSample) {
   Storage storage;
   for (const TopicInfo& t : KnownTopics()) {
     SCOPED_TRACE(t.name);
@@ -358,7 +358,7 @@ TEST(RawTopic, BigEndianDecodesToTheSameSample) {
 
 // Truncated, extended-with-garbage and bit-flipped bytes: an error or a
 // valid sample, never a crash; too short is always an error.
-TEST(RawTopic, MalformedBytesAreErrorsNotCrashes) {
+TEST(RawTopicTest, MalformedBytesAreErrorsNotCrashes) {
   Storage storage;
   std::mt19937 rng(7);
   for (const TopicInfo& t : KnownTopics()) {
@@ -397,7 +397,7 @@ TEST(RawTopic, MalformedBytesAreErrorsNotCrashes) {
 // The recorder's reader matches every writer port of the table (lockstep and
 // realtime variants), and a reliable reader does not match a best-effort
 // writer (the mismatch the recorder warns about).
-TEST(RawTopic, RecorderQosMatchesEveryWriter) {
+TEST(RawTopicTest, RecorderQosMatchesEveryWriter) {
   Participant a = MakeParticipant(kDomainQos, "qos-a");
   Participant b = MakeParticipant(kDomainQos, "qos-b");
   for (const TopicInfo& t : KnownTopics()) {
@@ -427,7 +427,7 @@ TEST(RawTopic, RecorderQosMatchesEveryWriter) {
 
 // Sample info: the writer's GUID, the source timestamp, a dispose as a
 // key-only sample; a late transient-local reader still gets the model.
-TEST(RawTopic, SampleInfoAndDispose) {
+TEST(RawTopicTest, SampleInfoAndDispose) {
   Participant a = MakeParticipant(kDomainInfo, "info-a");
   Participant b = MakeParticipant(kDomainInfo, "info-b");
   Storage storage;

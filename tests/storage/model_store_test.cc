@@ -28,7 +28,7 @@
 #include "core/random.h"
 #include "model_store.pb.h"
 #include "storage/record_io.h"
-#include "scratch_dir.h"
+#include "temp_dir.h"
 
 namespace nrmc {
 namespace {

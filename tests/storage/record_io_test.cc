@@ -23,7 +23,7 @@
 
 #include <gtest/gtest.h>
 
-#include "scratch_dir.h"
+#include "temp_dir.h"
 
 namespace nrmc {
 namespace {

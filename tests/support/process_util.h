@@ -1,4 +1,5 @@
-// Helpers of the integration tests (tests/integration): start a process with
+// Helpers of the tests that spawn processes (integration, monitor, recorder,
+// multihost; tests/support, the nrmc_test_support target): start a process with
 // its stdout and stderr on one pipe, read its output line by line with a
 // timeout (poll, never an unbounded block), wait for it with a timeout, and
 // read numbers out of summary.json and pids out of nrmc-launch's output.
@@ -37,6 +38,8 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+
+#include "temp_dir.h"
 
 extern char** environ;
 
@@ -82,35 +85,6 @@ inline void WriteFile(const std::string& path, const std::string& text) {
   std::ofstream(path, std::ios::binary | std::ios::trunc) << text;
 }
 
-// A fresh directory (mkdtemp) under $TMPDIR or /tmp; removed at the end
-// unless the test failed (then its path is printed, for the logs).
-class TempDir {
- public:
-  explicit TempDir(const std::string& prefix = "nrmc-itest") {
-    const char* tmp = std::getenv("TMPDIR");
-    std::string pattern = std::string(tmp && *tmp ? tmp : "/tmp") + "/" + prefix + "-XXXXXX";
-    std::vector<char> buf(pattern.begin(), pattern.end());
-    buf.push_back('\0');
-    if (mkdtemp(buf.data()) != nullptr) path_ = buf.data();
-  }
-  ~TempDir() {
-    if (path_.empty()) return;
-    if (testing::Test::HasFailure()) {
-      std::fprintf(stderr, "[integration] keeping %s (test failed)\n", path_.c_str());
-      return;
-    }
-    std::error_code ec;
-    fs::remove_all(path_, ec);
-  }
-  TempDir(const TempDir&) = delete;
-  TempDir& operator=(const TempDir&) = delete;
-  bool ok() const { return !path_.empty(); }
-  const std::string& path() const { return path_; }
-  std::string operator/(const std::string& name) const { return path_ + "/" + name; }
-
- private:
-  std::string path_;
-};
 
 // A child process with stdout+stderr on one pipe, in its own process group.
 class Process {
