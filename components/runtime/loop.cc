@@ -52,7 +52,10 @@ void BlockShutdownSignals() {
 
 int ShutdownSignal() { return Registry().signal.load(); }
 
-Loop::Loop(const Participant& participant) : participant_(participant) { init_status_ = Init(); }
+Loop::Loop(const Participant& participant) : participant_(participant) {
+  init_status_ = Init();
+  default_timer_ = NewTimer();
+}
 
 Status Loop::Init() {
   const dds_entity_t ws = dds_create_waitset(participant_.get());
@@ -85,9 +88,41 @@ Status Loop::Watch(dds_entity_t reader, Handler on_data) {
   return Status::Ok();
 }
 
-void Loop::SetTimer(dds_time_t when, Handler on_timer) {
-  timer_at_ = when;
-  timer_ = std::move(on_timer);
+Loop::Timer Loop::NewTimer() {
+  timers_.emplace_back();
+  return Timer(timers_.size() - 1, this);
+}
+
+void Loop::Timer::Set(dds_time_t when, Handler on_timer) {
+  if (loop_ == nullptr) return;
+  TimerSlot& slot = loop_->timers_[slot_];
+  slot.at = on_timer ? when : DDS_NEVER;
+  slot.handler = std::move(on_timer);
+}
+
+bool Loop::Timer::armed() const { return loop_ != nullptr && loop_->timers_[slot_].at != DDS_NEVER; }
+
+dds_time_t Loop::NextDeadline() const {
+  dds_time_t next = DDS_NEVER;
+  for (const TimerSlot& t : timers_) next = std::min(next, t.at);
+  return next;
+}
+
+Status Loop::FireDue() {
+  for (;;) {
+    // The earliest due timer first; a handler may arm any timer again.
+    const dds_time_t now = dds_time();
+    size_t due = timers_.size();
+    for (size_t i = 0; i < timers_.size(); ++i)
+      if (timers_[i].at != DDS_NEVER && timers_[i].at <= now && (due == timers_.size() || timers_[i].at < timers_[due].at))
+        due = i;
+    if (due == timers_.size()) return Status::Ok();
+    Handler h = std::move(timers_[due].handler);
+    timers_[due].at = DDS_NEVER;
+    timers_[due].handler = nullptr;
+    if (h) NRMC_RETURN_IF_ERROR(h());
+    if (stop_requested_) return Status::Ok();
+  }
 }
 
 void Loop::Stop() {
@@ -100,7 +135,7 @@ Status Loop::Run() {
   std::vector<dds_attach_t> triggered(conditions_.size() + 1);
   while (!stop_requested_) {
     const dds_return_t n =
-        dds_waitset_wait_until(waitset_.get(), triggered.data(), triggered.size(), timer_at_);
+        dds_waitset_wait_until(waitset_.get(), triggered.data(), triggered.size(), NextDeadline());
     if (n < 0) return DdsCheck(n, "dds_waitset_wait_until");
     bool guard = false;
     for (dds_return_t i = 0; i < n; ++i) {
@@ -117,26 +152,27 @@ Status Loop::Run() {
       dds_read_guardcondition(guard_.get(), &t);
       if (t && (ShutdownSignal() != 0 || stop_requested_)) break;
     }
-    if (timer_at_ != DDS_NEVER && dds_time() >= timer_at_) {
-      timer_at_ = DDS_NEVER;
-      Handler h = std::move(timer_);
-      timer_ = nullptr;
-      if (h) NRMC_RETURN_IF_ERROR(h());
-    }
+    NRMC_RETURN_IF_ERROR(FireDue());
   }
   return Status::Ok();
 }
 
-void WhenReady(Loop* loop, std::function<bool()> ready, Loop::Handler then, double period_s) {
+namespace {
+void Poll(Loop::Timer timer, std::function<bool()> ready, Loop::Handler then, double period_s) {
   if (ready()) {
-    loop->SetTimer(dds_time(), std::move(then));
+    timer.Set(dds_time(), std::move(then));
     return;
   }
-  loop->SetTimer(dds_time() + static_cast<dds_duration_t>(period_s * 1e9),
-                 [loop, ready = std::move(ready), then = std::move(then), period_s]() mutable {
-                   WhenReady(loop, std::move(ready), std::move(then), period_s);
-                   return Status::Ok();
-                 });
+  timer.Set(dds_time() + static_cast<dds_duration_t>(period_s * 1e9),
+            [timer, ready = std::move(ready), then = std::move(then), period_s]() mutable {
+              Poll(timer, std::move(ready), std::move(then), period_s);
+              return Status::Ok();
+            });
+}
+}  // namespace
+
+void WhenReady(Loop* loop, std::function<bool()> ready, Loop::Handler then, double period_s) {
+  Poll(loop->NewTimer(), std::move(ready), std::move(then), period_s);
 }
 
 }  // namespace nrmc::runtime

@@ -1,5 +1,5 @@
-// A node's event loop: one waitset, a read condition per watched reader, one
-// timer, and a guard condition that stops it.
+// A node's event loop: one waitset, a read condition per watched reader,
+// independent timers (a handle each), and a guard condition that stops it.
 //
 // Shutdown: BlockShutdownSignals() (first thing in main, before DDS starts
 // its threads) blocks SIGINT/SIGTERM/SIGHUP in every thread and starts one thread
@@ -35,11 +35,31 @@ class Loop {
   Loop(const Loop&) = delete;
   Loop& operator=(const Loop&) = delete;
 
+  // One timer of this loop. Set() replaces this timer's deadline and handler
+  // only; other timers are untouched. A handle is cheap to copy; the timer
+  // lives as long as its loop.
+  class Timer {
+   public:
+    Timer() = default;
+    // Calls `on_timer` once at absolute time `when` (dds_time()); DDS_NEVER clears it.
+    void Set(dds_time_t when, Handler on_timer);
+    void Cancel() { Set(DDS_NEVER, nullptr); }
+    bool armed() const;
+
+   private:
+    friend class Loop;
+    explicit Timer(size_t slot, Loop* loop) : slot_(slot), loop_(loop) {}
+    size_t slot_ = 0;
+    Loop* loop_ = nullptr;
+  };
+
   // Calls `on_data` whenever `reader` has unread samples.
   Status Watch(dds_entity_t reader, Handler on_data);
-  // Calls `on_timer` once at absolute time `when` (dds_time()); replaces any
-  // earlier timer. DDS_NEVER clears it.
-  void SetTimer(dds_time_t when, Handler on_timer);
+  // A new timer (unarmed).
+  Timer NewTimer();
+  // The loop's own timer, for loops with a single schedule (a tool's tick):
+  // each call replaces the previous one. Nodes use NewTimer() per purpose.
+  void SetTimer(dds_time_t when, Handler on_timer) { default_timer_.Set(when, std::move(on_timer)); }
   // Runs until Stop(), a shutdown signal or a handler's error (returned).
   Status Run();
   // Makes Run() return OK after the current handler.
@@ -50,15 +70,22 @@ class Loop {
   Status Init();
   const Participant& participant_;
   Entity waitset_, guard_;
+  // Fires every timer that is due, earliest first; returns the first error.
+  Status FireDue();
+  dds_time_t NextDeadline() const;
+  struct TimerSlot {
+    dds_time_t at = DDS_NEVER;
+    Handler handler;
+  };
   std::vector<std::pair<Entity, Handler>> conditions_;
-  dds_time_t timer_at_ = DDS_NEVER;
-  Handler timer_;
+  std::vector<TimerSlot> timers_;
+  Timer default_timer_;
   std::atomic<bool> stop_requested_{false};
   Status init_status_;
 };
 
-// Calls `then` once `ready()` holds, checking every `period_s` on the loop's
-// timer (discovery has no single event for "all my peers are matched").
+// Calls `then` once `ready()` holds, checking every `period_s` on a timer of
+// its own (discovery has no single event for "all my peers are matched").
 void WhenReady(Loop* loop, std::function<bool()> ready, Loop::Handler then, double period_s = 0.02);
 
 }  // namespace nrmc::runtime

@@ -37,6 +37,7 @@ constexpr uint32_t kDomainWhenMatched = 66;  // WhenReady on discovery, then wri
 constexpr uint32_t kDomainTakeOrder = 67;    // Reader::Take batches beyond 16 samples
 constexpr uint32_t kDomainTimerError = 68;   // a timer handler's error ends Run
 constexpr uint32_t kDomainNames = 69;        // Participant keeps domain and name
+constexpr uint32_t kDomainTimers = 79;       // independent Loop::Timer handles
 
 constexpr dds_duration_t kMatchTimeout = DDS_SECS(5);
 
@@ -307,6 +308,45 @@ TEST(LoopTest, TimerFiresOnce) {
   EXPECT_EQ(fired, 1);
   EXPECT_GE(fired_at, start + DDS_MSECS(50));
   EXPECT_LT(fired_at, start + DDS_MSECS(350));
+}
+
+// Each timer keeps its own deadline: arming one leaves the others armed,
+// they fire earliest first, and a cancelled one never fires.
+TEST(LoopTest, TimersAreIndependent) {
+  Participant p = MakeParticipant(kDomainTimers, "loop-test-timers");
+  Loop loop(p);
+  Loop::Timer late = loop.NewTimer(), early = loop.NewTimer(), cancelled = loop.NewTimer();
+  std::vector<std::string> order;
+  const dds_time_t start = dds_time();
+  late.Set(start + DDS_MSECS(120), [&] {
+    order.push_back("late");
+    return Status::Ok();
+  });
+  early.Set(start + DDS_MSECS(40), [&] {
+    order.push_back("early");
+    // Re-arming a timer from its handler works and touches no other timer.
+    early.Set(dds_time() + DDS_MSECS(20), [&] {
+      order.push_back("early again");
+      return Status::Ok();
+    });
+    return Status::Ok();
+  });
+  cancelled.Set(start + DDS_MSECS(60), [&] {
+    order.push_back("cancelled");
+    return Status::Ok();
+  });
+  EXPECT_TRUE(cancelled.armed());
+  cancelled.Cancel();
+  EXPECT_FALSE(cancelled.armed());
+  loop.SetTimer(start + DDS_MSECS(80), [&] {  // the loop's own timer is one more, not a replacement
+    order.push_back("default");
+    return Status::Ok();
+  });
+  StopAfter stop(&loop, DDS_MSECS(400));
+  const Status s = loop.Run();
+  ASSERT_TRUE(s.ok()) << s.message();
+  EXPECT_EQ(order, (std::vector<std::string>{"early", "early again", "default", "late"}));
+  EXPECT_FALSE(late.armed());
 }
 
 TEST(LoopTest, TimerErrorEndsRunWithThatError) {

@@ -95,6 +95,8 @@ class CameraWorld {
   int64_t cancel_frames() const { return cancel_frames_; }
   bool started_cancelling_now() const { return first_cancel_ == k_; }
   const Pose& pose() const { return T_; }
+  // The twist the last Advance applied (the one delay_frames earlier).
+  const Vector6d& applied() const { return applied_; }
   double dt() const { return dt_; }
 
   Judge& judge() { return *judge_; }
@@ -116,6 +118,7 @@ class CameraWorld {
   Pose T_, T_start_;
   Eigen::Matrix2Xd px_desired_true_;
   std::deque<Vector6d> in_flight_;
+  Vector6d applied_ = Vector6d::Zero();
 };
 
 }  // namespace nrmc

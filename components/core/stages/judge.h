@@ -87,6 +87,9 @@ class Judge {
   void AddFrame(int64_t k, int64_t first_cancel, int64_t cancel_frames, double residual_px, double passive_px);
   // The prediction for frame `frame`: its reference-view appearance one frame ahead (normalised, 2N).
   void AddPrediction(int64_t frame, int64_t first_cancel, const Eigen::VectorXd& predicted_reference);
+  // The one-frame prediction error (pixels) of a prediction for `frame`,
+  // counted or not (NaN when the truth cannot be projected).
+  double PredictionError(int64_t frame, const Eigen::VectorXd& predicted_reference) const;
   // The model the predictor uses (k, energy, period); `version` > the last one counts an update.
   void SetModel(const AppearanceModel& model, uint32_t version, double t);
   uint32_t model_version() const { return model_version_; }

@@ -36,7 +36,7 @@ struct LearnerStageOptions {
   double rate_hz = 100;
   LearnOptions learn;
   ModelUpdateOptions update;  // update.pca.forgetting: the running PCA's forgetting
-  int min_update_frames = 100, max_update_frames = 100000;
+  int min_update_frames = 50, max_update_frames = 100000;  // the schema's defaults
 };
 
 // One version of the model with what an update needs to go on from it.
