@@ -1,31 +1,34 @@
 #include "monitor/topic_table.h"
 
+#include <cstdio>
+#include <cstdlib>
+
 namespace nrmc::monitor {
 
-namespace topics = runtime::topics;
+
+namespace {
+constexpr TopicType kTypes[] = {TopicType::kImage,      TopicType::kCameraState,   TopicType::kGroundTruth,
+                                TopicType::kObjectModel, TopicType::kFeatures,     TopicType::kModel,
+                                TopicType::kUpdateRequest, TopicType::kUpdateReply, TopicType::kPrediction,
+                                TopicType::kTwist,      TopicType::kStatus};
+
+// The C type to dispatch on for a descriptor of the topic table.
+TopicType TypeOf(const dds_topic_descriptor_t* descriptor) {
+  for (TopicType type : kTypes)
+    if (WithType(type, [](auto tag) { return runtime::TypeSupport<typename decltype(tag)::type>::descriptor(); }) ==
+        descriptor)
+      return type;
+  std::fprintf(stderr, "nrmc-monitor: no C type for %s\n", descriptor->m_typename);
+  std::abort();  // a type added to the table but not to TopicType: a build-time omission
+}
+}  // namespace
 
 const std::vector<OurTopic>& OurTopics() {
-  // periodic: camera-sim writes image, state and ground truth every frame;
-  // the tracker, predictor and servo answer each with one sample.
+  // Everything but the C type comes from the runtime's table.
   static const std::vector<OurTopic> table = [] {
-    std::vector<OurTopic> t = {
-        {topics::kImage, TopicType::kImage, true, false},
-        {topics::kCameraState, TopicType::kCameraState, true, false},
-        {topics::kGroundTruth, TopicType::kGroundTruth, true, false},
-        {topics::kObjectModel, TopicType::kObjectModel, false, false},
-        {topics::kFeatures, TopicType::kFeatures, true, false},
-        {topics::kDesiredFeatures, TopicType::kFeatures, false, false},
-        {topics::kModel, TopicType::kModel, false, false},
-        {topics::kUpdateRequest, TopicType::kUpdateRequest, false, false},
-        {topics::kUpdateReply, TopicType::kUpdateReply, false, false},
-        {topics::kPrediction, TopicType::kPrediction, true, false},
-        {topics::kTwist, TopicType::kTwist, true, false},
-        {topics::kStatus, TopicType::kStatus, false, false},
-    };
-    for (OurTopic& o : t) {
-      const runtime::TopicInfo* info = runtime::FindTopic(o.name);
-      o.latched = info != nullptr && runtime::IsTransientLocal(info->lockstep);
-    }
+    std::vector<OurTopic> t;
+    for (const runtime::TopicInfo& info : runtime::KnownTopics())
+      t.push_back({info.name, TypeOf(info.descriptor), info.periodic, runtime::IsTransientLocal(info.lockstep)});
     return t;
   }();
   return table;

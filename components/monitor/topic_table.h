@@ -31,10 +31,10 @@ enum class TopicType {
   kStatus,
 };
 
-// What the monitor adds to runtime::KnownTopics() (raw_topic.h, the one
-// table of names, IDL types and writer QoS): the C type to dispatch on and
-// whether the topic is periodic. The names are KnownTopics()' names, in its
-// order (a test checks), and `latched` is read from its writer ports.
+// What the monitor adds to runtime::KnownTopics() (runtime/topic_table.h, the
+// one table of names, IDL types, QoS and periodicity): the C type to dispatch
+// on, found by the table's descriptor. `periodic` and `latched` are the
+// table's (latched: transient-local writers).
 struct OurTopic {
   const char* name;
   TopicType type;

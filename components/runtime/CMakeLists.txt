@@ -1,6 +1,6 @@
 # The only library that calls the DDS C API (DESIGN.md §6).
 add_library(nrmc_runtime STATIC
-  qos.cc participant.cc loop.cc status_reporter.cc messages.cc node_main.cc
+  qos.cc topic_table.cc participant.cc loop.cc component.cc status_reporter.cc messages.cc node_main.cc
   builtin.cc     # discovery: DCPSParticipant/Publication/Subscription snapshots (nrmc-monitor)
   raw_topic.cc)  # serialized samples: take and write CDR (nrmc-record, nrmc-replay)
 target_include_directories(nrmc_runtime PUBLIC ${PROJECT_SOURCE_DIR}/components)

@@ -1,5 +1,7 @@
 #include "runtime/node_main.h"
 
+#include "runtime/topic_table.h"
+
 namespace nrmc::runtime {
 namespace {
 
@@ -11,8 +13,11 @@ void PrintHelp(const NodeInfo& info) {
               "  --print-config  print the effective configuration and exit\n\n",
               info.config_type, kMaxDomainId);
   std::printf("DDS: loopback only unless CYCLONEDDS_URI names another Cyclone configuration.\nPorts:\n");
-  for (const PortDoc& p : info.ports)
-    std::printf("  %-4s %-28s %-30s %s\n", p.direction, p.topic, p.type, p.qos.c_str());
+  for (const PortDoc& p : info.ports) {
+    const TopicInfo* t = FindTopic(p.topic);
+    std::printf("  %-4s %-28s %-30s %s%s%s\n", p.direction, p.topic, t ? t->type_name() : "?",
+                t ? DescribeTopicQos(*t).c_str() : "unknown topic", p.note.empty() ? "" : " ", p.note.c_str());
+  }
 }
 
 }  // namespace

@@ -25,12 +25,12 @@
 
 namespace nrmc::runtime {
 
-// A port as --help shows it.
+// A port as --help shows it: the type and the QoS come from the topic table
+// (runtime/topic_table.h), the note says when the node uses it.
 struct PortDoc {
   const char* direction;  // "in" | "out"
-  const char* topic;
-  const char* type;
-  std::string qos;
+  const char* topic;      // a runtime::topics name
+  std::string note = {};  // e.g. "(predictive)"
 };
 
 struct NodeInfo {

@@ -15,49 +15,6 @@
 namespace nrmc::runtime {
 namespace {
 
-template <typename T>
-const dds_topic_descriptor_t* Desc() {
-  return TypeSupport<T>::descriptor();
-}
-
-// The writers' ports of the graph, as the nodes declare them
-// (components/<node>/*_node.cc Ports; the service and status ports come from
-// their shared declarations). Lockstep and realtime differ only where a node
-// chooses by run.clock: the image (camera-sim) and the twist's deadline
-// (servo-controller: run.stale_twist_s; a deadline is not a matching
-// problem for the recorder, whose reader requests none).
-std::vector<TopicInfo> MakeTopics() {
-  const ServicePorts update = UpdateServicePorts();
-  const Port status = StatusPort();
-  const Port image_lockstep{topics::kImage, QosProfile::kStream, QosParams{4}};
-  const Port image_realtime{topics::kImage, QosProfile::kStreamLatest};
-  const Port state{topics::kCameraState, QosProfile::kState};
-  const Port truth{topics::kGroundTruth, QosProfile::kStream, QosParams{64}};
-  const Port object{topics::kObjectModel, QosProfile::kLatched};
-  const Port features{topics::kFeatures, QosProfile::kStream, QosParams{256}};
-  const Port desired{topics::kDesiredFeatures, QosProfile::kLatched};
-  const Port model{topics::kModel, QosProfile::kLatched};
-  const Port prediction{topics::kPrediction, QosProfile::kStream, QosParams{64}};
-  const Port twist_lockstep{topics::kTwist, QosProfile::kCommand};
-  QosParams stale;
-  stale.deadline_s = config::Run().stale_twist_s();  // its default; a run may set another
-  const Port twist_realtime{topics::kTwist, QosProfile::kCommand, stale};
-  return {
-      {topics::kImage, Desc<nrmc_camera_Image>(), image_lockstep, image_realtime, "camera-sim"},
-      {topics::kCameraState, Desc<nrmc_common_CameraState>(), state, state, "camera-sim"},
-      {topics::kGroundTruth, Desc<nrmc_camera_GroundTruth>(), truth, truth, "camera-sim"},
-      {topics::kObjectModel, Desc<nrmc_camera_ObjectModel>(), object, object, "camera-sim"},
-      {topics::kFeatures, Desc<nrmc_vision_Features>(), features, features, "feature-tracker"},
-      {topics::kDesiredFeatures, Desc<nrmc_vision_Features>(), desired, desired, "feature-tracker"},
-      {topics::kModel, Desc<nrmc_model_AppearanceModel>(), model, model, "manifold-learner"},
-      {topics::kUpdateRequest, Desc<nrmc_model_UpdateRequest>(), update.request, update.request, "predictor"},
-      {topics::kUpdateReply, Desc<nrmc_model_UpdateReply>(), update.reply, update.reply, "manifold-learner"},
-      {topics::kPrediction, Desc<nrmc_control_Prediction>(), prediction, prediction, "predictor"},
-      {topics::kTwist, Desc<nrmc_control_Twist>(), twist_lockstep, twist_realtime, "servo-controller"},
-      {topics::kStatus, Desc<nrmc_system_ComponentStatus>(), status, status, "every component"},
-  };
-}
-
 int64_t MonotonicNs() {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
       .count();
@@ -72,27 +29,6 @@ Result<Entity> MakeRawTopic(const Participant& p, const TopicInfo& t) {
 constexpr bool kHostLittleEndian = DDSRT_ENDIAN == DDSRT_LITTLE_ENDIAN;
 
 }  // namespace
-
-const std::vector<TopicInfo>& KnownTopics() {
-  static const std::vector<TopicInfo>* topics = new std::vector<TopicInfo>(MakeTopics());
-  return *topics;
-}
-
-const TopicInfo* FindTopic(std::string_view name) {
-  for (const TopicInfo& t : KnownTopics())
-    if (name == t.name) return &t;
-  return nullptr;
-}
-
-Result<QosProfile> QosProfileFromName(std::string_view name) {
-  for (QosProfile p : {QosProfile::kStream, QosProfile::kStreamLatest, QosProfile::kState, QosProfile::kLatched,
-                       QosProfile::kCommand, QosProfile::kStatus})
-    if (name == QosProfileName(p)) return p;
-  return Status::InvalidArgument("unknown QoS profile \"" + std::string(name) + "\"");
-}
-
-bool IsReliable(const Port& p) { return p.qos != QosProfile::kStreamLatest; }
-bool IsTransientLocal(const Port& p) { return p.qos == QosProfile::kLatched || p.qos == QosProfile::kStatus; }
 
 Qos RecorderReaderQos(const Port& writer) {
   Qos q(dds_create_qos());

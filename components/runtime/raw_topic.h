@@ -2,11 +2,7 @@
 // (or care about) the types: nrmc-record takes them as CDR bytes, nrmc-replay
 // writes them back.
 //
-// The topic table (KnownTopics) is the one place that maps each topic name of
-// runtime/types.h to its IDL type and to the QoS the project's writers use on
-// it. The nodes declare the same ports in their Ports structs (one per
-// process); tests/recorder/topic_table_test.cc checks the table against every
-// node's --help, so the two cannot drift apart silently.
+// The topics, their IDL types and QoS are runtime/topic_table.h's.
 //
 // Bytes are "raw" as on the wire: the 4-byte encapsulation header (XCDR
 // representation id, options) followed by the payload, exactly what
@@ -35,28 +31,9 @@
 #include "runtime/entity.h"
 #include "runtime/participant.h"
 #include "runtime/qos.h"
+#include "runtime/topic_table.h"
 
 namespace nrmc::runtime {
-
-// One topic of the graph.
-struct TopicInfo {
-  const char* name;                          // e.g. "nrmc/camera/image"
-  const dds_topic_descriptor_t* descriptor;  // idlc's; descriptor->m_typename is the type name
-  Port lockstep;                             // the writers' port in a lockstep run
-  Port realtime;                             // ... in a realtime run (differs for the image and the twist)
-  const char* written_by;                    // for docs and tools
-};
-
-// Every topic of runtime::topics, in a fixed order (the recording's default).
-const std::vector<TopicInfo>& KnownTopics();
-// The entry for `name`, or nullptr.
-const TopicInfo* FindTopic(std::string_view name);
-// A profile by its QosProfileName ("stream", "latched", ...). Error: unknown name.
-Result<QosProfile> QosProfileFromName(std::string_view name);
-
-// Whether writers of `port` are reliable / transient-local (as MakeQos makes them).
-bool IsReliable(const Port& port);
-bool IsTransientLocal(const Port& port);
 
 // The QoS of a reader that receives everything a writer with `writer`'s
 // port sends and loses nothing a tool must see: the writer's reliability

@@ -6,7 +6,7 @@
 
 namespace nrmc::runtime {
 
-Port StatusPort() { return {topics::kStatus, QosProfile::kStatus, QosParams{}}; }
+Port StatusPort() { return FindTopic(topics::kStatus)->lockstep; }
 
 Result<StatusReporter> StatusReporter::Create(const Participant& participant, const std::string& component) {
   NRMC_ASSIGN_OR_RETURN(auto w, Writer<nrmc_system_ComponentStatus>::Create(participant, StatusPort()));

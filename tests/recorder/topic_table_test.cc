@@ -1,9 +1,8 @@
-// runtime::KnownTopics (the one table of topic -> type -> writer QoS the
-// recorder and the replay use) against what the five nodes declare: every
-// "out" port of every node's --help must be in the table with the same type
-// and the same QoS (lockstep and realtime variants), and every table topic
-// must be written by some node. The nodes' Ports structs are the source;
-// this test is what keeps the table from drifting. No DDS.
+// runtime::KnownTopics (runtime/topic_table.h: the one table of topic ->
+// type -> QoS that the nodes, the recorder, the replay and the monitor use)
+// against what the five nodes say in --help: every port of every node is a
+// table topic with the table's type and QoS, and every table topic is
+// written by exactly one node. No DDS.
 #include <map>
 #include <regex>
 #include <set>
@@ -15,6 +14,7 @@
 #include "config.pb.h"
 #include "process_util.h"
 #include "runtime/raw_topic.h"
+#include "runtime/types.h"
 
 namespace nrmc::itest {
 namespace {
@@ -43,37 +43,40 @@ TEST(RecorderTopicTableTest, MatchesEveryNodesPorts) {
   std::set<std::string> written;
   for (const std::string& node : ComponentNames()) {
     for (const HelpPort& p : Ports(node)) {
-      if (p.direction != "out") continue;
-      SCOPED_TRACE(node + " out " + p.topic + ": " + p.qos);
+      SCOPED_TRACE(node + " " + p.direction + " " + p.topic + ": " + p.qos);
       const runtime::TopicInfo* t = runtime::FindTopic(p.topic);
       ASSERT_NE(t, nullptr) << "not in runtime::KnownTopics()";
-      written.insert(p.topic);
-      EXPECT_EQ(p.type, t->descriptor->m_typename);
-      const std::string lockstep = runtime::DescribeQos(t->lockstep.qos, t->lockstep.params);
-      const std::string realtime = runtime::DescribeQos(t->realtime.qos, t->realtime.params);
-      const size_t rt = p.qos.find("realtime: ");
-      if (rt == std::string::npos) {
-        // One QoS for both clocks (a comment in parentheses may follow).
-        EXPECT_EQ(p.qos.substr(0, lockstep.size()), lockstep);
-        EXPECT_EQ(realtime, lockstep) << "the node has no realtime variant";
-        continue;
-      }
-      std::string first = p.qos.substr(0, p.qos.find(';'));
-      if (first.rfind("lockstep: ", 0) == 0) first = first.substr(10);
-      EXPECT_EQ(first, lockstep);
-      const std::string second = p.qos.substr(rt + 10);
-      if (second.rfind("deadline = run.stale_twist_s", 0) == 0) {
-        // The twist: the same profile with the stale-twist deadline (its default).
-        EXPECT_EQ(t->realtime.qos, t->lockstep.qos);
-        EXPECT_EQ(t->realtime.params.deadline_s, config::Run().stale_twist_s());
-        EXPECT_EQ(t->lockstep.params.deadline_s, 0);
-      } else {
-        EXPECT_EQ(second, realtime);
-      }
+      EXPECT_EQ(p.type, t->type_name());
+      // The QoS printed is the table's (a note in parentheses may follow).
+      const std::string qos = runtime::DescribeTopicQos(*t);
+      EXPECT_EQ(p.qos.substr(0, qos.size()), qos);
+      if (p.direction == "out") written.insert(p.topic);
     }
   }
   for (const runtime::TopicInfo& t : runtime::KnownTopics())
     EXPECT_EQ(written.count(t.name), 1u) << t.name << " is in the table but no node writes it";
+}
+
+// The twist is the one topic whose QoS depends on the run beyond the clock:
+// its realtime deadline is the run's stale_twist_s; every other realtime
+// port is the table's as it stands.
+TEST(RecorderTopicTableTest, PortForSetsTheRunsDeadline) {
+  runtime::RunQos realtime{true, 0.125};
+  auto twist = runtime::PortFor(runtime::topics::kTwist, realtime);
+  ASSERT_TRUE(twist.ok()) << twist.status().ToString();
+  EXPECT_EQ(twist->params.deadline_s, 0.125);
+  auto lockstep = runtime::PortFor(runtime::topics::kTwist, runtime::RunQos{});
+  ASSERT_TRUE(lockstep.ok());
+  EXPECT_EQ(lockstep->params.deadline_s, 0);
+  auto image = runtime::PortFor(runtime::topics::kImage, realtime);
+  ASSERT_TRUE(image.ok());
+  EXPECT_EQ(image->qos, runtime::QosProfile::kStreamLatest);
+  EXPECT_FALSE(runtime::PortFor("nrmc/no/such", realtime).ok());
+  // A typed endpoint on a topic of another type is refused, naming both.
+  const Status wrong = runtime::CheckTopicType<nrmc_control_Twist>(runtime::topics::kImage);
+  ASSERT_FALSE(wrong.ok());
+  EXPECT_NE(wrong.message().find("nrmc::camera::Image"), std::string::npos) << wrong.message();
+  EXPECT_TRUE(runtime::CheckTopicType<nrmc_camera_Image>(runtime::topics::kImage).ok());
 }
 
 TEST(RecorderTopicTableTest, NamesAreUniqueAndFound) {

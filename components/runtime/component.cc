@@ -1,0 +1,31 @@
+#include "runtime/component.h"
+
+namespace nrmc::runtime {
+
+RunQos RunQosOf(const config::Run& run) { return {run.clock() == config::REALTIME, run.stale_twist_s()}; }
+
+Component::Component(const Participant& participant, std::string name, RunQos run)
+    : participant_(participant), loop_(participant), name_(std::move(name)), run_(run) {}
+
+Status Component::Start() {
+  NRMC_ASSIGN_OR_RETURN(StatusReporter status, StatusReporter::Create(participant_, name_));
+  status_.emplace(std::move(status));
+  return Init();
+}
+
+Status Component::Run() {
+  WhenReady(
+      &loop_, [this] { return Ready(); },
+      [this] {
+        NRMC_RETURN_IF_ERROR(status().Set(nrmc_system_STATE_READY, ReadyDetail()));
+        return OnReady();
+      });
+  return AfterLoop(loop_.Run());
+}
+
+void Component::Say(const std::string& line) const {
+  std::printf("%s\n", line.c_str());
+  std::fflush(stdout);
+}
+
+}  // namespace nrmc::runtime
