@@ -43,6 +43,9 @@ nrmc_add_tests(core LIBS nrmc_core nrmc::opencv_calib3d)
 nrmc_add_tests(storage LIBS nrmc_storage TIMEOUT 300)
 # tests/experiment: the experiment library (plots, reduced suites).
 nrmc_add_tests(experiment LIBS nrmc_experiment TIMEOUT 900)
+# tests/scenarios: every compose file's run in process (the graph's numbers:
+# tests/integration/graph_test.cc ties them), with what each must reach.
+nrmc_add_tests(scenarios LIBS nrmc_config nrmc_core TIMEOUT 600 DEFINES NRMC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # tests/config: configuration files (parsing, ranges, compose rules, conversions).
 nrmc_add_tests(config LIBS nrmc_config)
 # tests/launcher: the supervisor (sh children) and nrmc-launch end to end

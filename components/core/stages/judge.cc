@@ -66,7 +66,7 @@ JsonObject SummaryJson(const SimulationResult& r) {
   j.Add("max_residual_px", r.max_residual_px).Add("limited_frames", r.limited_frames);
   j.Add("lost_feature_frames", r.lost_feature_frames).Add("reacquisitions", r.reacquisitions);
   j.Add("rejected_observations", r.rejected_observations).Add("feedforward_skipped", r.feedforward_skipped);
-  j.Add("rho_late", r.rho_late);
+  j.Add("rho_late", r.rho_late).Add("model_updates", r.model_updates);
   if (r.motion_changes) j.Add("rho_before_change", r.rho_before_change).Add("rho_after_change", r.rho_after_change);
   return j;
 }

@@ -47,6 +47,7 @@ struct SimulationResult {
   double rho_late = 0;
   bool motion_changes = false;
   double rho_before_change = 0, rho_after_change = 0;
+  int model_updates = 0;                  // versions after the first that reached the judge
   std::vector<FrameTrace> trace;          // when record_trace
 };
 

@@ -1,0 +1,125 @@
+// What each compose file's run must reach, asserted on the in-process driver
+// (the same stages the graph runs; tests/integration/graph_test.cc ties the
+// two digit for digit on the cases whose paths differ over DDS). Lockstep and
+// deterministic: every number here is the graph's number too.
+#include <cmath>
+#include <cstdio>
+#include <map>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "config/config.h"
+#include "core/closed_loop.h"
+
+namespace nrmc {
+namespace {
+
+std::string ComposePath(const std::string& name) { return std::string(NRMC_SOURCE_DIR) + "/compose/" + name; }
+std::string DataPath(const std::string& name) {
+  return std::string(NRMC_SOURCE_DIR) + "/tests/integration/data/" + name;
+}
+
+// The in-process run of a compose file (memoised: several tests read one run).
+const SimulationResult& Run(const std::string& path) {
+  static std::map<std::string, SimulationResult> runs;
+  auto it = runs.find(path);
+  if (it != runs.end()) return it->second;
+  auto compose = config::LoadCompose(path);
+  EXPECT_TRUE(compose.ok()) << compose.status().ToString();
+  auto sim = compose.ok() ? config::ToSimulationConfig(*compose) : Result<SimulationConfig>(compose.status());
+  EXPECT_TRUE(sim.ok()) << sim.status().ToString();
+  auto r = sim.ok() ? RunSimulation(*sim) : Result<SimulationResult>(sim.status());
+  EXPECT_TRUE(r.ok()) << path << ": " << r.status().ToString();
+  SimulationResult result = r.ok() ? std::move(r).value() : SimulationResult{};
+  std::printf("[scenario] %s: rho %.6g (%.1f dB), k %d, period %.4f s, prediction %.4f px, %d model updates\n",
+              path.c_str(), result.ratio, result.ratio_db, result.k, result.period_estimated_s,
+              result.prediction_rms_px, result.model_updates);
+  return runs.emplace(path, std::move(result)).first->second;
+}
+
+TEST(ScenarioTest, OscillatoryCancels) {
+  const SimulationResult& r = Run(ComposePath("oscillatory.pbtxt"));
+  EXPECT_LT(r.ratio, 0.05);
+  EXPECT_EQ(r.frames, 3000);
+  EXPECT_EQ(r.model_updates, 0) << "a steady motion asks for no update";
+}
+
+// 10 dB of noise: near the noise floor (~0.30), far from passive (1).
+TEST(ScenarioTest, ThrobbingApproachesTheNoiseFloor) {
+  const SimulationResult& r = Run(ComposePath("throbbing.pbtxt"));
+  EXPECT_GT(r.ratio, 0.25);
+  EXPECT_LT(r.ratio, 0.45);
+}
+
+TEST(ScenarioTest, WorkingPoseCancels) {
+  const SimulationResult& r = Run(ComposePath("working-pose.pbtxt"));
+  EXPECT_LT(r.ratio, 0.05);
+  // The working pose is not the reference pose: the passive residual differs
+  // from the reference-pose run's (99.49 px), so the pose really was applied.
+  EXPECT_GT(std::abs(r.passive_rms_px - 99.486), 0.5) << "working pose not applied?";
+}
+
+// Quasi-periodic motion (heart rate variability, respiration): cancels partly.
+TEST(ScenarioTest, CardiacCancelsPartly) {
+  const SimulationResult& r = Run(ComposePath("cardiac.pbtxt"));
+  EXPECT_LT(r.ratio, 0.5);
+}
+
+// Detection in windows around the features measures the same centroids as
+// the whole image (to rounding): rho and the prediction error equal the
+// full-frame run's to 1e-4 relative.
+TEST(ScenarioTest, WindowedDetectionMatchesFullFrame) {
+  const SimulationResult& windowed = Run(DataPath("oscillatory-windowed.pbtxt"));
+  const SimulationResult& full = Run(ComposePath("oscillatory.pbtxt"));
+  EXPECT_NEAR(windowed.ratio, full.ratio, 1e-4 * full.ratio);
+  EXPECT_NEAR(windowed.prediction_rms_px, full.prediction_rms_px, 1e-4 * full.prediction_rms_px);
+}
+
+// A 50 ms actuation delay costs something and is compensated.
+TEST(ScenarioTest, ActuationDelayIsCompensated) {
+  const SimulationResult& r = Run(ComposePath("oscillatory-delay.pbtxt"));
+  EXPECT_EQ(r.mode, "predictive");
+  EXPECT_GT(r.ratio, 0.02) << "a delay costs something";
+  EXPECT_LT(r.ratio, 0.05) << "the delay is compensated";
+}
+
+// Passive is 1 by construction, feedback lags (~0.30), predictive is > 5x
+// better than feedback, the oracle better still.
+TEST(ScenarioTest, ControlModesOrderAsExpected) {
+  const double passive = Run(ComposePath("oscillatory-passive.pbtxt")).ratio;
+  const double feedback = Run(ComposePath("oscillatory-feedback.pbtxt")).ratio;
+  const double predictive = Run(ComposePath("oscillatory.pbtxt")).ratio;
+  const double oracle = Run(ComposePath("oscillatory-oracle.pbtxt")).ratio;
+  EXPECT_NEAR(passive, 1.0, 1e-9);
+  EXPECT_GT(feedback, 0.2);
+  EXPECT_LT(5 * predictive, feedback) << "predictive is not > 5x better than feedback";
+  EXPECT_LT(oracle, predictive);
+}
+
+// The motion changes mid-run. With the update, the predictor's trigger asks
+// the learner (a direct call in process, the service in the graph) and
+// cancelling recovers: the late rho within 1.5x of the pre-change rho. Without
+// it, cancelling stays degraded.
+void ExpectRecovered(const SimulationResult& r) {
+  EXPECT_LT(r.rho_before_change, 0.03);
+  EXPECT_GE(r.model_updates, 1);
+  EXPECT_LE(r.rho_late, 1.5 * r.rho_before_change);
+}
+void ExpectDegraded(const SimulationResult& r) {
+  EXPECT_LT(r.rho_before_change, 0.03);
+  EXPECT_EQ(r.model_updates, 0);
+  EXPECT_GT(r.rho_late, 1.5 * r.rho_before_change);
+}
+
+TEST(ScenarioTest, ChangeRecoversWithTheUpdate) { ExpectRecovered(Run(ComposePath("oscillatory-change.pbtxt"))); }
+TEST(ScenarioTest, ChangeStaysDegradedWithoutTheUpdate) {
+  ExpectDegraded(Run(ComposePath("oscillatory-change-noupdate.pbtxt")));
+}
+TEST(ScenarioTest, NewModeRecoversWithTheUpdate) { ExpectRecovered(Run(ComposePath("oscillatory-newmode.pbtxt"))); }
+TEST(ScenarioTest, NewModeStaysDegradedWithoutTheUpdate) {
+  ExpectDegraded(Run(ComposePath("oscillatory-newmode-noupdate.pbtxt")));
+}
+
+}  // namespace
+}  // namespace nrmc
