@@ -1,2 +1,2 @@
 add_executable(nrmc-simulate main.cc)
-target_link_libraries(nrmc-simulate PRIVATE nrmc_core)
+target_link_libraries(nrmc-simulate PRIVATE nrmc_core nrmc_config)

@@ -1,5 +1,6 @@
-// nrmc-simulate: runs the in-process closed loop (no DDS) for one motion and
-// control mode, prints a readable summary and optionally writes JSON.
+// nrmc-simulate: runs the in-process driver (the stages of core/stages
+// without DDS) for one motion and control mode, or for a compose file,
+// prints a readable summary and optionally writes JSON.
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -7,6 +8,7 @@
 #include <map>
 #include <string>
 
+#include "config/config.h"
 #include "core/closed_loop.h"
 
 namespace {
@@ -34,6 +36,10 @@ learn the appearance manifold from the reference pose, then cancel.
   --horizon S            prediction horizon in seconds (one frame + delay)
   --working-pose RX,RY,RZ,TX,TY,TZ
                          T_cw where cancelling begins (rotation vector, rad; metres)
+  --detect-window PX     detect in windows of this half-size around the features (0: whole image)
+  --update on|off        the model update (trigger + incremental PCA) (on)
+  --compose FILE         run a compose file's configuration in process (what nrmc-launch
+                         runs as five processes); only --json and --trace may be added
   --json FILE            write the summary as JSON
   --trace FILE           write the per-frame residuals as CSV
   --help                 this text
@@ -60,7 +66,7 @@ bool ParsePose(const std::string& s, nrmc::Pose* out) {
 
 struct Options {
   nrmc::SimulationConfig config;
-  std::string json_path, trace_path;
+  std::string json_path, trace_path, compose_path;
 };
 
 // Parses argv into options; returns an error message or "".
@@ -77,7 +83,7 @@ std::string Parse(int argc, char** argv, Options* o) {
     });
   };
   auto text = [](std::string* target) { return Setter([target](const std::string& v) { *target = v; return true; }); };
-  std::string mode = "predictive";
+  std::string mode = "predictive", update = "on";
   const std::map<std::string, Setter> flags = {
       {"--motion", text(&c.motion.kind)},      {"--mode", text(&mode)},
       {"--seconds", number(&c.cancel_seconds)}, {"--learn-seconds", number(&c.learn_seconds)},
@@ -88,15 +94,30 @@ std::string Parse(int argc, char** argv, Options* o) {
       {"--intrinsics-error", number(&c.intrinsics_error)}, {"--image-noise", number(&c.render.noise_sigma)},
       {"--delay-frames", integer(&c.delay_frames)}, {"--horizon", number(&c.horizon_s)},
       {"--working-pose", Setter([&c](const std::string& v) { return ParsePose(v, &c.working_pose); })},
+      {"--detect-window", integer(&c.detect_window_px)}, {"--update", text(&update)},
       {"--json", text(&o->json_path)},         {"--trace", text(&o->trace_path)},
+      {"--compose", text(&o->compose_path)},
   };
+  int others = 0;
   for (int i = 1; i < argc; ++i) {
     const std::string flag = argv[i];
     const auto it = flags.find(flag);
     if (it == flags.end()) return "unknown option '" + flag + "' (see --help)";
     if (i + 1 >= argc) return "option " + flag + " needs a value";
     if (!it->second(argv[++i])) return "option " + flag + ": bad value '" + std::string(argv[i]) + "'";
+    if (flag != "--json" && flag != "--trace" && flag != "--compose") ++others;
   }
+  if (!o->compose_path.empty()) {
+    if (others > 0) return "--compose takes only --json and --trace besides";
+    auto compose = nrmc::config::LoadCompose(o->compose_path);
+    if (!compose.ok()) return compose.status().message();
+    auto sim = nrmc::config::ToSimulationConfig(*compose);
+    if (!sim.ok()) return o->compose_path + ": " + sim.status().message();
+    c = std::move(sim).value();
+    return "";
+  }
+  if (update != "on" && update != "off") return "option --update: bad value '" + update + "' (on | off)";
+  c.update_enabled = update == "on";
   auto parsed_mode = nrmc::ParseControlMode(mode);
   if (!parsed_mode.ok()) return parsed_mode.status().message();
   c.control.mode = *parsed_mode;
