@@ -54,6 +54,82 @@ void RhoWindows::Fill(SimulationResult* r) const {
   r->rho_after_change = after_.Rho();
 }
 
+Judge::Judge(const MotionModel* motion, const Intrinsics& true_camera, const Pose& reference_pose, double rate_hz,
+             double settle_s, double late_window_s, const MotionChange& change)
+    : motion_(motion),
+      true_k_(true_camera),
+      reference_pose_(reference_pose),
+      dt_(1.0 / rate_hz),
+      settle_s_(settle_s),
+      late_window_s_(late_window_s),
+      change_(change) {}
+
+void Judge::AddFrame(int64_t k, int64_t first_cancel, int64_t cancel_frames, double residual_px, double passive_px) {
+  if (first_cancel < 0 || k < first_cancel) return;
+  max_residual_ = std::max(max_residual_, residual_px);
+  // k * dt - first * dt, not (k - first) * dt: the rounding camera-sim always had.
+  const double t = k * dt_;
+  if (t - first_cancel * dt_ < settle_s_) return;
+  sum_r2_ += residual_px * residual_px;
+  sum_p2_ += passive_px * passive_px;
+  ++metric_frames_;
+  // The window is known once cancelling has begun (it can begin late: waiting for the model).
+  if (!windows_)
+    windows_.emplace(first_cancel * dt_ + settle_s_, (first_cancel + cancel_frames) * dt_, late_window_s_, change_);
+  windows_->Add(t, residual_px, passive_px);
+}
+
+void Judge::AddPrediction(int64_t frame, int64_t first_cancel, const Eigen::VectorXd& predicted_reference) {
+  if (predicted_reference.size() == 0 || predicted_reference.size() != 2 * motion_->size()) return;
+  if (first_cancel < 0 || frame < first_cancel || (frame - first_cancel) * dt_ < settle_s_) return;
+  auto truth_next = ProjectPixels(true_k_, reference_pose_, motion_->Points((frame + 1) * dt_));
+  if (!truth_next.ok()) return;
+  const double e = RmsDistance(NormalizedToPixels(true_k_, Unflatten(predicted_reference)), *truth_next);
+  sum_e2_ += e * e;
+  ++predicted_frames_;
+}
+
+void Judge::SetModel(const AppearanceModel& model, uint32_t version, double t) {
+  if (version <= model_version_) return;  // a repeat (latched, late joiner) or an older model
+  if (model_version_ > 0) ++model_updates_;
+  model_version_ = version;
+  model_t_ = t;
+  const Subspace& s = model.subspace;
+  model_part_.k = s.k();
+  model_part_.energy_kept = s.EnergyFraction(s.k());
+  model_part_.cumulative_energy.clear();
+  for (int i = 1; i <= std::min<int>(5, static_cast<int>(s.eigenvalues.size())); ++i)
+    model_part_.cumulative_energy.push_back(s.EnergyFraction(i));
+  model_part_.period_estimated_s = model.manifold.period();
+  model_part_.manifold_fit_rms = model.manifold.fit_rms();
+}
+
+Result<SimulationResult> Judge::Summary(const std::string& mode, int64_t frames, int64_t learn_frames,
+                                        int64_t cancel_frames, const LoopCounters& counters) const {
+  if (metric_frames_ == 0) return Status::InvalidArgument("no cancelling frames after settle_seconds");
+  SimulationResult r = model_part_;
+  r.motion = motion_->kind();
+  r.mode = mode;
+  r.learn_frames = static_cast<int>(learn_frames);
+  r.cancel_frames = static_cast<int>(cancel_frames);
+  r.frames = static_cast<int>(frames);
+  r.points = motion_->size();
+  r.period_true_s = motion_->NominalPeriod();
+  r.residual_rms_px = std::sqrt(sum_r2_ / metric_frames_);
+  r.passive_rms_px = std::sqrt(sum_p2_ / metric_frames_);
+  r.prediction_rms_px = predicted_frames_ ? std::sqrt(sum_e2_ / predicted_frames_) : 0.0;
+  r.ratio = r.passive_rms_px > 0 ? r.residual_rms_px / r.passive_rms_px : 0.0;
+  r.ratio_db = 20 * std::log10(std::max(r.ratio, 1e-12));
+  r.max_residual_px = max_residual_;
+  r.limited_frames = counters.limited_frames;
+  r.lost_feature_frames = counters.lost_feature_frames;
+  r.feedforward_skipped = counters.feedforward_skipped;
+  r.rejected_observations = counters.rejected_observations;
+  r.reacquisitions = counters.reacquisitions;
+  if (windows_) windows_->Fill(&r);
+  return r;
+}
+
 JsonObject SummaryJson(const SimulationResult& r) {
   JsonObject j;
   j.Add("motion", r.motion).Add("mode", r.mode).Add("frames", r.frames).Add("learn_frames", r.learn_frames);

@@ -82,8 +82,10 @@ struct LoopCounters {
 
 class Judge {
  public:
+  // `change`: the motion's change (MotionConfig::change), for the rho windows;
+  // the model does not expose it. `motion` must outlive the judge.
   Judge(const MotionModel* motion, const Intrinsics& true_camera, const Pose& reference_pose, double rate_hz,
-        double settle_s, double late_window_s);
+        double settle_s, double late_window_s, const MotionChange& change);
   // Frame k's residuals (the world calls it once per frame).
   void AddFrame(int64_t k, int64_t first_cancel, int64_t cancel_frames, double residual_px, double passive_px);
   // The prediction for frame `frame`: its reference-view appearance one frame ahead (normalised, 2N).
@@ -106,6 +108,7 @@ class Judge {
   Intrinsics true_k_;
   Pose reference_pose_;
   double dt_, settle_s_, late_window_s_;
+  MotionChange change_;
   SimulationResult model_part_;  // k, energies, period, fit
   double sum_r2_ = 0, sum_p2_ = 0, sum_e2_ = 0, max_residual_ = 0;
   int metric_frames_ = 0, predicted_frames_ = 0;
