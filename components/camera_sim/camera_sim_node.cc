@@ -6,8 +6,6 @@
 #include <fstream>
 
 #include "config/config.h"
-#include "core/random.h"
-#include "core/render.h"
 
 namespace nrmc::camera_sim {
 namespace {
@@ -103,20 +101,11 @@ Result<std::unique_ptr<CameraSimNode>> CameraSimNode::Create(const config::Camer
 }
 
 Status CameraSimNode::Init() {
-  const config::Run& run = config_.run();
-  NRMC_ASSIGN_OR_RETURN(motion_, MakeMotion(config::ToCore(config_.motion()), config::ToCore(config_.object())));
-  true_k_ = config::ToCore(config_.camera());
-  calibrated_k_ = PerturbedIntrinsics(true_k_, run.intrinsics_error(), run.seed() ^ 0x6b65ull);
-  reference_pose_ = config::ToCore(config_.reference_pose());
-  working_pose_ = config_.has_working_pose() ? config::ToCore(config_.working_pose()) : reference_pose_;
-  T_ = reference_pose_;
-  render_ = config::ToCore(config_.render(), config_.camera());
-  mean_shape_ = MeanShape(*motion_, 0, run.learn_seconds());
-  NRMC_ASSIGN_OR_RETURN(DepthEstimator d, DepthEstimator::Make(config::ToCore(config_.depth()), mean_shape_));
-  depth_.emplace(std::move(d));
-  learn_frames_ = std::lround(run.learn_seconds() * run.rate_hz());
-  in_flight_.assign(static_cast<size_t>(run.delay_frames()), Vector6d::Zero());
-  cancel_frames_ = std::lround(run.cancel_seconds() * run.rate_hz());
+  // The in-process driver's mapping (core/stages/run_config.h); the oracle is this node's own switch.
+  NRMC_ASSIGN_OR_RETURN(SimulationConfig sim, config::ToSimulationConfig(config_));
+  WorldOptions options = WorldOptionsFor(sim);
+  options.oracle = config_.publish_oracle();
+  NRMC_ASSIGN_OR_RETURN(world_, CameraWorld::Make(options));
 
   NRMC_ASSIGN_OR_RETURN(auto status, runtime::StatusReporter::Create(participant_, "camera-sim"));
   status_.emplace(std::move(status));
@@ -133,75 +122,26 @@ Status CameraSimNode::Init() {
   NRMC_RETURN_IF_ERROR(loop_.Watch(prediction_r_.get(), [this] { return OnPrediction(); }));
 
   // The partial 3-D model, latched for the tracker.
-  std::vector<double> points(mean_shape_.data(), mean_shape_.data() + mean_shape_.size());
+  const Eigen::Matrix3Xd& shape = world_->object_model();
+  std::vector<double> points(shape.data(), shape.data() + shape.size());
   nrmc_camera_ObjectModel om{};
   runtime::Borrow(&om.points_w, points);
   NRMC_RETURN_IF_ERROR(object_w_.Write(om));
   return Status::Ok();
 }
 
-nrmc_common_RunPhase CameraSimNode::PhaseOf(int64_t k) const {
-  if (first_cancel_ >= 0 && k >= first_cancel_) return nrmc_common_PHASE_CANCELLING;
-  return k < learn_frames_ ? nrmc_common_PHASE_LEARNING : nrmc_common_PHASE_WAITING;
-}
-
 Status CameraSimNode::PublishFrame() {
-  const double dt = Dt(), t = k_ * dt;
-  const nrmc_common_RunPhase phase = PhaseOf(k_);
-  auto where = [this] { return "frame " + std::to_string(k_); };  // only built on an error
-  const bool first_send = k_ != last_published_frame_;  // a lockstep resend is not counted twice
-  const Eigen::Matrix3Xd p_w = motion_->Points(t);
-  auto px_true = ProjectPixels(true_k_, T_, p_w);
-  if (!px_true.ok()) return px_true.status().WithContext(where());
-  std::vector<Eigen::Vector2d> centres(px_true->cols());
-  for (Eigen::Index i = 0; i < px_true->cols(); ++i) centres[i] = px_true->col(i);
-  NRMC_ASSIGN_OR_RETURN(cv::Mat image, RenderBlobs(centres, render_, Mix64(config_.run().seed()) ^ Mix64(k_)));
-  auto depth = depth_->Depths(T_, p_w, static_cast<uint64_t>(k_));
-  if (!depth.ok()) return depth.status().WithContext(where());
-
-  runtime::CameraFrame frame;
-  frame.frame = static_cast<uint64_t>(k_);
-  frame.t = t;
-  frame.phase = phase;
-  frame.pose_jump = k_ == first_cancel_ && !working_pose_.isApprox(reference_pose_, 1e-12);
-  frame.cancel_start = first_cancel_;
-  frame.pose = T_;
-  frame.intrinsics = calibrated_k_;
-  frame.depth = *depth;
-  runtime::CameraStateMsg state(frame);
-
+  NRMC_ASSIGN_OR_RETURN(WorldFrame f, world_->Render());
+  runtime::CameraStateMsg state(f.camera);
+  const cv::Mat& image = f.image;
   // Ground truth: the residual against s_d (the true projections when cancelling began).
   nrmc_camera_GroundTruth truth{};
-  truth.frame = frame.frame;
-  truth.t = t;
-  truth.phase = phase;
-  std::vector<double> oracle, oracle_lead;
-  if (phase == nrmc_common_PHASE_CANCELLING) {
-    if (k_ == first_cancel_) px_desired_true_ = *px_true;
-    auto px_passive = ProjectPixels(true_k_, T_start_, p_w);
-    if (!px_passive.ok()) return px_passive.status().WithContext(where());
-    truth.residual_px = RmsDistance(*px_true, px_desired_true_);
-    truth.passive_px = RmsDistance(*px_passive, px_desired_true_);
-    result_.max_residual_px = std::max(result_.max_residual_px, truth.residual_px);
-    if (first_send && t - first_cancel_ * dt >= config_.run().settle_seconds()) {
-      sum_r2_ += truth.residual_px * truth.residual_px;
-      sum_p2_ += truth.passive_px * truth.passive_px;
-      ++metric_frames_;
-      if (!windows_) {
-        const double start = first_cancel_ * dt + config_.run().settle_seconds();
-        const double end = (first_cancel_ + cancel_frames_) * dt;
-        windows_.emplace(start, end, config_.late_window_s(), config::ToCore(config_.motion()).change);
-      }
-      windows_->Add(t, truth.residual_px, truth.passive_px);
-    }
-    if (config_.publish_oracle()) {
-      // The exact object feed-forward over the interval the twist acts on, ending at t + h.
-      const double h = config::Horizon(config_.run());
-      const double t1 = t + h, t0 = t1 - dt;
-      if (t0 > t + 0.5 * dt) oracle_lead = runtime::ToVector(TrueFeatureVelocity(*motion_, T_, t, t0, dt) * (t0 - t));
-      oracle = runtime::ToVector(TrueFeatureVelocity(*motion_, T_, t0, t1, dt));
-    }
-  }
+  truth.frame = f.camera.frame;
+  truth.t = f.camera.t;
+  truth.phase = static_cast<nrmc_common_RunPhase>(f.camera.phase);
+  truth.residual_px = f.residual_px;
+  truth.passive_px = f.passive_px;
+  std::vector<double> oracle = runtime::ToVector(f.oracle_feedforward), oracle_lead = runtime::ToVector(f.oracle_lead);
   runtime::Borrow(&truth.oracle_feedforward, oracle);
   runtime::Borrow(&truth.oracle_lead, oracle_lead);
 
@@ -218,9 +158,8 @@ Status CameraSimNode::PublishFrame() {
   NRMC_RETURN_IF_ERROR(state_w_.Write(state.msg));
   NRMC_RETURN_IF_ERROR(image_w_.Write(img));
   last_send_ns_ = img.stamps.capture_ns;
-  if (!first_send) return Status::Ok();
+  if (!f.first_render) return Status::Ok();  // a lockstep resend is not counted twice
   published_ns_ = img.stamps.capture_ns;
-  last_published_frame_ = k_;
   return status_->CountFrame();
 }
 
@@ -240,18 +179,18 @@ Status CameraSimNode::OnTwist() {
     if (f <= last_twist_frame_) continue;  // a resend's duplicate, or out of order
     last_twist_frame_ = f;
     ++twists_received_;
-    result_.limited_frames = static_cast<int>(t.limited_frames);
-    result_.feedforward_skipped = static_cast<int>(t.feedforward_skipped);
-    result_.lost_feature_frames = static_cast<int>(t.lost_feature_frames);
+    counters_.limited_frames = static_cast<int>(t.limited_frames);
+    counters_.feedforward_skipped = static_cast<int>(t.feedforward_skipped);
+    counters_.lost_feature_frames = static_cast<int>(t.lost_feature_frames);
     if (t.mode != 0) mode_ = runtime::TwistModeName(t.mode);
-    if (PhaseOf(f) == nrmc_common_PHASE_CANCELLING) {
+    if (world_->PhaseOf(f) == RunPhase::kCancelling) {
       latency_.Add(t.stamps, now);
       ++cancel_twists_;
     }
     if (!Lockstep()) {
       latest_twist_ = t;
       latest_twist_rx_ns_ = now;
-    } else if (f == k_ && !waiting_for_model_ && !done_) {
+    } else if (f == world_->frame() && !waiting_for_model_ && !done_) {
       Vector6d v;
       for (int i = 0; i < 6; ++i) v[i] = t.velocity[i];
       NRMC_RETURN_IF_ERROR(Advance(v));
@@ -264,28 +203,18 @@ Status CameraSimNode::OnModel() {
   NRMC_ASSIGN_OR_RETURN(std::vector<runtime::ModelSample> models,
                         runtime::TakeChecked(model_r_, *status_, "model", runtime::FromModelMsg));
   if (models.empty()) return Status::Ok();
-  if (models.back().version <= model_version_) return Status::Ok();
-  if (model_version_ > 0) ++model_updates_;
-  model_version_ = models.back().version;
-  model_t_ = k_ * Dt();
-  const AppearanceModel* model = &models.back().model;
-  const Subspace& s = model->subspace;
-  result_.k = s.k();
-  result_.energy_kept = s.EnergyFraction(s.k());
-  result_.cumulative_energy.clear();
-  for (int i = 1; i <= std::min<int>(5, static_cast<int>(s.eigenvalues.size())); ++i)
-    result_.cumulative_energy.push_back(s.EnergyFraction(i));
-  result_.period_estimated_s = model->manifold.period();
-  result_.manifold_fit_rms = model->manifold.fit_rms();
-  std::printf("model v%u received at t = %.2f s: k = %d, period %.4f s\n", model_version_, model_t_, s.k(),
-              model->manifold.period());
+  Judge& judge = world_->judge();
+  const uint32_t before = judge.model_version();
+  const AppearanceModel& model = models.back().model;
+  judge.SetModel(model, models.back().version, world_->t());
+  if (judge.model_version() == before) return Status::Ok();  // not newer
+  std::printf("model v%u received at t = %.2f s: k = %d, period %.4f s\n", judge.model_version(),
+              judge.model_received_t(), model.subspace.k(), model.manifold.period());
   std::fflush(stdout);
   have_model_ = true;
   if (waiting_for_model_ && Lockstep()) {
     waiting_for_model_ = false;
-    first_cancel_ = k_;
-    T_ = working_pose_;
-    T_start_ = T_;
+    world_->StartCancelling();
     NRMC_RETURN_IF_ERROR(status_->Set(nrmc_system_STATE_RUNNING, "cancelling"));
     return PublishFrame();
   }
@@ -293,7 +222,7 @@ Status CameraSimNode::OnModel() {
 }
 
 Status CameraSimNode::OnPrediction() {
-  const int n = motion_->size();
+  const int n = world_->motion().size();
   using Predicted = std::pair<int64_t, Eigen::VectorXd>;  // frame, reference appearance (empty: none yet)
   NRMC_ASSIGN_OR_RETURN(std::vector<Predicted> preds,
                         runtime::TakeChecked(prediction_r_, *status_, "prediction",
@@ -302,55 +231,38 @@ Status CameraSimNode::OnPrediction() {
                                                NRMC_ASSIGN_OR_RETURN(Eigen::VectorXd a,
                                                                      runtime::FromSequence(p.predicted_reference, 2 * n,
                                                                                            "predicted_reference"));
-                                               result_.rejected_observations = static_cast<int>(p.rejected_observations);
-                                               result_.reacquisitions = static_cast<int>(p.reacquisitions);
+                                               counters_.rejected_observations = static_cast<int>(p.rejected_observations);
+                                               counters_.reacquisitions = static_cast<int>(p.reacquisitions);
                                                return Predicted{static_cast<int64_t>(p.frame), std::move(a)};
                                              }));
-  const double dt = Dt();
-  for (const auto& [f, a] : preds) {
-    if (a.size() == 0) continue;
-    if (first_cancel_ < 0 || f < first_cancel_ || (f - first_cancel_) * dt < config_.run().settle_seconds()) continue;
-    auto truth_next = ProjectPixels(true_k_, reference_pose_, motion_->Points((f + 1) * dt));
-    if (!truth_next.ok()) continue;
-    const double e = RmsDistance(NormalizedToPixels(true_k_, Unflatten(a)), *truth_next);
-    sum_e2_ += e * e;
-    ++predicted_frames_;
-  }
+  for (const auto& [f, a] : preds) world_->judge().AddPrediction(f, world_->first_cancel(), a);
   return Status::Ok();
 }
 
 Status CameraSimNode::Advance(const Vector6d& twist) {
-  if (PhaseOf(k_) == nrmc_common_PHASE_CANCELLING) {
-    // An actuation delay: the twist acts delay_frames frames later (zeros first, see Init).
-    in_flight_.push_back(twist);
-    const Vector6d applied = in_flight_.front();
-    in_flight_.pop_front();
-    T_ = IntegrateTwist(T_, applied, Dt());
-  }
-  ++k_;
-  if (first_cancel_ >= 0 && k_ >= first_cancel_ + cancel_frames_) return Finish();
-  if (first_cancel_ < 0 && k_ >= learn_frames_) {
-    if (Lockstep()) {
-      if (!have_model_) {
+  switch (world_->Advance(twist, have_model_)) {
+    case CameraWorld::Step::kDone:
+      return Finish();
+    case CameraWorld::Step::kWaitForModel:
+      // Lockstep: no frames until the model (OnModel starts cancelling). Realtime:
+      // WAITING frames at the rate; the stage is asked again on the next tick.
+      if (Lockstep()) {
         waiting_for_model_ = true;
         waiting_since_ns_ = dds_time();
         return status_->Set(nrmc_system_STATE_RUNNING, "learning done; waiting for the model");
       }
-      first_cancel_ = k_;
-    } else if (have_model_) {
-      first_cancel_ = k_;
-    } else if (waiting_since_ns_ == 0) {
-      waiting_since_ns_ = dds_time();
-      NRMC_RETURN_IF_ERROR(status_->Set(nrmc_system_STATE_RUNNING, "learning done; waiting for the model"));
-    } else if ((dds_time() - waiting_since_ns_) * 1e-9 > config_.run().model_timeout_s()) {
-      return Status::FailedPrecondition("no model on " + std::string(runtime::topics::kModel) + " after " +
-                                        std::to_string(config_.run().model_timeout_s()) + " s");
-    }
-    if (first_cancel_ == k_) {
-      T_ = working_pose_;
-      T_start_ = T_;
-      NRMC_RETURN_IF_ERROR(status_->Set(nrmc_system_STATE_RUNNING, "cancelling"));
-    }
+      if (waiting_since_ns_ == 0) {
+        waiting_since_ns_ = dds_time();
+        NRMC_RETURN_IF_ERROR(status_->Set(nrmc_system_STATE_RUNNING, "learning done; waiting for the model"));
+      } else if ((dds_time() - waiting_since_ns_) * 1e-9 > config_.run().model_timeout_s()) {
+        return Status::FailedPrecondition("no model on " + std::string(runtime::topics::kModel) + " after " +
+                                          std::to_string(config_.run().model_timeout_s()) + " s");
+      }
+      break;
+    case CameraWorld::Step::kFrame:
+      if (world_->started_cancelling_now())
+        NRMC_RETURN_IF_ERROR(status_->Set(nrmc_system_STATE_RUNNING, "cancelling"));
+      break;
   }
   return PublishFrame();
 }
@@ -359,13 +271,14 @@ Status CameraSimNode::OnResend() {
   if (done_) return Status::Ok();
   const double since = (dds_time() - published_ns_) * 1e-9;  // since the frame's first send
   const double since_last = (dds_time() - last_send_ns_) * 1e-9;
-  if (!waiting_for_model_ && last_twist_frame_ < k_) {
+  const int64_t k = world_->frame();
+  if (!waiting_for_model_ && last_twist_frame_ < k) {
     if (since > config_.run().lockstep_timeout_s())
-      return Status::FailedPrecondition("lockstep: no twist for frame " + std::to_string(k_) + " after " +
+      return Status::FailedPrecondition("lockstep: no twist for frame " + std::to_string(k) + " after " +
                                         std::to_string(config_.run().lockstep_timeout_s()) + " s");
     if (since_last > config_.run().lockstep_resend_s()) {
       ++resends_;
-      std::printf("lockstep: no twist for frame %lld after %.1f s; sending it again\n", static_cast<long long>(k_),
+      std::printf("lockstep: no twist for frame %lld after %.1f s; sending it again\n", static_cast<long long>(k),
                   since);
       std::fflush(stdout);
       NRMC_RETURN_IF_ERROR(PublishFrame());
@@ -381,28 +294,29 @@ Status CameraSimNode::OnResend() {
 Status CameraSimNode::OnTick() {
   if (done_) return Status::Ok();
   const int64_t now = dds_time();
+  const int64_t k = world_->frame();
+  const bool cancelling = world_->phase() == RunPhase::kCancelling;
   Vector6d v = Vector6d::Zero();
   if (latest_twist_ && (now - latest_twist_rx_ns_) * 1e-9 <= config_.run().stale_twist_s()) {
     for (int i = 0; i < 6; ++i) v[i] = latest_twist_->velocity[i];
-    if (PhaseOf(k_) == nrmc_common_PHASE_CANCELLING)
-      max_applied_age_ms_ = std::max(max_applied_age_ms_, (now - latest_twist_rx_ns_) * 1e-6);
+    if (cancelling) max_applied_age_ms_ = std::max(max_applied_age_ms_, (now - latest_twist_rx_ns_) * 1e-6);
     if (stopped_since_k_ >= 0) {
       std::printf("camera-sim: twists again at frame %lld after %lld stopped frames: camera moving\n",
-                  static_cast<long long>(k_), static_cast<long long>(k_ - stopped_since_k_));
+                  static_cast<long long>(k), static_cast<long long>(k - stopped_since_k_));
       std::fflush(stdout);
       stopped_since_k_ = -1;
     }
-  } else if (PhaseOf(k_) == nrmc_common_PHASE_CANCELLING) {
+  } else if (cancelling) {
     ++stale_stops_;  // no fresh command: the camera stops
     if (stopped_since_k_ < 0) {
       // Said once per episode (a servo restart, a lost host), not per tick.
       std::printf("camera-sim: no twist younger than %.0f ms at frame %lld: camera stopped\n",
-                  config_.run().stale_twist_s() * 1e3, static_cast<long long>(k_));
+                  config_.run().stale_twist_s() * 1e3, static_cast<long long>(k));
       std::fflush(stdout);
-      stopped_since_k_ = k_;
+      stopped_since_k_ = k;
     }
   }
-  if (PhaseOf(k_) == nrmc_common_PHASE_CANCELLING && last_twist_frame_ < k_) ++frames_without_twist_;
+  if (cancelling && last_twist_frame_ < k) ++frames_without_twist_;
   NRMC_RETURN_IF_ERROR(Advance(v));
   if (done_) return Status::Ok();
   // A fixed-rate schedule (tick i at frame 0's time + i dt), not "last capture + dt": the
@@ -418,7 +332,7 @@ Status CameraSimNode::OnTick() {
 
 Status CameraSimNode::Finish() {
   done_ = true;
-  if (metric_frames_ == 0) return Status::InvalidArgument("no cancelling frames after settle_seconds");
+  if (world_->judge().metric_frames() == 0) return Status::InvalidArgument("no cancelling frames after settle_seconds");
   // The last predictions may trail the twists (different writers): keep the
   // loop serving them for a moment, then write the summary.
   loop_.SetTimer(dds_time() + DDS_MSECS(200), [this] { return WriteSummary(); });
@@ -426,29 +340,18 @@ Status CameraSimNode::Finish() {
 }
 
 Status CameraSimNode::WriteSummary() {
-  SimulationResult& r = result_;
-  r.motion = motion_->kind();
-  r.mode = mode_;
-  r.learn_frames = static_cast<int>(learn_frames_);
-  r.cancel_frames = static_cast<int>(cancel_frames_);
-  r.frames = static_cast<int>(k_);
-  r.points = motion_->size();
-  r.period_true_s = motion_->NominalPeriod();
-  r.residual_rms_px = std::sqrt(sum_r2_ / metric_frames_);
-  r.passive_rms_px = std::sqrt(sum_p2_ / metric_frames_);
-  r.prediction_rms_px = predicted_frames_ ? std::sqrt(sum_e2_ / predicted_frames_) : 0.0;
-  r.ratio = r.passive_rms_px > 0 ? r.residual_rms_px / r.passive_rms_px : 0.0;
-  r.ratio_db = 20 * std::log10(std::max(r.ratio, 1e-12));
-
-  if (windows_) windows_->Fill(&r);
+  const Judge& judge = world_->judge();
+  NRMC_ASSIGN_OR_RETURN(SimulationResult r, judge.Summary(mode_, world_->frame(), world_->learn_frames(),
+                                                          world_->cancel_frames(), counters_));
   JsonObject j = SummaryJson(r);
-  j.Add("model_version", static_cast<double>(model_version_)).Add("model_updates", model_updates_);
-  j.Add("model_received_t_s", model_t_);
+  j.Add("model_version", static_cast<double>(judge.model_version())).Add("model_updates", judge.model_updates());
+  j.Add("model_received_t_s", judge.model_received_t());
   j.Add("clock", Lockstep() ? "lockstep" : "realtime").Add("rate_hz", config_.run().rate_hz());
   j.Add("seed", static_cast<double>(config_.run().seed()));
   j.Add("twists_received", static_cast<double>(twists_received_));
   j.Add("frames_without_twist", static_cast<double>(frames_without_twist_));
-  j.Add("frames_dropped", static_cast<double>(cancel_frames_ - cancel_twists_));
+  const int64_t dropped = world_->cancel_frames() - cancel_twists_;
+  j.Add("frames_dropped", static_cast<double>(dropped));
   j.Add("stale_twist_stops", static_cast<double>(stale_stops_));
   j.Add("max_applied_command_age_ms", max_applied_age_ms_);
   j.Add("stale_twist_s", config_.run().stale_twist_s());
@@ -472,7 +375,7 @@ Status CameraSimNode::WriteSummary() {
                 "  clock %s at %g Hz: %lld twists; cancelling frames: %lld dropped (no twist ever), %lld ticks before"
                 " their twist, %lld stale-command stops; %lld resends\n  latency per hop (cancelling frames):\n",
                 Lockstep() ? "lockstep" : "realtime", config_.run().rate_hz(), static_cast<long long>(twists_received_),
-                static_cast<long long>(cancel_frames_ - cancel_twists_), static_cast<long long>(frames_without_twist_),
+                static_cast<long long>(dropped), static_cast<long long>(frames_without_twist_),
                 static_cast<long long>(stale_stops_), static_cast<long long>(resends_));
   const std::string text = SummaryText(r) + extra + lat_text;
   std::fputs(text.c_str(), stdout);
@@ -489,11 +392,11 @@ Status CameraSimNode::WriteSummary() {
   }
   // Tell the graph the run is over.
   runtime::CameraFrame frame;
-  frame.frame = static_cast<uint64_t>(k_);
-  frame.t = k_ * Dt();
-  frame.phase = nrmc_common_PHASE_DONE;
-  frame.pose = T_;
-  frame.intrinsics = calibrated_k_;
+  frame.frame = static_cast<uint64_t>(world_->frame());
+  frame.t = world_->t();
+  frame.phase = RunPhase::kDone;
+  frame.pose = world_->pose();
+  frame.intrinsics = world_->calibrated_camera();
   runtime::CameraStateMsg state(frame);
   NRMC_RETURN_IF_ERROR(state_w_.Write(state.msg));
   NRMC_RETURN_IF_ERROR(status_->Set(nrmc_system_STATE_STOPPING, "run complete"));
@@ -517,7 +420,7 @@ bool CameraSimNode::GraphReady() {
 Status CameraSimNode::Start() {
   NRMC_RETURN_IF_ERROR(status_->Set(nrmc_system_STATE_RUNNING, "learning", 0));
   std::printf("camera-sim: graph ready; learning for %lld frames at %g Hz (%s)\n",
-              static_cast<long long>(learn_frames_), config_.run().rate_hz(), Lockstep() ? "lockstep" : "realtime");
+              static_cast<long long>(world_->learn_frames()), config_.run().rate_hz(), Lockstep() ? "lockstep" : "realtime");
   std::fflush(stdout);
   NRMC_RETURN_IF_ERROR(PublishFrame());
   if (Lockstep()) {

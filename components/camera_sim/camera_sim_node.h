@@ -1,11 +1,12 @@
-// camera-sim: the simulated world and the judge of the run.
+// camera-sim: the simulated world and the judge of the run, over DDS.
 //
-// Moves the object (core/motion), renders what the robot-mounted camera sees
-// (core/render), publishes image + camera state (+ the partial 3-D model,
-// latched), applies the twists it receives, and computes from ground truth
-// the residual, the passive residual (the camera left where cancelling
-// began), the one-frame prediction error and the per-hop latencies. At the end
-// it writes the run summary (the in-process driver's keys plus latencies).
+// A thin adapter on the camera-world stage (core/stages/camera_world.h: the
+// object, the render, the phases, the actuation delay, the judge's sums;
+// docs/design.md, "Stages"): publishes each frame's image + camera state +
+// ground truth (+ the partial 3-D model, latched), hands the stage the twists,
+// the model and the predictions it receives, and keeps what only a process
+// has: the clocks, the readiness gate, twist bookkeeping, per-hop latencies,
+// status and the run summary (the in-process driver's keys plus these).
 //
 // Phases: LEARNING at the reference pose for learn_seconds; WAITING (at the
 // reference pose) until the model is on the model topic; CANCELLING from the
@@ -16,7 +17,6 @@
 // Single-threaded (one Loop).
 #pragma once
 
-#include <deque>
 #include <map>
 #include <memory>
 #include <optional>
@@ -25,9 +25,8 @@
 
 #include "config.pb.h"
 #include "core/camera.h"
-#include "core/closed_loop.h"
-#include "core/depth.h"
-#include "core/motion.h"
+#include "core/stages/camera_world.h"
+#include "core/stages/judge.h"
 #include "runtime/loop.h"
 #include "runtime/messages.h"
 #include "runtime/node_main.h"
@@ -65,10 +64,9 @@ class CameraSimNode {
   Status OnPrediction();
   Status OnTick();              // realtime timer
   Status OnResend();            // lockstep timer
-  Status Advance(const Vector6d& twist);  // integrate, move to frame k_ + 1 (or wait / finish)
+  Status Advance(const Vector6d& twist);  // the stage moves to the next frame (or waits / finishes)
   Status Finish();               // the last frame is done: wait for stragglers, then WriteSummary
   Status WriteSummary();
-  nrmc_common_RunPhase PhaseOf(int64_t k) const;
   double Dt() const { return 1.0 / config_.run().rate_hz(); }
   bool Lockstep() const { return config_.run().clock() != config::REALTIME; }
 
@@ -89,31 +87,13 @@ class CameraSimNode {
   bool GraphReady();
   Status Start();
 
-  std::unique_ptr<MotionModel> motion_;
-  Intrinsics true_k_, calibrated_k_;
-  Pose reference_pose_, working_pose_, T_, T_start_;
-  Eigen::Matrix3Xd mean_shape_;
-  std::optional<DepthEstimator> depth_;
-  RenderOptions render_;
-  int64_t learn_frames_ = 0, cancel_frames_ = 0;
-  int64_t k_ = 0;               // the frame being published / waited on
-  int64_t first_cancel_ = -1;
+  std::unique_ptr<CameraWorld> world_;  // the world, the render, the judge
   bool waiting_for_model_ = false, have_model_ = false, done_ = false, summarized_ = false;
-  int64_t published_ns_ = 0, last_send_ns_ = 0, waiting_since_ns_ = 0;  // first and latest send of frame k_
-  int64_t last_published_frame_ = -1;
-  Eigen::Matrix2Xd px_desired_true_;
+  int64_t published_ns_ = 0, last_send_ns_ = 0, waiting_since_ns_ = 0;  // first and latest send of the frame
   // Latest twist (realtime).
-  std::deque<Vector6d> in_flight_;  // delay_frames twists not yet acting
   std::optional<nrmc_control_Twist> latest_twist_;
   int64_t latest_twist_rx_ns_ = 0;
-  // Metrics.
-  SimulationResult result_;
-  double sum_r2_ = 0, sum_p2_ = 0, sum_e2_ = 0;
-  std::optional<RhoWindows> windows_;  // rho before/after a motion change, late window
-  uint32_t model_version_ = 0;         // the newest model seen, and when (frame time)
-  int model_updates_ = 0;
-  double model_t_ = 0;
-  int metric_frames_ = 0, predicted_frames_ = 0;
+  LoopCounters counters_;      // the other stages' counters, as their samples carry them
   int64_t cancel_twists_ = 0;  // distinct cancelling frames whose twist arrived
   int64_t twists_received_ = 0,
           frames_without_twist_ = 0,  // realtime: ticks at which the twist for the frame had not come yet
