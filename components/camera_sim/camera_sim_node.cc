@@ -344,7 +344,7 @@ Status CameraSimNode::WriteSummary() {
   NRMC_ASSIGN_OR_RETURN(SimulationResult r, judge.Summary(mode_, world_->frame(), world_->learn_frames(),
                                                           world_->cancel_frames(), counters_));
   JsonObject j = SummaryJson(r);
-  j.Add("model_version", static_cast<double>(judge.model_version())).Add("model_updates", judge.model_updates());
+  j.Add("model_version", static_cast<double>(judge.model_version()));
   j.Add("model_received_t_s", judge.model_received_t());
   j.Add("clock", Lockstep() ? "lockstep" : "realtime").Add("rate_hz", config_.run().rate_hz());
   j.Add("seed", static_cast<double>(config_.run().seed()));

@@ -100,9 +100,9 @@ CameraWorld::Step CameraWorld::Advance(const Vector6d& twist, bool have_model) {
   if (PhaseOf(k_) == RunPhase::kCancelling) {
     // An actuation delay: the twist acts delay_frames frames later (zeros first, see Make).
     in_flight_.push_back(twist);
-    const Vector6d applied = in_flight_.front();
+    applied_ = in_flight_.front();
     in_flight_.pop_front();
-    T_ = IntegrateTwist(T_, applied, dt_);
+    T_ = IntegrateTwist(T_, applied_, dt_);
   }
   ++k_;
   if (first_cancel_ >= 0) return k_ >= first_cancel_ + cancel_frames_ ? Step::kDone : Step::kFrame;

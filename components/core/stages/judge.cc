@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <limits>
 
 namespace nrmc {
 
@@ -79,12 +80,18 @@ void Judge::AddFrame(int64_t k, int64_t first_cancel, int64_t cancel_frames, dou
   windows_->Add(t, residual_px, passive_px);
 }
 
-void Judge::AddPrediction(int64_t frame, int64_t first_cancel, const Eigen::VectorXd& predicted_reference) {
-  if (predicted_reference.size() == 0 || predicted_reference.size() != 2 * motion_->size()) return;
-  if (first_cancel < 0 || frame < first_cancel || (frame - first_cancel) * dt_ < settle_s_) return;
+double Judge::PredictionError(int64_t frame, const Eigen::VectorXd& predicted_reference) const {
+  if (predicted_reference.size() == 0 || predicted_reference.size() != 2 * motion_->size())
+    return std::numeric_limits<double>::quiet_NaN();
   auto truth_next = ProjectPixels(true_k_, reference_pose_, motion_->Points((frame + 1) * dt_));
-  if (!truth_next.ok()) return;
-  const double e = RmsDistance(NormalizedToPixels(true_k_, Unflatten(predicted_reference)), *truth_next);
+  if (!truth_next.ok()) return std::numeric_limits<double>::quiet_NaN();
+  return RmsDistance(NormalizedToPixels(true_k_, Unflatten(predicted_reference)), *truth_next);
+}
+
+void Judge::AddPrediction(int64_t frame, int64_t first_cancel, const Eigen::VectorXd& predicted_reference) {
+  if (first_cancel < 0 || frame < first_cancel || (frame - first_cancel) * dt_ < settle_s_) return;
+  const double e = PredictionError(frame, predicted_reference);
+  if (!std::isfinite(e)) return;
   sum_e2_ += e * e;
   ++predicted_frames_;
 }
@@ -126,6 +133,7 @@ Result<SimulationResult> Judge::Summary(const std::string& mode, int64_t frames,
   r.feedforward_skipped = counters.feedforward_skipped;
   r.rejected_observations = counters.rejected_observations;
   r.reacquisitions = counters.reacquisitions;
+  r.model_updates = model_updates_;
   if (windows_) windows_->Fill(&r);
   return r;
 }
