@@ -1,0 +1,109 @@
+#include "core/stages/tracker_stage.h"
+
+#include <cmath>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "core/camera.h"
+
+namespace nrmc {
+namespace {
+std::string Where(uint64_t k) { return "frame " + std::to_string(k); }
+}  // namespace
+
+TrackerStage::TrackerStage(TrackerStageOptions options) : options_(std::move(options)) {
+  // The gates are tuned for 100 Hz; keep the widened ones for every re-registration.
+  options_.tracking = TrackerForRate(options_.tracking, options_.rate_hz);
+  tracker_ = FeatureTracker(options_.tracking);
+}
+
+Result<std::optional<TrackerOutput>> TrackerStage::SetObjectModel(const Eigen::Matrix3Xd& points_w) {
+  if (points_w.cols() == 0) return Status::InvalidArgument("object model: no points");
+  if (!points_w.allFinite()) return Status::InvalidArgument("object model: non-finite point");
+  object_points_ = points_w;
+  if (!pending_) return std::optional<TrackerOutput>();
+  TrackerInput in = std::move(*pending_);
+  pending_.reset();
+  return Process(std::move(in));
+}
+
+Result<std::optional<TrackerOutput>> TrackerStage::Process(TrackerInput in) {
+  const int64_t k = static_cast<int64_t>(in.camera.frame);
+  if (k == last_frame_ && last_) {
+    // A lockstep resend: the same answer; s_d was given with the original.
+    TrackerOutput again = *last_;
+    again.resend = true;
+    again.desired = false;
+    return std::optional<TrackerOutput>(std::move(again));
+  }
+  if (k < last_frame_ && !in.camera.pose_jump) return std::optional<TrackerOutput>();  // stale
+  if (!has_object_model()) {
+    // The object model is latched and on its way; the caller's image may not outlive this call.
+    in.image = in.image.clone();
+    pending_ = std::move(in);
+    return std::optional<TrackerOutput>();
+  }
+  return Track(std::move(in));
+}
+
+Result<std::optional<TrackerOutput>> TrackerStage::Track(TrackerInput in) {
+  const uint64_t k = in.camera.frame;
+  // A jump forgets the old registration even if this frame fails: the next
+  // frame re-registers (the ids cannot be carried across the jump).
+  if (in.camera.pose_jump) tracker_ = FeatureTracker(options_.tracking);
+
+  std::vector<Eigen::Vector2d> around;
+  if (options_.window_px > 0 && tracker_.initialized() && last_)
+    for (Eigen::Index i = 0; i < last_->features.px.cols(); ++i) around.emplace_back(last_->features.px.col(i));
+  auto detections = around.empty() ? DetectBlobs(in.image, options_.detect)
+                                   : DetectBlobsNear(in.image, around, options_.window_px, options_.detect);
+  if (!detections.ok()) return detections.status().WithContext(Where(k));
+
+  // Every check comes before the tracker changes, so a failing frame leaves it as it was.
+  std::vector<Eigen::Vector2d> templ;
+  if (!tracker_.initialized()) {
+    // Ids come from the partial 3-D model: its projection with the believed camera.
+    auto model_px = ProjectPixels(in.camera.intrinsics, in.camera.pose, object_points_);
+    if (!model_px.ok()) return model_px.status().WithContext(Where(k));
+    templ.resize(static_cast<size_t>(model_px->cols()));
+    for (Eigen::Index i = 0; i < model_px->cols(); ++i) templ[static_cast<size_t>(i)] = model_px->col(i);
+  }
+  const Eigen::Index n = tracker_.initialized() ? tracker_.size() : static_cast<Eigen::Index>(templ.size());
+  if (in.camera.depth.size() != 0 && in.camera.depth.size() != n)
+    return Status::InvalidArgument(Where(k) + ": depth for " + std::to_string(in.camera.depth.size()) +
+                                   " points, tracking " + std::to_string(n));
+  if (!tracker_.initialized()) NRMC_RETURN_IF_ERROR(tracker_.Initialize(templ, *detections).WithContext(Where(k)));
+  auto tracked = tracker_.Update(*detections);
+  if (!tracked.ok()) return tracked.status().WithContext(Where(k));
+
+  TrackerOutput out;
+  FeatureFrame& f = out.features;
+  f.px.resize(2, static_cast<Eigen::Index>(tracked->size()));
+  f.measured.assign(tracked->size(), false);
+  const TrackedFeature* lost = nullptr;
+  for (const TrackedFeature& t : *tracked) {
+    f.px.col(t.id) = t.px;
+    f.measured[static_cast<size_t>(t.id)] = t.measured;
+    if (!t.measured) ++f.unmeasured;
+    if (!t.valid) {
+      f.all_valid = false;
+      if (lost == nullptr) lost = &t;
+    }
+  }
+  if (lost != nullptr && health_.ok())
+    // Lost for good: the run cannot go on (docs/design.md, "Failing fast").
+    health_ = Status::FailedPrecondition(Where(k) + ": feature " + std::to_string(lost->id) + " lost for " +
+                                         std::to_string(lost->frames_lost) +
+                                         " frames (out of the image or occluded?)");
+  if (in.camera.phase == RunPhase::kCancelling && !desired_given_) {
+    out.desired = true;
+    desired_given_ = true;
+  }
+  f.camera = std::move(in.camera);
+  last_frame_ = static_cast<int64_t>(k);
+  last_ = out;
+  return std::optional<TrackerOutput>(std::move(out));
+}
+
+}  // namespace nrmc
