@@ -1,10 +1,11 @@
 #include "feature_tracker/feature_tracker_node.h"
 
-#include <cstdio>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "config/config.h"
-#include "core/camera.h"
-#include "core/detect.h"
+#include "core/stages/run_config.h"
 
 namespace nrmc::feature_tracker {
 namespace {
@@ -38,14 +39,14 @@ runtime::NodeInfo Info() {
 }
 
 FeatureTrackerNode::FeatureTrackerNode(const config::FeatureTrackerConfig& config,
-                                       const runtime::Participant& participant)
-    : config_(config), participant_(participant), ports_(config), loop_(participant),
-      options_(TrackerForRate(config::ToCore(config.tracking()), config.run().rate_hz())),
-      detect_(config::ToCore(config.detect())), tracker_(options_) {}
+                                       const runtime::Participant& participant, TrackerStageOptions options)
+    : config_(config), participant_(participant), ports_(config), loop_(participant), stage_(std::move(options)) {}
 
 Result<std::unique_ptr<FeatureTrackerNode>> FeatureTrackerNode::Create(const config::FeatureTrackerConfig& config,
                                                                        const runtime::Participant& participant) {
-  std::unique_ptr<FeatureTrackerNode> node(new FeatureTrackerNode(config, participant));
+  // The stage's options through the mapping the in-process driver uses (docs/design.md, "Stages").
+  NRMC_ASSIGN_OR_RETURN(SimulationConfig sim, config::ToSimulationConfig(config));
+  std::unique_ptr<FeatureTrackerNode> node(new FeatureTrackerNode(config, participant, TrackerOptionsFor(sim)));
   NRMC_RETURN_IF_ERROR(node->Init());
   return node;
 }
@@ -73,17 +74,15 @@ Status FeatureTrackerNode::OnObjectModel() {
                              NRMC_ASSIGN_OR_RETURN(Eigen::VectorXd v, runtime::FromSequence(m.points_w, -1, "points_w"));
                              return Eigen::Matrix3Xd(Eigen::Map<const Eigen::Matrix3Xd>(v.data(), 3, n / 3));
                            }));
-  if (!models.empty()) object_points_ = std::move(models.back());
-  if (object_points_.cols() > 0 && pending_) {
-    Frame f = std::move(*pending_);
-    pending_.reset();
-    return Process(std::move(f));
-  }
-  return Status::Ok();
+  if (models.empty()) return Status::Ok();
+  auto out = stage_.SetObjectModel(models.back());
+  if (!out.ok()) return status_->Drop("object model: " + out.status().message());
+  return Emit(std::move(out));
 }
 
 Status FeatureTrackerNode::OnImage() {
   const int64_t now = dds_time();
+  using Frame = std::pair<nrmc_common_Stamps, TrackerInput>;
   NRMC_ASSIGN_OR_RETURN(
       std::vector<Frame> frames,
       runtime::TakeChecked(image_r_, *status_, "image", [&](const nrmc_camera_Image& m) -> Result<Frame> {
@@ -97,66 +96,52 @@ Status FeatureTrackerNode::OnImage() {
           return Status::InvalidArgument(where + ": " + std::to_string(m.pixels._length) + " bytes for " +
                                          std::to_string(m.width) + "x" + std::to_string(m.height));
         Frame f;
-        f.stamps = m.stamps;
-        f.stamps.tracker_in_ns = now;
-        f.camera = std::move(camera).value();
+        f.first = m.stamps;
+        f.first.tracker_in_ns = now;
+        f.second.camera = std::move(camera).value();
         // The loaned buffer is returned after the take: keep a copy.
-        f.image = cv::Mat(static_cast<int>(m.height), static_cast<int>(m.width), CV_8UC1, m.pixels._buffer).clone();
+        f.second.image =
+            cv::Mat(static_cast<int>(m.height), static_cast<int>(m.width), CV_8UC1, m.pixels._buffer).clone();
         return f;
       }));
-  for (Frame& f : frames) NRMC_RETURN_IF_ERROR(Process(std::move(f)));
+  for (Frame& f : frames) {
+    const uint64_t k = f.second.camera.frame;
+    // A resend keeps the stamps of the frame's first pass.
+    if (out_state_ == std::nullopt || k != out_.state.frame) stamps_[k] = f.first;
+    NRMC_RETURN_IF_ERROR(Emit(stage_.Process(std::move(f.second))));
+  }
   return Status::Ok();
 }
 
-Status FeatureTrackerNode::Process(Frame f) {
-  const int64_t k = static_cast<int64_t>(f.camera.frame);
-  if (k == last_frame_) return Publish();  // a resend: the same answer
-  if (k < last_frame_ && !f.camera.pose_jump) return Status::Ok();  // stale
-  if (object_points_.cols() == 0) {
-    pending_ = std::move(f);  // the object model is latched and on its way
-    return Status::Ok();
+Status FeatureTrackerNode::Emit(Result<std::optional<TrackerOutput>> result) {
+  if (!result.ok()) return status_->Drop(result.status().message());  // this frame only
+  if (!stage_.Healthy().ok()) {
+    // Unworkable (a feature out of view): stop, naming the cause; NodeMain prints it.
+    (void)status_->Set(nrmc_system_STATE_FAILED, stage_.Healthy().message());
+    return stage_.Healthy();
   }
-  if (f.camera.pose_jump) tracker_ = FeatureTracker(options_);
-  const int window = config_.detect().window_px();
-  std::vector<Eigen::Vector2d> around;
-  if (window > 0 && tracker_.initialized() && !f.camera.pose_jump)
-    for (const nrmc_vision_Feature& p : out_points_) around.emplace_back(p.u, p.v);
-  auto detections = around.empty() ? DetectBlobs(f.image, detect_) : DetectBlobsNear(f.image, around, window, detect_);
-  if (!detections.ok()) return status_->Drop("frame " + std::to_string(k) + ": " + detections.status().message());
-  if (!tracker_.initialized()) {
-    auto model_px = ProjectPixels(f.camera.intrinsics, f.camera.pose, object_points_);
-    if (!model_px.ok()) return status_->Drop("frame " + std::to_string(k) + ": " + model_px.status().message());
-    std::vector<Eigen::Vector2d> templ(model_px->cols());
-    for (Eigen::Index i = 0; i < model_px->cols(); ++i) templ[i] = model_px->col(i);
-    if (Status s = tracker_.Initialize(templ, *detections); !s.ok())
-      return status_->Drop("frame " + std::to_string(k) + ": " + s.message());
-  }
-  auto tracked = tracker_.Update(*detections);
-  if (!tracked.ok()) return status_->Drop("frame " + std::to_string(k) + ": " + tracked.status().message());
-  if (f.camera.depth.size() != 0 && f.camera.depth.size() != static_cast<Eigen::Index>(tracked->size()))
-    return status_->Drop("frame " + std::to_string(k) + ": depth for " + std::to_string(f.camera.depth.size()) +
-                         " points, tracking " + std::to_string(tracked->size()));
-  out_points_.assign(tracked->size(), nrmc_vision_Feature{});
-  for (const TrackedFeature& t : *tracked) {
-    nrmc_vision_Feature& p = out_points_[static_cast<size_t>(t.id)];
-    p.id = t.id;
-    p.u = t.px.x();
-    p.v = t.px.y();
-    p.measured = t.measured;
-    p.valid = t.valid;
+  if (!result->has_value()) return Status::Ok();  // stale, or waiting for the object model
+  const TrackerOutput& out = **result;
+  if (out.resend) return Publish();  // the same answer
+  const FeatureFrame& f = out.features;
+  out_points_.assign(static_cast<size_t>(f.px.cols()), nrmc_vision_Feature{});
+  for (Eigen::Index i = 0; i < f.px.cols(); ++i) {
+    nrmc_vision_Feature& p = out_points_[static_cast<size_t>(i)];
+    p.id = static_cast<int32_t>(i);
+    p.u = f.px(0, i);
+    p.v = f.px(1, i);
+    p.measured = f.measured[static_cast<size_t>(i)];
+    p.valid = true;  // all valid: an invalid one failed the run above
   }
   out_state_.emplace(f.camera);
   out_ = nrmc_vision_Features{};
-  out_.stamps = f.stamps;
+  if (auto s = stamps_.find(f.camera.frame); s != stamps_.end()) out_.stamps = s->second;
+  stamps_.clear();
   out_.state = out_state_->msg;
   runtime::Borrow(&out_.points, out_points_);
-  last_frame_ = k;
   NRMC_RETURN_IF_ERROR(Publish());
-  if (f.camera.phase == nrmc_common_PHASE_CANCELLING && !desired_published_) {
-    // s_d, latched: a servo that restarts mid-run resumes the same target.
-    NRMC_RETURN_IF_ERROR(desired_w_.Write(out_));
-    desired_published_ = true;
-  }
+  // s_d, latched: a servo that restarts mid-run resumes the same target.
+  if (out.desired) NRMC_RETURN_IF_ERROR(desired_w_.Write(out_));
   return status_->CountFrame();
 }
 

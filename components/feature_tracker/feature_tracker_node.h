@@ -1,19 +1,18 @@
-// feature-tracker: image -> features. Detects the blobs (core/detect), keeps
-// their ids with the core tracker, and registers ids from the projection of
-// the partial 3-D model (the latched object-model topic) at the first frame
-// and whenever the camera jumps. The first cancelling frame's features are
-// also latched on the desired-features topic (s_d). A repeated frame (a lockstep resend) gets
-// the same features again, so restarts do not disturb the tracker's state.
-// Single-threaded.
+// feature-tracker: image -> features. A thin adapter over the tracker stage
+// (core/stages/tracker_stage.h: detection, stable ids, registration from the
+// partial 3-D model, resends): it converts the image and object-model topics
+// to the stage's inputs and its outputs to the features topic, and latches
+// the first cancelling frame's features on the desired-features topic (s_d).
+// A feature lost for good fails the process, naming it (docs/design.md,
+// "Failing fast"). Single-threaded.
 #pragma once
 
+#include <map>
 #include <memory>
 #include <optional>
 
-#include <opencv2/core.hpp>
-
 #include "config.pb.h"
-#include "core/feature_tracker.h"
+#include "core/stages/tracker_stage.h"
 #include "runtime/loop.h"
 #include "runtime/messages.h"
 #include "runtime/node_main.h"
@@ -35,16 +34,13 @@ class FeatureTrackerNode {
   Status Run();
 
  private:
-  struct Frame {
-    nrmc_common_Stamps stamps{};
-    runtime::CameraFrame camera;
-    cv::Mat image;
-  };
-  FeatureTrackerNode(const config::FeatureTrackerConfig& config, const runtime::Participant& participant);
+  FeatureTrackerNode(const config::FeatureTrackerConfig& config, const runtime::Participant& participant,
+                     TrackerStageOptions options);
   Status Init();
   Status OnImage();
   Status OnObjectModel();
-  Status Process(Frame frame);
+  // Publishes the stage's output (if any); fails the run once the stage is unhealthy.
+  Status Emit(Result<std::optional<TrackerOutput>> out);
   Status Publish();
 
   config::FeatureTrackerConfig config_;
@@ -55,14 +51,10 @@ class FeatureTrackerNode {
   runtime::Reader<nrmc_camera_Image> image_r_;
   runtime::Reader<nrmc_camera_ObjectModel> object_r_;
   runtime::Writer<nrmc_vision_Features> features_w_, desired_w_;
-  bool desired_published_ = false;
-  TrackerOptions options_;
-  DetectOptions detect_;
-  FeatureTracker tracker_;
-  Eigen::Matrix3Xd object_points_;
-  std::optional<Frame> pending_;  // a frame that came before the object model
-  int64_t last_frame_ = -1;
-  // The last output, kept for resends.
+  TrackerStage stage_;
+  // The stamps of the frames given to the stage (a pending one, the last one).
+  std::map<uint64_t, nrmc_common_Stamps> stamps_;
+  // The last output as a message, kept for resends.
   std::optional<runtime::CameraStateMsg> out_state_;
   std::vector<nrmc_vision_Feature> out_points_;
   nrmc_vision_Features out_{};

@@ -1,9 +1,13 @@
 #include "servo_controller/servo_controller_node.h"
 
+#include <algorithm>
 #include <cstdio>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "config/config.h"
-#include "core/camera.h"
+#include "core/stages/run_config.h"
 
 namespace nrmc::servo_controller {
 namespace {
@@ -41,14 +45,15 @@ runtime::NodeInfo Info() {
 }
 
 ServoControllerNode::ServoControllerNode(const config::ServoControllerConfig& config,
-                                         const runtime::Participant& participant)
-    : config_(config), participant_(participant), ports_(config), loop_(participant),
-      control_(config::ToCore(config.control())), mode_(control_.mode),
-      in_flight_(static_cast<size_t>(config.run().delay_frames()), Vector6d::Zero()) {}
+                                         const runtime::Participant& participant, ServoStageOptions options)
+    : config_(config), participant_(participant), ports_(config), loop_(participant), mode_(options.control.mode),
+      stage_(std::move(options)) {}
 
 Result<std::unique_ptr<ServoControllerNode>> ServoControllerNode::Create(
     const config::ServoControllerConfig& config, const runtime::Participant& participant) {
-  std::unique_ptr<ServoControllerNode> node(new ServoControllerNode(config, participant));
+  // The stage's options through the mapping the in-process driver uses (docs/design.md, "Stages").
+  NRMC_ASSIGN_OR_RETURN(SimulationConfig sim, config::ToSimulationConfig(config));
+  std::unique_ptr<ServoControllerNode> node(new ServoControllerNode(config, participant, ServoOptionsFor(sim)));
   NRMC_RETURN_IF_ERROR(node->Init());
   return node;
 }
@@ -74,29 +79,23 @@ Status ServoControllerNode::Init() {
 Status ServoControllerNode::OnFeatures() {
   NRMC_ASSIGN_OR_RETURN(std::vector<runtime::FeatureFrame> frames,
                         runtime::TakeFeatureFrames(features_r_, *status_, &points_, &nrmc_common_Stamps::servo_in_ns));
-  for (runtime::FeatureFrame& f : frames) {
+  for (const runtime::FeatureFrame& f : frames) {
     const int64_t k = static_cast<int64_t>(f.camera.frame);
-    if (k == last_frame_) {
-      NRMC_RETURN_IF_ERROR(Publish());  // a resend: the same twist
-      continue;
-    }
-    if (k < last_frame_) continue;
-    lost_feature_frames_ += static_cast<uint32_t>(f.unmeasured);
-    if (f.camera.phase != nrmc_common_PHASE_CANCELLING || !NeedsFeedforward()) {
-      NRMC_RETURN_IF_ERROR(Compute(f, nullptr));
-      continue;
-    }
-    features_[k] = std::move(f);
+    // s_d latched by the tracker may be waiting unread: take it before the stage needs it.
+    if (!stage_.has_desired() && f.camera.phase == RunPhase::kCancelling && k != f.camera.cancel_start)
+      NRMC_RETURN_IF_ERROR(OnDesired());
+    if (out_.stamps.servo_out_ns == 0 || k > static_cast<int64_t>(out_.frame)) stamps_[k] = f.stamps;  // not a resend
+    NRMC_RETURN_IF_ERROR(Emit(stage_.OnFeatures(f)));
   }
-  return TryCompute();
+  return Status::Ok();
 }
 
 Status ServoControllerNode::OnDesired() {
   NRMC_ASSIGN_OR_RETURN(std::vector<runtime::FeatureFrame> frames,
                         runtime::TakeFeatureFrames(desired_r_, *status_, &points_, nullptr));
   for (const runtime::FeatureFrame& f : frames) {
-    if (!xy_desired_) {
-      xy_desired_ = PixelsToNormalized(f.camera.intrinsics, f.px);
+    if (!stage_.has_desired()) {
+      stage_.SetDesired(f);
       std::printf("servo-controller: s_d captured at frame %llu (the tracker's latched reference)\n",
                   static_cast<unsigned long long>(f.camera.frame));
       std::fflush(stdout);
@@ -107,24 +106,31 @@ Status ServoControllerNode::OnDesired() {
 
 Status ServoControllerNode::OnPrediction() {
   const int n2 = points_ > 0 ? 2 * points_ : -1;
-  using Entry = std::pair<int64_t, Feedforward>;
+  struct Entry {
+    int64_t frame;
+    Feedforward ff;
+    nrmc_common_Stamps stamps;
+  };
   NRMC_ASSIGN_OR_RETURN(std::vector<Entry> entries,
                         runtime::TakeChecked(prediction_r_, *status_, "prediction",
                                              [&](const nrmc_control_Prediction& p) -> Result<Entry> {
-                                               Feedforward ff;
-                                               ff.stamps = p.stamps;
+                                               Entry e{static_cast<int64_t>(p.frame), Feedforward{}, p.stamps};
                                                if (p.usable) {
                                                  auto v = runtime::FeedforwardFromMsg(p.feedforward, p.object_lead, n2,
                                                                                       "prediction feedforward");
                                                  if (!v.ok()) return v.status().WithContext("frame " + std::to_string(p.frame));
-                                                 ff.usable = true;
-                                                 ff.ff = std::move(v->velocity);
-                                                 ff.lead = std::move(v->lead);
+                                                 e.ff.usable = true;
+                                                 e.ff.velocity = std::move(v->velocity);
+                                                 e.ff.lead = std::move(v->lead);
                                                }
-                                               return Entry{static_cast<int64_t>(p.frame), std::move(ff)};
+                                               return e;
                                              }));
-  for (Entry& e : entries) feedforward_[e.first] = std::move(e.second);
-  return TryCompute();
+  for (Entry& e : entries) {
+    prediction_stamps_[e.frame] = e.stamps;
+    if (!stage_.has_desired()) NRMC_RETURN_IF_ERROR(OnDesired());
+    NRMC_RETURN_IF_ERROR(Emit(stage_.OnFeedforward(e.frame, std::move(e.ff))));
+  }
+  return Status::Ok();
 }
 
 Status ServoControllerNode::OnTruth() {
@@ -139,121 +145,72 @@ Status ServoControllerNode::OnTruth() {
           return Status::InvalidArgument(where + ": no oracle feed-forward (camera_sim.publish_oracle)");
         auto v = runtime::FeedforwardFromMsg(g.oracle_feedforward, g.oracle_lead, n2, "oracle_feedforward");
         if (!v.ok()) return v.status().WithContext(where);
-        Feedforward ff;
-        ff.usable = true;
-        ff.ff = std::move(v->velocity);
-        ff.lead = std::move(v->lead);
-        return Entry{static_cast<int64_t>(g.frame), std::move(ff)};
+        return Entry{static_cast<int64_t>(g.frame), Feedforward{true, std::move(v->velocity), std::move(v->lead)}};
       }));
-  for (Entry& e : entries)
-    if (e.first >= 0) feedforward_[e.first] = std::move(e.second);
-  return TryCompute();
-}
-
-Status ServoControllerNode::TryCompute() {
-  while (!features_.empty()) {
-    auto f = features_.begin();
-    auto ff = feedforward_.find(f->first);
-    if (ff == feedforward_.end()) {
-      if (config_.run().clock() == config::REALTIME) {
-        // Realtime: do not wait longer than half a frame for the prediction.
-        loop_.SetTimer(f->second.stamps.servo_in_ns + static_cast<dds_duration_t>(0.5e9 / config_.run().rate_hz()),
-                       [this] { return OnPredictionTimeout(); });
-      }
-      break;
-    }
-    NRMC_RETURN_IF_ERROR(Compute(f->second, &ff->second));
-    features_.erase(f);
+  for (Entry& e : entries) {
+    if (e.first < 0) continue;
+    if (!stage_.has_desired()) NRMC_RETURN_IF_ERROR(OnDesired());
+    NRMC_RETURN_IF_ERROR(Emit(stage_.OnFeedforward(e.first, std::move(e.second))));
   }
-  // Forget what can no longer be used.
-  while (!feedforward_.empty() && feedforward_.begin()->first <= last_frame_) feedforward_.erase(feedforward_.begin());
   return Status::Ok();
 }
 
 Status ServoControllerNode::OnPredictionTimeout() {
-  if (features_.empty()) return Status::Ok();
-  auto f = features_.begin();
-  if (feedforward_.count(f->first)) return TryCompute();
-  Feedforward none;
-  NRMC_RETURN_IF_ERROR(Compute(f->second, &none));
-  features_.erase(f);
-  return TryCompute();
+  if (!stage_.has_desired()) NRMC_RETURN_IF_ERROR(OnDesired());
+  return Emit(stage_.ComputeWithoutFeedforward());
 }
 
-Status ServoControllerNode::Compute(const runtime::FeatureFrame& f, const Feedforward* ff) {
-  const int64_t k = static_cast<int64_t>(f.camera.frame);
-  out_ = nrmc_control_Twist{};
-  out_.stamps = f.stamps;
-  if (ff != nullptr && ff->stamps.predictor_out_ns > 0) {
-    out_.stamps.predictor_in_ns = ff->stamps.predictor_in_ns;
-    out_.stamps.predictor_out_ns = ff->stamps.predictor_out_ns;
-    out_.stamps.servo_in_ns = std::max(f.stamps.servo_in_ns, dds_time());  // both inputs here
-  }
-  out_.frame = f.camera.frame;
-  out_.t = f.camera.t;
-  out_.phase = f.camera.phase;
-  const bool cancelling = f.camera.phase == nrmc_common_PHASE_CANCELLING;
-  out_.mode = cancelling ? runtime::TwistModeCode(mode_) : 0;
-  if (cancelling && !f.all_valid) {
-    (void)status_->Drop("frame " + std::to_string(k) + ": a feature is lost; holding the camera");
-  } else if (cancelling) {
-    const Eigen::Matrix2Xd xy = PixelsToNormalized(f.camera.intrinsics, f.px);
-    if (!xy_desired_ && k != f.camera.cancel_start) NRMC_RETURN_IF_ERROR(OnDesired());
-    if (!xy_desired_ && k != f.camera.cancel_start) {
-      // Started after cancelling began: s_d is the tracker's latched reference; hold until it is here.
-      if (!waiting_for_desired_logged_) {
-        std::printf("servo-controller: cancelling since frame %lld; holding until s_d arrives on %s\n",
-                    static_cast<long long>(f.camera.cancel_start), runtime::topics::kDesiredFeatures);
-        std::fflush(stdout);
-        waiting_for_desired_logged_ = true;
-      }
-      out_.mode = 0;
-    } else if (!xy_desired_) {
-      xy_desired_ = xy;
-      std::printf("servo-controller: s_d captured at frame %lld (%s)\n", static_cast<long long>(k),
-                  ControlModeName(mode_));
+Status ServoControllerNode::Emit(Result<std::vector<TwistCommand>> twists) {
+  if (!twists.ok()) return twists.status();
+  for (const TwistCommand& c : *twists) {
+    if (c.resend) {
+      NRMC_RETURN_IF_ERROR(Publish());  // a resend: the same twist
+      continue;
+    }
+    const int64_t k = static_cast<int64_t>(c.frame);
+    out_ = nrmc_control_Twist{};
+    if (auto s = stamps_.find(k); s != stamps_.end()) out_.stamps = s->second;
+    // A twist that waited for its prediction carries the predictor's hop too.
+    auto p = prediction_stamps_.find(k);
+    if (c.phase == RunPhase::kCancelling && stage_.needs_feedforward() && p != prediction_stamps_.end() &&
+        p->second.predictor_out_ns > 0) {
+      out_.stamps.predictor_in_ns = p->second.predictor_in_ns;
+      out_.stamps.predictor_out_ns = p->second.predictor_out_ns;
+      out_.stamps.servo_in_ns = std::max(out_.stamps.servo_in_ns, dds_time());  // both inputs here
+    }
+    stamps_.erase(k);
+    prediction_stamps_.erase(prediction_stamps_.begin(), prediction_stamps_.upper_bound(k));  // as the stage's
+    out_.frame = c.frame;
+    out_.t = c.t;
+    out_.phase = static_cast<nrmc_common_RunPhase>(c.phase);
+    out_.mode = c.cancelling ? runtime::TwistModeCode(mode_) : 0;
+    for (int i = 0; i < 6; ++i) out_.velocity[i] = c.velocity[i];
+    out_.limited = c.limited;
+    out_.feedforward_used = c.feedforward_used;
+    out_.error_norm = c.error_norm;
+    out_.feedforward_skipped = c.feedforward_skipped;
+    out_.limited_frames = c.limited_frames;
+    out_.lost_feature_frames = c.lost_feature_frames;
+    if (!c.warning.empty()) (void)status_->Drop(c.warning);
+    if (!c.note.empty()) {
+      std::printf("servo-controller: %s\n", c.note.c_str());
       std::fflush(stdout);
     }
-    if (xy_desired_) {
-      ControlInput in;
-      in.xy = xy;
-      in.xy_desired = *xy_desired_;
-      in.depth = f.camera.depth;
-      // With an actuation delay, the twists still in flight move the camera
-      // before this one acts: take the error where the features will be.
-      const double dt = 1.0 / config_.run().rate_hz();
-      for (const Vector6d& v : in_flight_) in.committed += v * dt;
-      if (NeedsFeedforward()) {
-        if (ff != nullptr && ff->usable) {
-          in.feedforward = ff->ff;
-          if (ff->lead.size() > 0) in.object_lead = ff->lead;
-          out_.feedforward_used = true;
-        } else {
-          in.feedforward = Eigen::VectorXd::Zero(2 * f.px.cols());
-          ++feedforward_skipped_;
-        }
-      }
-      auto out = ComputeTwist(in, control_);
-      if (!out.ok()) {
-        (void)status_->Drop("frame " + std::to_string(k) + ": " + out.status().message());
-      } else {
-        for (int i = 0; i < 6; ++i) out_.velocity[i] = out->twist[i];
-        out_.limited = out->limited;
-        if (!in_flight_.empty()) {
-          in_flight_.push_back(out->twist);
-          in_flight_.pop_front();
-        }
-        out_.error_norm = out->error_norm;
-        if (out->limited) ++limited_frames_;
-      }
-    }
+    NRMC_RETURN_IF_ERROR(Publish());
+    NRMC_RETURN_IF_ERROR(status_->CountFrame());
   }
-  out_.feedforward_skipped = feedforward_skipped_;
-  out_.limited_frames = limited_frames_;
-  out_.lost_feature_frames = lost_feature_frames_;
-  last_frame_ = k;
-  NRMC_RETURN_IF_ERROR(Publish());
-  return status_->CountFrame();
+  const std::optional<int64_t> oldest = stage_.oldest_waiting();
+  if (!oldest) {
+    stamps_.clear();  // only ignored frames' are left
+    return Status::Ok();
+  }
+  stamps_.erase(stamps_.begin(), stamps_.lower_bound(*oldest));
+  if (config_.run().clock() == config::REALTIME) {
+    // Realtime: do not wait longer than half a frame for the prediction.
+    loop_.SetTimer(stamps_[*oldest].servo_in_ns + static_cast<dds_duration_t>(0.5e9 / config_.run().rate_hz()),
+                   [this] { return OnPredictionTimeout(); });
+  }
+  return Status::Ok();
 }
 
 Status ServoControllerNode::Publish() {
