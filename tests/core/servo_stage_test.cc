@@ -180,6 +180,35 @@ TEST(ServoStageTest, ActuationDelayCorrectsForTheTwistsInFlight) {
   EXPECT_GT((ComputeTwist(plain, options.control)->twist - twists[4]).norm(), 1e-6);
 }
 
+// camera-sim delays every cancelling frame's twist, a hold's zero included:
+// after a held frame the committed motion is the twists camera-sim will
+// really apply, so the held frame counts as a zero, not as the twist before.
+TEST(ServoStageTest, AHeldFrameCountsAsAZeroInFlight) {
+  const ServoStageOptions options = Options(ControlMode::kFeedback, 2);
+  ServoStage stage(options);
+  const Eigen::Matrix2Xd s_d = Features(0, RunPhase::kCancelling, 0).Normalized();
+  std::vector<Vector6d> sent;  // what camera-sim receives, frame by frame
+  for (uint64_t k = 0; k < 5; ++k) {
+    FeatureFrame f = Features(k, RunPhase::kCancelling, 0, {0.004 * k, 0.003 * k});
+    if (k == 2) f.all_valid = false;  // a feature lost: this frame holds
+    const TwistCommand c = Only(stage.OnFeatures(f));
+    if (k == 2) {
+      EXPECT_FALSE(c.warning.empty());
+      EXPECT_EQ(c.velocity, Vector6d::Zero());
+    } else {
+      ControlInput in;
+      in.xy = f.Normalized();
+      in.xy_desired = s_d;
+      in.depth = f.camera.depth;
+      for (uint64_t j = k >= 2 ? k - 2 : 0; j < k; ++j) in.committed += sent[j] * 0.01;
+      auto law = ComputeTwist(in, options.control);
+      ASSERT_TRUE(law.ok());
+      EXPECT_EQ(c.velocity, law->twist) << "frame " << k;
+    }
+    sent.push_back(c.velocity);
+  }
+}
+
 TEST(ServoStageTest, HoldsUntilCancellingAndTakesSdAtCancelStart) {
   ServoStage stage(Options(ControlMode::kPredictive));
   for (uint64_t k = 0; k < 3; ++k) {

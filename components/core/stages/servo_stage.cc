@@ -126,14 +126,16 @@ TwistCommand ServoStage::Compute(const FeatureFrame& f, const Feedforward* ff) {
       } else {
         c.velocity = out->twist;
         c.limited = out->limited;
-        if (!in_flight_.empty()) {
-          in_flight_.push_back(out->twist);
-          in_flight_.pop_front();
-        }
         c.error_norm = out->error_norm;
         if (out->limited) ++limited_frames_;
       }
     }
+  }
+  // camera-sim delays every cancelling frame's twist, a hold's zero too: the
+  // in-flight queue mirrors what it will apply (docs/design.md, "Actuation delay").
+  if (f.camera.phase == RunPhase::kCancelling && !in_flight_.empty()) {
+    in_flight_.push_back(c.velocity);
+    in_flight_.pop_front();
   }
   c.feedforward_skipped = feedforward_skipped_;
   c.limited_frames = limited_frames_;
