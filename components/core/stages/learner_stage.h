@@ -58,6 +58,18 @@ struct UpdateBatch {
   std::string who = "?";        // the requester, for the log
 };
 
+// A version as a store keeps it: the PCA as its state and the options it ran
+// with (a restarted run goes on with its own forgetting).
+struct StoredVersion {
+  uint32_t version = 0;
+  AppearanceModel model;
+  Pose reference_pose = Pose::Identity();
+  uint64_t learned_frames = 0;
+  IncrementalPcaState pca;
+  IncrementalPcaOptions pca_options;
+  std::string origin;
+};
+
 struct LearnReport {
   int64_t frames = 0, interpolated = 0, first_frame = 0;
 };
@@ -77,9 +89,10 @@ class LearnerStage {
 
   explicit LearnerStage(LearnerStageOptions options);
 
-  // Continues from a stored version (a restarted learner). Errors: the PCA
-  // state does not fit the model.
-  Status Restore(ModelVersion stored);
+  // Continues from a stored version (a restarted learner): no learning, and
+  // updates go on from its PCA state with this run's forgetting. Errors: the
+  // PCA state does not fit the model.
+  Status Restore(StoredVersion stored);
 
   // One feature frame. Frames outside the learning phase mark it over; a
   // frame with a lost feature is an error (the caller counts it); repeated
@@ -88,7 +101,8 @@ class LearnerStage {
   // Learning frames collected so far, of learn_frames.
   int64_t collected() const { return static_cast<int64_t>(appearances_.size()); }
   int64_t learn_frames() const { return options_.learn_frames; }
-  // All learning frames are in, or the phase is over with some: Learn() may run.
+  // All learning frames are in, or the phase is over with some: Learn() may
+  // run. False once Learn() was tried (a failed learn is not retried).
   bool ready_to_learn() const;
   bool learned() const { return current_.has_value(); }
 
@@ -103,6 +117,9 @@ class LearnerStage {
   // reason; nothing changes): no model yet, dimension, frame count, the
   // update's own checks, the commit's error.
   Result<UpdateReport> Update(const UpdateBatch& batch, const Commit& commit, uint32_t min_version = 0);
+  // Update's cheap checks alone (no model, dimension, frame count), for a
+  // caller that can refuse a request before converting its frames.
+  Status CheckUpdate(int64_t dim, int64_t frames) const;
 
   // The current version (learned, restored or updated), if any.
   const ModelVersion* current() const { return current_ ? &*current_ : nullptr; }
@@ -112,6 +129,7 @@ class LearnerStage {
   std::map<int64_t, Eigen::VectorXd> appearances_;  // by frame
   std::optional<Pose> reference_pose_;
   bool phase_over_ = false;
+  bool learn_tried_ = false;
   std::optional<ModelVersion> current_;
   Eigen::MatrixXd training_;
   int updates_ = 0;
