@@ -77,6 +77,8 @@ struct UpdateRequest {
   std::string reason;
 };
 
+// The node prints a line as "update trigger: <text>" (trigger) or
+// "predictor: <text>" (a model swap).
 struct PredictorLogLine {
   bool trigger = false;  // an update-trigger decision (else a model swap)
   std::string text;

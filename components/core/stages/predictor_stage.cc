@@ -1,0 +1,199 @@
+#include "core/stages/predictor_stage.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <utility>
+
+#include "core/camera.h"
+
+namespace nrmc {
+
+// The view predictor points at the model: they live and go together, so a
+// swap never leaves a predictor over a freed model.
+struct PredictorStage::Active {
+  Active(AppearanceModel m, const PhaseTrackerOptions& options, const Pose& reference_pose)
+      : model(std::move(m)), predictor(&model, options, reference_pose) {}
+  Active(const Active&) = delete;
+  Active& operator=(const Active&) = delete;
+  AppearanceModel model;
+  ViewPredictor predictor;
+};
+
+PredictorStage::PredictorStage(PredictorStageOptions options) : options_(std::move(options)) {}
+PredictorStage::~PredictorStage() = default;
+
+void PredictorStage::Log(bool trigger, std::string text) { log_.push_back({trigger, std::move(text)}); }
+
+std::vector<PredictorLogLine> PredictorStage::TakeLog() { return std::exchange(log_, {}); }
+
+std::optional<UpdateRequest> PredictorStage::TakeRequest() { return std::exchange(request_, std::nullopt); }
+
+Result<std::vector<Prediction>> PredictorStage::OnModel(VersionedModel m) {
+  if (m.version <= model_version_) return std::vector<Prediction>{};  // older or repeated
+  const int dim = m.model.subspace.dim();
+  if (points_ > 0 && dim != 2 * points_)
+    return Status::InvalidArgument("dim " + std::to_string(dim) + " for " + std::to_string(points_) + " points");
+  // The new model and its predictor are built first and replace the old pair
+  // at once (between frames).
+  auto next = std::make_unique<Active>(std::move(m.model), options_.phase, m.reference_pose);
+  // Warm the phase tracker on the latest frames: cancelling ones after an update, else the learning window.
+  const auto& warm = recent_.empty() ? warm_ : recent_;
+  int warmed = 0;
+  for (const auto& [a, t] : warm)
+    if (next->predictor.ObserveReference(a, t).ok()) ++warmed;
+  active_ = std::move(next);
+  model_version_ = m.version;
+  points_ = dim / 2;
+  predicted_frame_ = -1;  // no error against a prediction of the old model
+  char line[200];
+  std::snprintf(line, sizeof(line), "model v%u (k = %d, period %.4f s); phase tracker warmed on %d %s frames",
+                model_version_, active_->model.subspace.k(), active_->model.manifold.period(), warmed,
+                recent_.empty() ? "learning" : "recent");
+  Log(false, line);
+  if (holding_ && model_version_ > awaited_version_ && trigger_ && trigger_->state() != UpdateTrigger::State::kInFlight)
+    holding_ = false;
+  return Drain();
+}
+
+Result<std::vector<Prediction>> PredictorStage::OnFeatures(const FeatureFrame& f) {
+  const int n = static_cast<int>(f.px.cols());
+  if (points_ > 0 && n != points_)
+    return Status::InvalidArgument("frame " + std::to_string(f.camera.frame) + ": " + std::to_string(n) +
+                                   " points, expected " + std::to_string(points_));
+  if (points_ <= 0) points_ = n;
+  std::vector<Prediction> out;
+  if (f.camera.phase == RunPhase::kCancelling) {
+    if (!active_ || holding_ || !waiting_.empty()) {
+      waiting_.push_back(f);
+    } else {
+      NRMC_ASSIGN_OR_RETURN(std::optional<Prediction> p, Process(f));
+      if (p) out.push_back(std::move(*p));
+    }
+  } else if (f.camera.phase != RunPhase::kDone && f.all_valid) {
+    warm_.emplace_back(Flatten(f.Normalized()), f.camera.t);
+    while (static_cast<int>(warm_.size()) > options_.phase.window_frames) warm_.pop_front();
+  }
+  NRMC_ASSIGN_OR_RETURN(std::vector<Prediction> drained, Drain());
+  for (Prediction& p : drained) out.push_back(std::move(p));
+  return out;
+}
+
+Result<std::vector<Prediction>> PredictorStage::Drain() {
+  std::vector<Prediction> out;
+  while (!waiting_.empty() && active_ && !holding_) {
+    const FeatureFrame f = std::move(waiting_.front());
+    waiting_.pop_front();
+    NRMC_ASSIGN_OR_RETURN(std::optional<Prediction> p, Process(f));
+    if (p) out.push_back(std::move(*p));
+  }
+  return out;
+}
+
+Result<std::optional<Prediction>> PredictorStage::Process(const FeatureFrame& f) {
+  const int64_t k = static_cast<int64_t>(f.camera.frame);
+  if (k == last_frame_ && last_) {  // a resend: the same answer
+    Prediction p = *last_;
+    p.resend = true;
+    return std::optional<Prediction>(std::move(p));
+  }
+  if (k <= last_frame_) return std::optional<Prediction>();
+  const double dt = 1.0 / options_.rate_hz, t = f.camera.t;
+  const double h = options_.horizon_s;
+  const Pose& T = f.camera.pose;
+  ViewPredictor& vp = active_->predictor;
+  Prediction p;
+  p.frame = f.camera.frame;
+  p.t = t;
+  p.model_version = model_version_;
+  auto obs = f.all_valid ? vp.Observe(f.Normalized(), f.camera.depth, T, t)
+                         : Result<Observation>(Status::FailedPrecondition("a feature is lost"));
+  p.observed = obs.ok();
+  if (!obs.ok()) ++rejected_;
+  const PhaseTracker& tracker = vp.predictor().tracker();
+  p.phase = obs.ok() ? obs->phase : tracker.PhaseAt(t);
+  p.rate_hz = tracker.rate();
+  if (vp.predictor().ready()) {
+    p.predicted_reference = vp.predictor().PredictAppearance(t + dt);
+    // The interval the twist acts on ends at t + h; before it, the object's lead.
+    const double t1 = t + h, t0 = t1 - dt;
+    auto ff = vp.FeatureVelocity(t0, t1, T);
+    auto lead = t0 > t + 0.5 * dt ? vp.FeatureVelocity(t, t0, T) : Result<Eigen::VectorXd>(Eigen::VectorXd());
+    if (ff.ok() && lead.ok()) {
+      p.feedforward = *ff;
+      if (lead->size() > 0) p.lead = *lead * (t0 - t);
+    }
+  }
+  if (obs.ok()) {
+    recent_.emplace_back(vp.reference_appearance(), t);
+    while (static_cast<int>(recent_.size()) > options_.phase.window_frames) recent_.pop_front();
+    // The trigger watches the settled loop only (the metric's window too).
+    const bool settled = t - static_cast<double>(f.camera.cancel_start) * dt >= options_.settle_s;
+    if (options_.update_enabled && settled) CheckPrediction(f);
+    if (p.predicted_reference.size() > 0) {
+      predicted_next_ = p.predicted_reference;
+      predicted_frame_ = k + 1;
+    }
+  } else {
+    predicted_frame_ = -1;
+  }
+  p.rejected_observations = rejected_;
+  p.reacquisitions = static_cast<uint32_t>(tracker.reacquisitions());
+  last_frame_ = k;
+  last_ = p;
+  return std::optional<Prediction>(std::move(p));
+}
+
+void PredictorStage::CheckPrediction(const FeatureFrame& f) {
+  if (!trigger_) {
+    // The view mapping's bias varies with the phase: a window of one period has a steady RMS.
+    UpdateTriggerOptions options = options_.trigger;
+    if (options.window_frames == 0)
+      options.window_frames = std::clamp(
+          static_cast<int>(std::lround(active_->model.manifold.period() * options_.rate_hz)), 1, options.request_frames);
+    trigger_.emplace(options);
+    Log(true, "watching the prediction error over windows of " + std::to_string(options.window_frames) + " frames");
+  }
+  const int64_t k = static_cast<int64_t>(f.camera.frame);
+  const Eigen::VectorXd& actual = active_->predictor.reference_appearance();
+  double error_px = -1;
+  if (predicted_frame_ == k && predicted_next_.size() == actual.size()) {
+    // RMS over the points of the pixel distance (normalised -> pixels with the calibrated K).
+    const Intrinsics& K = f.camera.intrinsics;
+    double sum = 0;
+    for (Eigen::Index i = 0; i + 1 < actual.size(); i += 2) {
+      const double du = (actual(i) - predicted_next_(i)) * K.fx, dv = (actual(i + 1) - predicted_next_(i + 1)) * K.fy;
+      sum += du * du + dv * dv;
+    }
+    error_px = std::sqrt(sum / (actual.size() / 2));
+  }
+  const UpdateTrigger::Event e = trigger_->Observe(actual, f.camera.t, error_px);
+  if (e == UpdateTrigger::Event::kNone) return;
+  Log(true, trigger_->last_decision());
+  if (e != UpdateTrigger::Event::kRequest) return;
+  request_ = UpdateRequest{.base_version = model_version_,
+                           .appearances = trigger_->batch(),
+                           .times = trigger_->batch_times(),
+                           .error_px = trigger_->windowed_error_px(),
+                           .reason = "persistent prediction error at t = " + std::to_string(f.camera.t) + " s"};
+  if (options_.hold_for_update) {
+    holding_ = true;
+    awaited_version_ = model_version_;
+  }
+}
+
+Result<std::vector<Prediction>> PredictorStage::OnUpdateOutcome(bool ok, const std::string& what,
+                                                                uint32_t new_version) {
+  if (!trigger_) return Status::FailedPrecondition("no update request in flight");
+  if (ok && new_version > 0) awaited_version_ = std::max(awaited_version_, new_version - 1);
+  trigger_->Completed(ok, what);
+  Log(true, trigger_->last_decision());
+  // A failed update lets the frames go at once; a good one when its model is here.
+  if (holding_ && (!ok || model_version_ > awaited_version_)) {
+    holding_ = false;
+    return Drain();
+  }
+  return std::vector<Prediction>{};
+}
+
+}  // namespace nrmc
