@@ -1,34 +1,25 @@
 // predictor: features + model -> prediction.
 //
-// Keeps the last window of learning-phase appearances; when the model
-// arrives (transient-local, so also after a late start) it builds the view
-// predictor (core/view_predictor), warms its phase tracker on that window,
-// and then for every cancelling frame maps the features to the reference
-// view (eq. 2), updates the phase, and publishes the feed-forward s_obj'
-// over the interval the twist will act on and the predicted reference-view
-// appearance one frame ahead (for the judge). Cancelling frames that come
-// before the model wait for it. A repeated frame gets the same answer.
-// A new model version is swapped in between frames (its phase tracker warmed
-// on the last cancelling frames).
-//
-// Update trigger (issue 5): each frame's reference-view appearance is compared
-// with the one predicted for it a frame earlier (pixels); core/update_trigger
-// decides when a persistent error asks the manifold learner's update service
-// for a new model (request/reply with a timeout; every decision is printed
-// and put on the status topic). In lockstep the frames after a request wait
-// for its outcome, so runs stay deterministic; in realtime they go on with
-// the old model. Single-threaded.
+// A thin adapter over core/stages/predictor_stage (the in-process driver
+// runs the same stage; docs/design.md, "Stages"): it converts the IDL
+// samples, takes the model transient-local (so also after a late start),
+// publishes each prediction with the hop stamps of its frame, and carries the
+// stage's update requests to the manifold learner's update service
+// (request/reply with a timeout) and their outcomes back (docs/design.md,
+// "Model update"). Every decision of the trigger is printed as
+// "update trigger: ..." and put on the status topic. In lockstep the frames
+// after a request wait for its outcome, so runs stay deterministic; in
+// realtime they go on with the old model. Single-threaded.
 #pragma once
 
-#include <deque>
 #include <map>
 #include <memory>
 #include <optional>
+#include <string>
+#include <vector>
 
 #include "config.pb.h"
-#include "core/appearance_model.h"
-#include "core/update_trigger.h"
-#include "core/view_predictor.h"
+#include "core/stages/predictor_stage.h"
 #include "runtime/loop.h"
 #include "runtime/messages.h"
 #include "runtime/node_main.h"
@@ -52,21 +43,19 @@ class PredictorNode {
   Status Run();
 
  private:
-  PredictorNode(const config::PredictorConfig& config, const runtime::Participant& participant);
+  PredictorNode(const config::PredictorConfig& config, const runtime::Participant& participant,
+                const PredictorStageOptions& options);
   Status Init();
   Status OnFeatures();
   Status OnModel();
-  Status Process(const runtime::FeatureFrame& f);
-  Status Publish();
-  // Processes the frames that waited (for the model or an update's outcome).
-  Status Drain();
-  // Feeds the trigger with frame k's prediction error; may send a request.
-  Status CheckPrediction(const runtime::FeatureFrame& f);
-  Status SendUpdateRequest(double t);
+  // Publishes the stage's predictions, then prints its log and sends its request.
+  Status Emit(Result<std::vector<Prediction>> predictions);
+  Status Publish(const Prediction& p);
+  Status SendUpdateRequest(UpdateRequest request);
   Status OnUpdateReplies();
   Status OnUpdateTimeout();
-  // The trigger's outcome for the request in flight; lets waiting frames go.
-  Status CompleteUpdate(bool ok, const std::string& what);
+  // The outcome of the request in flight; lets waiting frames go.
+  Status CompleteUpdate(bool ok, const std::string& what, uint32_t new_version = 0);
   Status Log(const std::string& decision);
 
   config::PredictorConfig config_;
@@ -78,23 +67,12 @@ class PredictorNode {
   runtime::Reader<nrmc_model_AppearanceModel> model_r_;
   runtime::Writer<nrmc_control_Prediction> prediction_w_;
   runtime::ServiceClient<nrmc_model_UpdateRequest, nrmc_model_UpdateReply> update_client_;
-  std::optional<UpdateTrigger> trigger_;
-  bool holding_ = false;        // lockstep: frames wait for the update's outcome
-  uint32_t awaited_version_ = 0;  // ... or for a model newer than this
-  std::deque<std::pair<Eigen::VectorXd, double>> recent_;  // last cancelling appearances (reference view), t
-  Eigen::VectorXd predicted_next_;  // reference-view appearance predicted for frame predicted_frame_
-  int64_t predicted_frame_ = -1;
-
-  std::unique_ptr<AppearanceModel> model_;
-  uint32_t model_version_ = 0;
-  std::unique_ptr<ViewPredictor> predictor_;
-  std::deque<std::pair<Eigen::VectorXd, double>> warm_;  // last learning appearances (reference view), t
-  std::deque<runtime::FeatureFrame> waiting_;            // cancelling frames before the model
+  PredictorStage stage_;
+  bool hold_for_update_;
   int points_ = -1;
-  int64_t last_frame_ = -1;
-  uint32_t rejected_ = 0;
-  // The last output, kept for resends.
-  nrmc_control_Prediction out_{};
+  std::map<uint64_t, nrmc_common_Stamps> stamps_;  // of the cancelling frames not yet answered
+  nrmc_common_Stamps last_stamps_{};               // of the last answer (a resend repeats it)
+  // The outgoing message's buffers.
   std::vector<double> out_ff_, out_lead_, out_ref_;
 };
 

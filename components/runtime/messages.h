@@ -16,6 +16,7 @@
 #include "core/camera.h"
 #include "core/control.h"
 #include "core/stages/frame.h"
+#include "core/stages/predictor_stage.h"
 #include "core/status.h"
 #include "runtime/types.h"
 
@@ -76,12 +77,9 @@ class ModelMsg {
 // non-finite values, a basis that is not orthonormal (1e-6), bad manifold.
 Result<AppearanceModel> FromMsg(const nrmc_model_AppearanceModel& m);
 
-// A received model with its header (version, the pose it was learned from).
-struct ModelSample {
-  uint32_t version = 0;
-  Pose reference_pose;
-  AppearanceModel model;
-};
+// A received model with its header (version, the pose it was learned from):
+// what the predictor stage takes (core/stages/predictor_stage.h).
+using ModelSample = ::nrmc::VersionedModel;
 Result<ModelSample> FromModelMsg(const nrmc_model_AppearanceModel& m);
 
 // An outgoing update request (the service sets client and sequence).
