@@ -1,0 +1,342 @@
+// The predictor stage: the feed-forward against the true feature velocity;
+// frames before the model wait and get the answers a model-first run gives;
+// a resend returns the cached prediction and changes nothing; an older frame
+// gets none; the update trigger's request, with hold_for_update frames wait
+// for its outcome; the newest model wins and a swap keeps predicting.
+#include "core/stages/predictor_stage.h"
+
+#include <cmath>
+#include <memory>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "core/appearance_model.h"
+#include "core/camera.h"
+#include "core/motion.h"
+
+namespace nrmc {
+namespace {
+
+constexpr double kRate = 100, kDt = 1 / kRate;
+constexpr int64_t kLearnFrames = 1000;  // 10 s of the 0.5 Hz sway: five periods
+constexpr int64_t kCancelStart = 1000;
+
+std::unique_ptr<MotionModel> Motion(const MotionChange& change = {}) {
+  MotionConfig m;  // oscillatory, 0.5 Hz
+  m.change = change;
+  auto motion = MakeMotion(m, ObjectConfig{});
+  EXPECT_TRUE(motion.ok()) << motion.status().ToString();
+  return std::move(motion).value();
+}
+
+// Frame k from the reference pose (identity), default camera.
+FeatureFrame Frame(const MotionModel& motion, int64_t k) {
+  FeatureFrame f;
+  f.camera.frame = static_cast<uint64_t>(k);
+  f.camera.t = k * kDt;
+  f.camera.phase = k < kLearnFrames ? RunPhase::kLearning : RunPhase::kCancelling;
+  f.camera.cancel_start = k < kCancelStart ? -1 : kCancelStart;
+  const Eigen::Matrix3Xd pc = ToCamera(Pose::Identity(), motion.Points(f.camera.t));
+  f.camera.depth = pc.row(2).transpose();
+  f.px = NormalizedToPixels(f.camera.intrinsics, *ProjectNormalized(pc));
+  f.measured.assign(f.px.cols(), true);
+  return f;
+}
+
+Eigen::VectorXd Appearance(const MotionModel& motion, double t) {
+  return Flatten(*ProjectNormalized(ToCamera(Pose::Identity(), motion.Points(t))));
+}
+
+// Version `version` of the model learned from the (unchanged) learning phase.
+VersionedModel Model(uint32_t version) {
+  static const AppearanceModel model = [] {
+    const auto motion = Motion();
+    Eigen::MatrixXd a(2 * motion->size(), kLearnFrames);
+    for (int64_t k = 0; k < kLearnFrames; ++k) a.col(k) = Appearance(*motion, k * kDt);
+    auto m = LearnAppearanceModel(a, kDt, LearnOptions{});
+    EXPECT_TRUE(m.ok()) << m.status().ToString();
+    return std::move(m).value();
+  }();
+  return {version, Pose::Identity(), model};
+}
+
+PredictorStageOptions Options() {
+  PredictorStageOptions o;
+  o.rate_hz = kRate;
+  o.horizon_s = kDt;
+  o.settle_s = 1;
+  o.update_enabled = false;
+  return o;
+}
+
+// The trigger of a run whose motion changes: absolute thresholds, short windows.
+PredictorStageOptions UpdateOptions(bool hold) {
+  PredictorStageOptions o = Options();
+  o.update_enabled = true;
+  o.trigger = {.threshold_px = 0.5, .rearm_px = 0.25, .relative_threshold = 0, .window_frames = 10,
+               .request_frames = 100, .cooldown_s = 1};
+  o.hold_for_update = hold;
+  return o;
+}
+
+std::vector<Prediction> Feed(PredictorStage* stage, const MotionModel& motion, int64_t from, int64_t to) {
+  std::vector<Prediction> out;
+  for (int64_t k = from; k < to; ++k) {
+    auto p = stage->OnFeatures(Frame(motion, k));
+    EXPECT_TRUE(p.ok()) << p.status().ToString();
+    if (p.ok()) out.insert(out.end(), p->begin(), p->end());
+  }
+  return out;
+}
+
+void ExpectSame(const Prediction& a, const Prediction& b) {
+  EXPECT_EQ(a.frame, b.frame);
+  EXPECT_EQ(a.model_version, b.model_version);
+  EXPECT_EQ(a.observed, b.observed);
+  EXPECT_EQ(a.phase, b.phase);
+  EXPECT_EQ(a.rate_hz, b.rate_hz);
+  EXPECT_EQ(a.feedforward, b.feedforward);
+  EXPECT_EQ(a.lead, b.lead);
+  EXPECT_EQ(a.predicted_reference, b.predicted_reference);
+}
+
+// A stage given the model during learning and `frames` cancelling frames.
+std::unique_ptr<PredictorStage> Running(const MotionModel& motion, PredictorStageOptions o, int64_t frames,
+                                        std::vector<Prediction>* out = nullptr) {
+  auto stage = std::make_unique<PredictorStage>(o);
+  Feed(stage.get(), motion, kLearnFrames - 20, kLearnFrames);
+  auto none = stage->OnModel(Model(1));
+  EXPECT_TRUE(none.ok() && none->empty());
+  auto p = Feed(stage.get(), motion, kCancelStart, kCancelStart + frames);
+  if (out != nullptr) *out = std::move(p);
+  return stage;
+}
+
+TEST(PredictorStageTest, TheFeedforwardIsTheFeaturesVelocity) {
+  const auto motion = Motion();
+  std::vector<Prediction> p;
+  auto stage = Running(*motion, Options(), 400, &p);
+  ASSERT_EQ(p.size(), 400u);
+  double err2 = 0, v2 = 0;
+  for (const Prediction& q : p) {
+    EXPECT_EQ(q.model_version, 1u);
+    EXPECT_TRUE(q.observed);
+    ASSERT_TRUE(q.usable()) << "frame " << q.frame;
+    EXPECT_EQ(q.lead.size(), 0) << "horizon one frame: no lead";
+    if (q.t < kCancelStart * kDt + 1) continue;  // the phase filter settles
+    // Over [t + h - dt, t + h] = [t, t + dt] (horizon one frame).
+    const Eigen::VectorXd v = (Appearance(*motion, q.t + kDt) - Appearance(*motion, q.t)) / kDt;
+    err2 += (q.feedforward - v).squaredNorm();
+    v2 += v.squaredNorm();
+    EXPECT_LT((q.predicted_reference - Appearance(*motion, q.t + kDt)).norm() * 800, 0.5) << "frame " << q.frame;
+  }
+  EXPECT_LT(std::sqrt(err2 / v2), 0.02) << "relative RMS error of s_obj'";
+  EXPECT_EQ(stage->model_version(), 1u);
+  EXPECT_EQ(stage->points(), 4);
+}
+
+TEST(PredictorStageTest, ALongerHorizonAddsTheLead) {
+  const auto motion = Motion();
+  PredictorStageOptions o = Options();
+  o.horizon_s = 3 * kDt;
+  std::vector<Prediction> p;
+  Running(*motion, o, 300, &p);
+  ASSERT_EQ(p.size(), 300u);
+  const Prediction& q = p.back();
+  ASSERT_EQ(q.lead.size(), 8);
+  // The object's displacement over [t, t + 2 dt].
+  const Eigen::VectorXd lead = Appearance(*motion, q.t + 2 * kDt) - Appearance(*motion, q.t);
+  EXPECT_LT((q.lead - lead).norm(), 0.05 * lead.norm());
+}
+
+TEST(PredictorStageTest, FramesBeforeTheModelWaitForIt) {
+  const auto motion = Motion();
+  std::vector<Prediction> model_first;
+  Running(*motion, Options(), 30, &model_first);
+
+  PredictorStage late(Options());
+  Feed(&late, *motion, kLearnFrames - 20, kLearnFrames);
+  EXPECT_TRUE(Feed(&late, *motion, kCancelStart, kCancelStart + 20).empty()) << "predicted without a model";
+  EXPECT_FALSE(late.has_model());
+  auto waited = late.OnModel(Model(1));
+  ASSERT_TRUE(waited.ok()) << waited.status().ToString();
+  ASSERT_EQ(waited->size(), 20u);
+  std::vector<Prediction> rest = Feed(&late, *motion, kCancelStart + 20, kCancelStart + 30);
+  waited->insert(waited->end(), rest.begin(), rest.end());
+  ASSERT_EQ(waited->size(), model_first.size());
+  for (size_t i = 0; i < model_first.size(); ++i) ExpectSame((*waited)[i], model_first[i]);
+  const auto log = late.TakeLog();
+  ASSERT_EQ(log.size(), 1u);
+  EXPECT_FALSE(log[0].trigger);
+  EXPECT_EQ(log[0].text.rfind("model v1 (k = ", 0), 0u) << log[0].text;
+  EXPECT_NE(log[0].text.find("; phase tracker warmed on 10 learning frames"), std::string::npos)
+      << log[0].text << " (window_frames = 10)";
+  EXPECT_TRUE(late.TakeLog().empty());
+}
+
+TEST(PredictorStageTest, AResendReturnsTheCachedPredictionAndOlderFramesNone) {
+  const auto motion = Motion();
+  std::vector<Prediction> straight;
+  Running(*motion, Options(), 40, &straight);
+
+  std::vector<Prediction> first;
+  auto stage = Running(*motion, Options(), 20, &first);
+  auto again = stage->OnFeatures(Frame(*motion, kCancelStart + 19));
+  ASSERT_TRUE(again.ok());
+  ASSERT_EQ(again->size(), 1u);
+  EXPECT_TRUE((*again)[0].resend);
+  EXPECT_FALSE(first.back().resend);
+  ExpectSame((*again)[0], first.back());
+  auto older = stage->OnFeatures(Frame(*motion, kCancelStart + 5));
+  ASSERT_TRUE(older.ok());
+  EXPECT_TRUE(older->empty());
+  // Neither changed the state: the next frames get the uninterrupted run's answers.
+  std::vector<Prediction> rest = Feed(stage.get(), *motion, kCancelStart + 20, kCancelStart + 40);
+  ASSERT_EQ(rest.size(), 20u);
+  for (size_t i = 0; i < rest.size(); ++i) ExpectSame(rest[i], straight[20 + i]);
+}
+
+TEST(PredictorStageTest, TheTriggerWindowIsOnePeriodByDefault) {
+  const auto motion = Motion();
+  PredictorStageOptions o = UpdateOptions(true);
+  o.trigger.window_frames = 0;
+  o.trigger.request_frames = 600;
+  auto stage = Running(*motion, o, 150);
+  std::vector<PredictorLogLine> log = stage->TakeLog();
+  ASSERT_GE(log.size(), 2u);
+  // Settled at 1 s: the trigger is made then, with one period (2 s at 100 Hz).
+  EXPECT_TRUE(log[1].trigger);
+  EXPECT_EQ(log[1].text, "watching the prediction error over windows of 200 frames");
+}
+
+TEST(PredictorStageTest, HoldForUpdateMakesFramesWaitForTheOutcome) {
+  // The sway grows by 50 % from 10 s: the model's predictions are off by pixels.
+  const auto motion = Motion(MotionChange{.at_s = 10.0, .transition_s = 0.5, .amplitude_scale = 1.5});
+  for (const bool ok : {false, true}) {
+    SCOPED_TRACE(ok ? "good outcome" : "failed outcome");
+    auto stage = Running(*motion, UpdateOptions(true), 0);
+    int64_t k = kCancelStart;
+    std::optional<UpdateRequest> request;
+    for (; k < kCancelStart + 1000 && !request; ++k) {
+      auto p = stage->OnFeatures(Frame(*motion, k));
+      ASSERT_TRUE(p.ok());
+      ASSERT_EQ(p->size(), 1u) << "frame " << k;
+      request = stage->TakeRequest();
+    }
+    ASSERT_TRUE(request.has_value()) << "no request";
+    EXPECT_FALSE(stage->TakeRequest().has_value()) << "taken once";
+    EXPECT_EQ(request->base_version, 1u);
+    EXPECT_EQ(request->appearances.cols(), 100);
+    EXPECT_EQ(request->appearances.rows(), 8);
+    EXPECT_EQ(request->times.size(), 100);
+    EXPECT_GT(request->error_px, 0.5);
+    EXPECT_EQ(request->reason.rfind("persistent prediction error at t = ", 0), 0u) << request->reason;
+    bool requested = false;
+    for (const PredictorLogLine& l : stage->TakeLog())
+      requested |= l.trigger && l.text.rfind("requesting an update with 100 frames", 0) == 0;
+    EXPECT_TRUE(requested);
+
+    // The frames wait for the outcome ...
+    EXPECT_TRUE(Feed(stage.get(), *motion, k, k + 5).empty());
+    auto released = stage->OnUpdateOutcome(ok, "reply x#1", ok ? 2 : 0);
+    ASSERT_TRUE(released.ok());
+    if (!ok) {
+      EXPECT_EQ(released->size(), 5u) << "a failed update lets them go at once";
+    } else {
+      // ... and after a good one for its model.
+      EXPECT_TRUE(released->empty());
+      EXPECT_TRUE(Feed(stage.get(), *motion, k + 5, k + 7).empty());
+      VersionedModel v2 = Model(2);
+      auto with_v2 = stage->OnModel(v2);
+      ASSERT_TRUE(with_v2.ok());
+      ASSERT_EQ(with_v2->size(), 7u);
+      EXPECT_EQ(with_v2->front().frame, static_cast<uint64_t>(k));
+      EXPECT_EQ(with_v2->front().model_version, 2u);
+      const auto log = stage->TakeLog();
+      ASSERT_FALSE(log.empty());
+      EXPECT_NE(log.back().text.find("phase tracker warmed on 10 recent frames"), std::string::npos)
+          << log.back().text;
+    }
+    // Not held any more.
+    EXPECT_EQ(Feed(stage.get(), *motion, k + 7, k + 8).size(), 1u);
+  }
+}
+
+TEST(PredictorStageTest, WithoutHoldFramesGoOnDuringTheUpdate) {
+  const auto motion = Motion(MotionChange{.at_s = 10.0, .transition_s = 0.5, .amplitude_scale = 1.5});
+  auto stage = Running(*motion, UpdateOptions(false), 0);
+  int64_t k = kCancelStart;
+  std::optional<UpdateRequest> request;
+  for (; k < kCancelStart + 1000 && !request; ++k) {
+    ASSERT_EQ(stage->OnFeatures(Frame(*motion, k))->size(), 1u);
+    request = stage->TakeRequest();
+  }
+  ASSERT_TRUE(request.has_value());
+  EXPECT_EQ(Feed(stage.get(), *motion, k, k + 5).size(), 5u);
+  auto outcome = stage->OnUpdateOutcome(false, "timeout");
+  ASSERT_TRUE(outcome.ok());
+  EXPECT_TRUE(outcome->empty());
+}
+
+TEST(PredictorStageTest, TheNewestModelWinsAndASwapKeepsPredicting) {
+  const auto motion = Motion();
+  std::vector<Prediction> straight;
+  Running(*motion, Options(), 300, &straight);
+
+  auto stage = Running(*motion, Options(), 200);
+  (void)stage->TakeLog();
+  {
+    // The old version's model is gone once the new one is in (the address
+    // sanitizer sees a predictor left over it).
+    auto swapped = stage->OnModel(Model(3));
+    ASSERT_TRUE(swapped.ok());
+    EXPECT_TRUE(swapped->empty());
+  }
+  EXPECT_EQ(stage->model_version(), 3u);
+  auto log = stage->TakeLog();
+  ASSERT_EQ(log.size(), 1u);
+  EXPECT_NE(log[0].text.find("model v3 (k = "), std::string::npos) << log[0].text;
+  EXPECT_NE(log[0].text.find("phase tracker warmed on 10 recent frames"), std::string::npos) << log[0].text;
+  // Older or repeated versions are ignored.
+  EXPECT_TRUE(stage->OnModel(Model(2))->empty());
+  EXPECT_TRUE(stage->OnModel(Model(3))->empty());
+  EXPECT_TRUE(stage->TakeLog().empty());
+  EXPECT_EQ(stage->model_version(), 3u);
+
+  // The same model re-warmed on the last frames predicts as the unswapped run does.
+  std::vector<Prediction> after = Feed(stage.get(), *motion, kCancelStart + 200, kCancelStart + 300);
+  ASSERT_EQ(after.size(), 100u);
+  for (size_t i = 0; i < after.size(); ++i) {
+    const Prediction& a = after[i];
+    const Prediction& b = straight[200 + i];
+    EXPECT_EQ(a.model_version, 3u);
+    ASSERT_TRUE(a.usable());
+    EXPECT_LT((a.feedforward - b.feedforward).norm(), 0.02 * b.feedforward.norm() + 1e-6) << "frame " << a.frame;
+    EXPECT_LT((a.predicted_reference - b.predicted_reference).norm() * 800, 0.05) << "frame " << a.frame;
+  }
+}
+
+TEST(PredictorStageTest, AModelOfAnotherDimensionIsRefused) {
+  const auto motion = Motion();
+  auto stage = Running(*motion, Options(), 5);
+  // A model of 6 points (dim 12) for frames of 4.
+  const auto six = MakeMotion(MotionConfig{}, ObjectConfig{.num_points = 6});
+  ASSERT_TRUE(six.ok());
+  Eigen::MatrixXd a(12, kLearnFrames);
+  for (int64_t k = 0; k < kLearnFrames; ++k)
+    a.col(k) = Flatten(*ProjectNormalized(ToCamera(Pose::Identity(), (*six)->Points(k * kDt))));
+  auto m = LearnAppearanceModel(a, kDt, LearnOptions{});
+  ASSERT_TRUE(m.ok());
+  auto r = stage->OnModel({5, Pose::Identity(), *m});
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().message(), "dim 12 for 4 points");
+  EXPECT_EQ(stage->model_version(), 1u);
+  // A frame of another size too.
+  FeatureFrame f = Frame(*motion, kCancelStart + 5);
+  f.px.conservativeResize(Eigen::NoChange, 3);
+  EXPECT_FALSE(stage->OnFeatures(f).ok());
+}
+
+}  // namespace
+}  // namespace nrmc
