@@ -143,6 +143,8 @@ TEST(LearnerStageTest, MissingFramesAreInterpolatedAndCounted) {
     if (k != 100 && k != 101 && k != 500) {
       ASSERT_TRUE(stage.Add(Frame(*motion, k)).ok());
     }
+  EXPECT_FALSE(stage.ready_to_learn()) << "frames are missing: learned when the phase is over";
+  ASSERT_TRUE(stage.Add(Frame(*motion, kLearnFrames, RunPhase::kWaiting)).ok());
   ASSERT_TRUE(stage.ready_to_learn());
   auto report = stage.Learn(c.commit());
   ASSERT_TRUE(report.ok()) << report.status().ToString();
