@@ -1,7 +1,6 @@
 #include "manifold_learner/manifold_learner_node.h"
 
 #include <chrono>
-#include <cmath>
 #include <cstdio>
 
 #include "config/config.h"

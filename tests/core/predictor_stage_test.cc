@@ -6,6 +6,8 @@
 #include "core/stages/predictor_stage.h"
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <memory>
 #include <vector>
 
@@ -50,15 +52,15 @@ Eigen::VectorXd Appearance(const MotionModel& motion, double t) {
 
 // Version `version` of the model learned from the (unchanged) learning phase.
 VersionedModel Model(uint32_t version) {
-  static const AppearanceModel model = [] {
-    const auto motion = Motion();
-    Eigen::MatrixXd a(2 * motion->size(), kLearnFrames);
-    for (int64_t k = 0; k < kLearnFrames; ++k) a.col(k) = Appearance(*motion, k * kDt);
-    auto m = LearnAppearanceModel(a, kDt, LearnOptions{});
-    EXPECT_TRUE(m.ok()) << m.status().ToString();
-    return std::move(m).value();
-  }();
-  return {version, Pose::Identity(), model};
+  const auto motion = Motion();
+  Eigen::MatrixXd a(2 * motion->size(), kLearnFrames);
+  for (int64_t k = 0; k < kLearnFrames; ++k) a.col(k) = Appearance(*motion, k * kDt);
+  auto m = LearnAppearanceModel(a, kDt, LearnOptions{});
+  if (!m.ok()) {
+    std::fprintf(stderr, "cannot learn the test model: %s\n", m.status().ToString().c_str());
+    std::abort();  // every test needs it
+  }
+  return {version, Pose::Identity(), std::move(m).value()};
 }
 
 PredictorStageOptions Options() {

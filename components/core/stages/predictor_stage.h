@@ -94,7 +94,8 @@ class PredictorStage {
   // model whose dimension does not fit the frames seen.
   Result<std::vector<Prediction>> OnModel(VersionedModel m);
   // A feature frame: learning frames fill the warm-up window; cancelling
-  // frames are predicted (or wait). Returns the predictions made.
+  // frames are predicted (or wait). Returns the predictions made. Errors: a
+  // point count other than the model's (or the first frame's).
   Result<std::vector<Prediction>> OnFeatures(const FeatureFrame& f);
 
   // The request the trigger asked for, once (nullopt: none).
