@@ -10,44 +10,36 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <string>
+#include <vector>
 
 #include "config.pb.h"
+#include "config/config.h"
 #include "core/stages/tracker_stage.h"
-#include "runtime/loop.h"
+#include "runtime/component.h"
 #include "runtime/messages.h"
-#include "runtime/node_main.h"
-#include "runtime/status_reporter.h"
-#include "runtime/types.h"
 
 namespace nrmc::feature_tracker {
 
-struct Ports {
-  explicit Ports(const config::FeatureTrackerConfig& c);
-  runtime::Port image, object_model, features, desired;
-};
-runtime::NodeInfo Info();
-
-class FeatureTrackerNode {
+class FeatureTrackerNode : public runtime::Component {
  public:
-  static Result<std::unique_ptr<FeatureTrackerNode>> Create(const config::FeatureTrackerConfig& config,
-                                                            const runtime::Participant& participant);
-  Status Run();
+  using Config = config::FeatureTrackerConfig;
+  static runtime::NodeInfo Info();
+  static Status Validate(const Config& c, const std::string& source) { return config::ValidateFeatureTracker(c, source); }
+  static Result<std::unique_ptr<FeatureTrackerNode>> Create(const Config& config, const runtime::Participant& participant);
 
  private:
-  FeatureTrackerNode(const config::FeatureTrackerConfig& config, const runtime::Participant& participant,
-                     TrackerStageOptions options);
-  Status Init();
+  friend class runtime::Component;
+  FeatureTrackerNode(const Config& config, const runtime::Participant& participant, TrackerStageOptions options);
+  Status Init() override;
+  bool Ready() override { return image_r_.Matched() > 0; }
+  std::string ReadyDetail() const override { return "tracking"; }
   Status OnImage();
   Status OnObjectModel();
   // Publishes the stage's output (if any); fails the run once the stage is unhealthy.
-  Status Emit(Result<std::optional<TrackerOutput>> out);
-  Status Publish();
+  Status Handle(Result<std::optional<TrackerOutput>> out);
+  Status Publish(bool resend);
 
-  config::FeatureTrackerConfig config_;
-  const runtime::Participant& participant_;
-  Ports ports_;
-  runtime::Loop loop_;
-  std::optional<runtime::StatusReporter> status_;
   runtime::Reader<nrmc_camera_Image> image_r_;
   runtime::Reader<nrmc_camera_ObjectModel> object_r_;
   runtime::Writer<nrmc_vision_Features> features_w_, desired_w_;
