@@ -31,8 +31,10 @@ class Driver {
   Result<Learning> LearnOnly();
 
  private:
-  // Frame k through the tracker (and the learner while learning); the features.
+  // Frame k through the tracker; the features.
   Result<FeatureFrame> Track(const WorldFrame& wf);
+  // A learning frame to the learner; the model when it has them all.
+  Status Learn(const FeatureFrame& f);
   // The commit of a new model version: the predictor and the judge get it.
   Status Deliver(const ModelVersion& v);
   // Predictions to the judge and the servo; twists collected.
@@ -60,13 +62,15 @@ Result<FeatureFrame> Driver::Track(const WorldFrame& wf) {
   NRMC_ASSIGN_OR_RETURN(std::optional<TrackerOutput> out, tracker_.Process({wf.camera, wf.image}));
   NRMC_RETURN_IF_ERROR(tracker_.Healthy());
   if (!out) return Status::Internal("the tracker gave no features");
-  if (wf.camera.phase == RunPhase::kLearning && !learner_.learned()) {
-    NRMC_RETURN_IF_ERROR(learner_.Add(out->features));
-    if (learner_.ready_to_learn())
-      NRMC_RETURN_IF_ERROR(learner_.Learn([this](const ModelVersion& v) { return Deliver(v); }).status());
-  }
   if (out->desired) servo_.SetDesired(out->features);
   return std::move(out->features);
+}
+
+Status Driver::Learn(const FeatureFrame& f) {
+  if (f.camera.phase != RunPhase::kLearning || learner_.learned()) return Status::Ok();
+  NRMC_RETURN_IF_ERROR(learner_.Add(f));
+  if (!learner_.ready_to_learn()) return Status::Ok();
+  return learner_.Learn([this](const ModelVersion& v) { return Deliver(v); }).status();
 }
 
 Status Driver::Deliver(const ModelVersion& v) {
@@ -130,6 +134,10 @@ Result<TwistCommand> Driver::Step(const WorldFrame& wf) {
   trace_prediction_error_ = std::numeric_limits<double>::quiet_NaN();
   NRMC_ASSIGN_OR_RETURN(std::vector<Prediction> predictions, predictor_.OnFeatures(features));
   NRMC_RETURN_IF_ERROR(Forward(std::move(predictions)));
+  // The learner after the predictor: the last learning frame is in the
+  // predictor's warm-up window before the model it completes arrives (as in
+  // the graph, where learning takes longer than the features' hop).
+  NRMC_RETURN_IF_ERROR(Learn(features));
   NRMC_RETURN_IF_ERROR(ServeUpdates());
   NRMC_RETURN_IF_ERROR(Collect(servo_.OnFeatures(features)));
   if (c_.control.mode == ControlMode::kOracle && wf.camera.phase == RunPhase::kCancelling) {
@@ -179,6 +187,7 @@ Result<Learning> Driver::LearnOnly() {
     if (!wf.ok()) return wf.status().WithContext(where);
     auto features = Track(*wf);
     if (!features.ok()) return features.status().WithContext(where);
+    if (Status s = Learn(*features); !s.ok()) return s.WithContext(where);
     (void)world_->Advance(Vector6d::Zero(), false);
   }
   NRMC_ASSIGN_OR_RETURN(std::unique_ptr<MotionModel> motion, MakeMotion(c_.motion, c_.object));

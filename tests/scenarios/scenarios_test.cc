@@ -21,7 +21,7 @@ std::string DataPath(const std::string& name) {
 }
 
 // The in-process run of a compose file (memoised: several tests read one run).
-const SimulationResult& Run(const std::string& path) {
+const SimulationResult& RunCompose(const std::string& path) {
   static std::map<std::string, SimulationResult> runs;
   auto it = runs.find(path);
   if (it != runs.end()) return it->second;
@@ -39,7 +39,7 @@ const SimulationResult& Run(const std::string& path) {
 }
 
 TEST(ScenarioTest, OscillatoryCancels) {
-  const SimulationResult& r = Run(ComposePath("oscillatory.pbtxt"));
+  const SimulationResult& r = RunCompose(ComposePath("oscillatory.pbtxt"));
   EXPECT_LT(r.ratio, 0.05);
   EXPECT_EQ(r.frames, 3000);
   EXPECT_EQ(r.model_updates, 0) << "a steady motion asks for no update";
@@ -47,13 +47,13 @@ TEST(ScenarioTest, OscillatoryCancels) {
 
 // 10 dB of noise: near the noise floor (~0.30), far from passive (1).
 TEST(ScenarioTest, ThrobbingApproachesTheNoiseFloor) {
-  const SimulationResult& r = Run(ComposePath("throbbing.pbtxt"));
+  const SimulationResult& r = RunCompose(ComposePath("throbbing.pbtxt"));
   EXPECT_GT(r.ratio, 0.25);
   EXPECT_LT(r.ratio, 0.45);
 }
 
 TEST(ScenarioTest, WorkingPoseCancels) {
-  const SimulationResult& r = Run(ComposePath("working-pose.pbtxt"));
+  const SimulationResult& r = RunCompose(ComposePath("working-pose.pbtxt"));
   EXPECT_LT(r.ratio, 0.05);
   // The working pose is not the reference pose: the passive residual differs
   // from the reference-pose run's (99.49 px), so the pose really was applied.
@@ -62,7 +62,7 @@ TEST(ScenarioTest, WorkingPoseCancels) {
 
 // Quasi-periodic motion (heart rate variability, respiration): cancels partly.
 TEST(ScenarioTest, CardiacCancelsPartly) {
-  const SimulationResult& r = Run(ComposePath("cardiac.pbtxt"));
+  const SimulationResult& r = RunCompose(ComposePath("cardiac.pbtxt"));
   EXPECT_LT(r.ratio, 0.5);
 }
 
@@ -70,15 +70,15 @@ TEST(ScenarioTest, CardiacCancelsPartly) {
 // the whole image (to rounding): rho and the prediction error equal the
 // full-frame run's to 1e-4 relative.
 TEST(ScenarioTest, WindowedDetectionMatchesFullFrame) {
-  const SimulationResult& windowed = Run(DataPath("oscillatory-windowed.pbtxt"));
-  const SimulationResult& full = Run(ComposePath("oscillatory.pbtxt"));
+  const SimulationResult& windowed = RunCompose(DataPath("oscillatory-windowed.pbtxt"));
+  const SimulationResult& full = RunCompose(ComposePath("oscillatory.pbtxt"));
   EXPECT_NEAR(windowed.ratio, full.ratio, 1e-4 * full.ratio);
   EXPECT_NEAR(windowed.prediction_rms_px, full.prediction_rms_px, 1e-4 * full.prediction_rms_px);
 }
 
 // A 50 ms actuation delay costs something and is compensated.
 TEST(ScenarioTest, ActuationDelayIsCompensated) {
-  const SimulationResult& r = Run(ComposePath("oscillatory-delay.pbtxt"));
+  const SimulationResult& r = RunCompose(ComposePath("oscillatory-delay.pbtxt"));
   EXPECT_EQ(r.mode, "predictive");
   EXPECT_GT(r.ratio, 0.02) << "a delay costs something";
   EXPECT_LT(r.ratio, 0.05) << "the delay is compensated";
@@ -87,10 +87,10 @@ TEST(ScenarioTest, ActuationDelayIsCompensated) {
 // Passive is 1 by construction, feedback lags (~0.30), predictive is > 5x
 // better than feedback, the oracle better still.
 TEST(ScenarioTest, ControlModesOrderAsExpected) {
-  const double passive = Run(ComposePath("oscillatory-passive.pbtxt")).ratio;
-  const double feedback = Run(ComposePath("oscillatory-feedback.pbtxt")).ratio;
-  const double predictive = Run(ComposePath("oscillatory.pbtxt")).ratio;
-  const double oracle = Run(ComposePath("oscillatory-oracle.pbtxt")).ratio;
+  const double passive = RunCompose(ComposePath("oscillatory-passive.pbtxt")).ratio;
+  const double feedback = RunCompose(ComposePath("oscillatory-feedback.pbtxt")).ratio;
+  const double predictive = RunCompose(ComposePath("oscillatory.pbtxt")).ratio;
+  const double oracle = RunCompose(ComposePath("oscillatory-oracle.pbtxt")).ratio;
   EXPECT_NEAR(passive, 1.0, 1e-9);
   EXPECT_GT(feedback, 0.2);
   EXPECT_LT(5 * predictive, feedback) << "predictive is not > 5x better than feedback";
@@ -112,13 +112,13 @@ void ExpectDegraded(const SimulationResult& r) {
   EXPECT_GT(r.rho_late, 1.5 * r.rho_before_change);
 }
 
-TEST(ScenarioTest, ChangeRecoversWithTheUpdate) { ExpectRecovered(Run(ComposePath("oscillatory-change.pbtxt"))); }
+TEST(ScenarioTest, ChangeRecoversWithTheUpdate) { ExpectRecovered(RunCompose(ComposePath("oscillatory-change.pbtxt"))); }
 TEST(ScenarioTest, ChangeStaysDegradedWithoutTheUpdate) {
-  ExpectDegraded(Run(ComposePath("oscillatory-change-noupdate.pbtxt")));
+  ExpectDegraded(RunCompose(ComposePath("oscillatory-change-noupdate.pbtxt")));
 }
-TEST(ScenarioTest, NewModeRecoversWithTheUpdate) { ExpectRecovered(Run(ComposePath("oscillatory-newmode.pbtxt"))); }
+TEST(ScenarioTest, NewModeRecoversWithTheUpdate) { ExpectRecovered(RunCompose(ComposePath("oscillatory-newmode.pbtxt"))); }
 TEST(ScenarioTest, NewModeStaysDegradedWithoutTheUpdate) {
-  ExpectDegraded(Run(ComposePath("oscillatory-newmode-noupdate.pbtxt")));
+  ExpectDegraded(RunCompose(ComposePath("oscillatory-newmode-noupdate.pbtxt")));
 }
 
 }  // namespace
