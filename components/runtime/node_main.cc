@@ -18,6 +18,9 @@ void PrintHelp(const NodeInfo& info) {
     std::printf("  %-4s %-28s %-30s %s%s%s\n", p.direction, p.topic, t ? t->type_name() : "?",
                 t ? DescribeTopicQos(*t).c_str() : "unknown topic", p.note.empty() ? "" : " ", p.note.c_str());
   }
+  std::printf("Exit status: %d done (also after SIGINT/SIGTERM), %d failed (the cause is the last stderr line;\n"
+              "the launcher does not restart it), %d bad flags or configuration.\n",
+              kExitDone, kExitFailed, kExitUsage);
 }
 
 }  // namespace

@@ -4,8 +4,12 @@
 //   return nrmc::runtime::NodeMain<CameraSimConfig>(argc, argv, kInfo, Validate, Run);
 //
 // Flags: --config FILE (protobuf text; defaults when absent), --domain N,
-// --print-config, --help (prints the ports). Exit codes: 0 done (also after
-// SIGINT/SIGTERM), 1 the node failed, 2 bad flags or configuration.
+// --print-config, --help (prints the ports and the exit codes). Exit codes
+// (runtime/exit_codes.h): 0 done (also after SIGINT/SIGTERM), 1 the node
+// failed (Run's error, printed last as "<name>: failed: <cause>"), 2 bad
+// flags or configuration. 1 and 2 mean the run cannot work: the launcher
+// does not restart them, whatever the restart policy (docs/design.md,
+// "Failing fast"); a node whose run cannot go on returns its cause from Run.
 #pragma once
 
 #include <cstdio>
@@ -19,6 +23,7 @@
 
 #include "config/config.h"
 #include "core/status.h"
+#include "runtime/exit_codes.h"
 #include "runtime/loop.h"
 #include "runtime/participant.h"
 #include "runtime/qos.h"
@@ -61,30 +66,30 @@ int NodeMain(int argc, char** argv, const NodeInfo& info,
   if (!args.config_path.empty()) {
     if (Status s = config::LoadTextConfig(args.config_path, &config); !s.ok()) {
       std::fprintf(stderr, "%s: %s\n", info.name, s.message().c_str());
-      return 2;
+      return kExitUsage;
     }
   }
   if (Status s = validate(config, source); !s.ok()) {
     std::fprintf(stderr, "%s: %s\n", info.name, s.message().c_str());
-    return 2;
+    return kExitUsage;
   }
   if (print_config) {
     std::string text;
     google::protobuf::TextFormat::PrintToString(config, &text);
     std::fputs(text.c_str(), stdout);
-    return 0;
+    return kExitDone;
   }
   auto participant = Participant::Create(args.domain, info.name);
   if (!participant.ok()) {
     std::fprintf(stderr, "%s: %s\n", info.name, participant.status().message().c_str());
-    return 1;
+    return kExitFailed;
   }
   const Status s = run(config, *participant);
   if (!s.ok()) {
     std::fprintf(stderr, "%s: failed: %s\n", info.name, s.message().c_str());
-    return 1;
+    return kExitFailed;
   }
-  return 0;
+  return kExitDone;
 }
 
 }  // namespace nrmc::runtime
