@@ -5,6 +5,10 @@
 // - Children are reaped with waitpid(pid, WNOHANG) after every wake-up, and
 //   their pipes are drained before the exit is reported, so a child's last
 //   lines always precede "launcher: <name> exited ...".
+// - The cause of a failure is the child's last non-empty stderr line of its
+//   last start: a node's error is its last word (NodeMain prints
+//   "<name>: failed: <cause>" and exits; docs/design.md, "Failing fast"), so
+//   the launcher needs neither DDS nor the status topic to name it.
 #include "launcher/supervisor.h"
 
 #include <fcntl.h>
@@ -158,7 +162,18 @@ struct Child {
   int restarts = 0;
   Clock::time_point restart_at;
   int log_fd = -1;
+  std::string last_error_line;  // the last non-empty stderr line since the last start
 };
+
+// What a failed child said: its last stderr line without the "<name>: " and
+// "failed: " prefixes of NodeMain's last word. Empty: it said nothing.
+std::string Cause(const Child& c) {
+  std::string cause = c.last_error_line;
+  const std::string own = c.spec->name + ": ";
+  if (cause.rfind(own, 0) == 0) cause.erase(0, own.size());
+  if (cause.rfind("failed: ", 0) == 0) cause.erase(0, std::strlen("failed: "));
+  return cause;
+}
 
 // The state of one Run(): the children, the timers and the outcome.
 class RunLoop {
@@ -327,21 +342,23 @@ class RunLoop {
     c->err.fd = err_pipe[0];
     c->pid = pid;
     c->state = Child::State::kRunning;
+    c->last_error_line.clear();
     Announce("started " + c->label() + " (pid " + std::to_string(pid) + ")");
     return Status::Ok();
   }
 
   // --- output -------------------------------------------------------------
 
-  void EmitLine(const Child& c, std::string line) const {
+  void EmitLine(Child& c, const Stream& s, std::string line) const {
     if (!line.empty() && line.back() == '\r') line.pop_back();  // a terminal's "\r\n" (ssh -tt)
+    if (&s == &c.err && line.find_first_not_of(" \t") != std::string::npos) c.last_error_line = line;
     if (options_.echo_child_output && c.spec->echo) WriteLine(options_.out, "[" + c.label() + "] " + line);
     if (c.log_fd >= 0) WriteAll(c.log_fd, line + "\n");
     if (options_.on_line) options_.on_line(c.spec->name, line);
   }
 
   // Reads what is available (non-blocking); at EOF flushes the tail and closes.
-  void ReadStream(const Child& c, Stream* s) const {
+  void ReadStream(Child& c, Stream* s) const {
     constexpr size_t kMaxLine = 64 * 1024;  // longer lines are split
     char buf[16384];
     while (s->fd >= 0) {
@@ -356,18 +373,18 @@ class RunLoop {
       s->pending.append(buf, static_cast<size_t>(n));
       size_t begin = 0;
       for (size_t nl; (nl = s->pending.find('\n', begin)) != std::string::npos; begin = nl + 1) {
-        EmitLine(c, s->pending.substr(begin, nl - begin));
+        EmitLine(c, *s, s->pending.substr(begin, nl - begin));
       }
       s->pending.erase(0, begin);
       while (s->pending.size() >= kMaxLine) {
-        EmitLine(c, s->pending.substr(0, kMaxLine));
+        EmitLine(c, *s, s->pending.substr(0, kMaxLine));
         s->pending.erase(0, kMaxLine);
       }
     }
   }
 
-  void FlushTail(const Child& c, Stream* s) const {
-    if (!s->pending.empty()) EmitLine(c, s->pending);
+  void FlushTail(Child& c, Stream* s) const {
+    if (!s->pending.empty()) EmitLine(c, *s, s->pending);
     s->pending.clear();
   }
 
@@ -470,7 +487,10 @@ class RunLoop {
     }
     if (c->spec->auxiliary) return;  // reported above; the run goes on without it
     const RestartPolicy& policy = c->spec->restart;
-    if (policy.when == RestartPolicy::When::kOnFailure && c->restarts < policy.max_restarts) {
+    const bool for_good = status && WIFEXITED(*status) &&
+                       std::count(policy.final_exit_statuses.begin(), policy.final_exit_statuses.end(),
+                                  WEXITSTATUS(*status)) > 0;
+    if (!for_good && policy.when == RestartPolicy::When::kOnFailure && c->restarts < policy.max_restarts) {
       ++c->restarts;
       c->state = Child::State::kBackoff;
       c->restart_at = Clock::now() + Seconds(policy.backoff_s);
@@ -478,10 +498,19 @@ class RunLoop {
                std::to_string(policy.max_restarts) + ")");
       return;
     }
-    std::string reason = name + " " + description;
+    if (for_good && policy.when == RestartPolicy::When::kOnFailure && c->restarts < policy.max_restarts) {
+      Announce("not restarting " + name + ": exit status " + std::to_string(WEXITSTATUS(*status)) +
+               " says the run cannot work");
+    }
+    // An exit's last stderr line is the child's last word; a signal's may be any line.
+    const std::string cause = Cause(*c);
+    const bool exited = status && WIFEXITED(*status);
+    std::string reason = exited && !cause.empty() ? name + " failed: " + cause + "; " + description
+                                                  : name + " " + description;
     if (c->restarts > 0) {
       reason += " after " + std::to_string(c->restarts) + (c->restarts == 1 ? " restart" : " restarts");
     }
+    if (!exited && !c->last_error_line.empty()) reason += "; its last stderr line: " + c->last_error_line;
     BeginStop(Status::Internal(reason));
   }
 

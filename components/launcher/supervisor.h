@@ -11,7 +11,13 @@
 // produces, is dropped) and optionally teed to <log_dir>/<name>.log. Lifecycle
 // events are written as "launcher: ..." lines, naming children by label. A
 // child that exits is reported; ON_FAILURE restarts a failed child (non-zero status or signal) after its
-// backoff while it has restarts left, otherwise its failure fails the run.
+// backoff while it has restarts left, otherwise its failure fails the run. A
+// status in the policy's final_exit_statuses is a failure of the run, not a
+// crash: never restarted, it fails the run at once. A child that exits with a
+// status and so fails the run is named with its cause, its last non-empty
+// stderr line (a node's last word, "<name>: failed: <cause>"): "<label>
+// failed: <cause>; exited with status 1"; one killed by a signal as "<label>
+// killed by signal ...; its last stderr line: ...".
 // When the ends_run child exits 0 the run is complete; a child without
 // ends_run that exits 0 is reported and not restarted. Stopping (completion,
 // failure, SIGINT/SIGTERM, overall timeout) sends SIGTERM to every live child,
@@ -53,6 +59,9 @@ struct RestartPolicy {
   When when = When::kNever;
   int max_restarts = 3;    // restarts allowed per run (ON_FAILURE)
   double backoff_s = 0.2;  // delay between the failure and the restart
+  // Exit statuses that say the run cannot work (the child gave its cause):
+  // restarting would fail the same way, so they are never restarted.
+  std::vector<int> final_exit_statuses;
 };
 
 // One child process of the run.

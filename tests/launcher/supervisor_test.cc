@@ -231,6 +231,59 @@ TEST(SupervisorTest, PermanentFailureStopsEveryOtherChild) {
   ExpectNoChildRemains(supervisor);
 }
 
+// A final exit status (the launcher's 1 and 2: the run cannot work) is not
+// restarted whatever the policy, and the run's failure names the child's cause.
+TEST(SupervisorTest, FinalExitStatusIsNotRestartedAndNamesTheCause) {
+  Capture capture;
+  Supervisor supervisor(Options(capture));
+  ASSERT_TRUE(supervisor.Add(Sh("sim", "exec sleep 100", true)).ok());
+  ChildSpec tracker = OnFailure(Sh("tracker", "echo 'tracking' >&2; sleep 0.1\n"
+                                              "echo 'tracker: failed: frame 12: feature 1 lost for 11 frames' >&2\n"
+                                              "echo 'bye'; exit 1"),
+                                3);
+  tracker.restart.final_exit_statuses = {1, 2};
+  ASSERT_TRUE(supervisor.Add(tracker).ok());
+  const auto start = Clock::now();
+  const Status st = supervisor.Run();
+  ASSERT_FALSE(st.ok());
+  EXPECT_EQ(st.message(), "tracker failed: frame 12: feature 1 lost for 11 frames; exited with status 1");
+  const std::string out = capture.text();
+  EXPECT_NE(out.find("launcher: not restarting tracker: exit status 1 says the run cannot work\n"), std::string::npos)
+      << out;
+  EXPECT_EQ(out.find("restarting tracker ("), std::string::npos) << out;
+  EXPECT_EQ(supervisor.spawned_pids().size(), 2u);
+  EXPECT_LT(SecondsSince(start), 2.0);
+  ExpectNoChildRemains(supervisor);
+}
+
+// Other statuses are still crashes: restarted, and the cause is the last run's.
+TEST(SupervisorTest, OtherExitStatusesAreStillRestarted) {
+  Capture capture;
+  Supervisor supervisor(Options(capture));
+  ASSERT_TRUE(supervisor.Add(Sh("sim", "exec sleep 100", true)).ok());
+  ChildSpec predictor = OnFailure(Sh("predictor", "echo \"predictor: attempt $$\" >&2; exit 3"), 1);
+  predictor.restart.final_exit_statuses = {1, 2};
+  ASSERT_TRUE(supervisor.Add(predictor).ok());
+  const Status st = supervisor.Run();
+  ASSERT_FALSE(st.ok());
+  ASSERT_EQ(supervisor.spawned_pids().size(), 3u);
+  EXPECT_EQ(st.message(), "predictor failed: attempt " + std::to_string(supervisor.spawned_pids()[2]) +
+                              "; exited with status 3 after 1 restart");
+  EXPECT_NE(capture.text().find("launcher: restarting predictor (1/1)\n"), std::string::npos) << capture.text();
+  ExpectNoChildRemains(supervisor);
+}
+
+// A signal's last stderr line may be any line: it is quoted, not called the cause.
+TEST(SupervisorTest, DeathBySignalQuotesTheLastStderrLine) {
+  Capture capture;
+  Supervisor supervisor(Options(capture));
+  ASSERT_TRUE(supervisor.Add(Sh("victim", "echo 'victim: warning: slow frame' >&2; echo out; kill -9 $$", true)).ok());
+  const Status st = supervisor.Run();
+  ASSERT_FALSE(st.ok());
+  EXPECT_EQ(st.message(), "victim killed by signal 9 (Killed); its last stderr line: victim: warning: slow frame");
+  ExpectNoChildRemains(supervisor);
+}
+
 TEST(SupervisorTest, OverallTimeoutFailsTheRun) {
   Capture capture;
   SupervisorOptions options = Options(capture);
