@@ -46,8 +46,9 @@ nrmc_add_tests(experiment LIBS nrmc_experiment TIMEOUT 900)
 # tests/scenarios: every compose file's run in process (the graph's numbers:
 # tests/integration/graph_test.cc ties them), with what each must reach.
 nrmc_add_tests(scenarios LIBS nrmc_config nrmc_core TIMEOUT 600 DEFINES NRMC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
-# tests/config: configuration files (parsing, ranges, compose rules, conversions).
-nrmc_add_tests(config LIBS nrmc_config)
+# tests/config: configuration files (parsing, ranges, compose rules, conversions,
+# warnings; compose/*.pbtxt read from the source tree).
+nrmc_add_tests(config LIBS nrmc_config DEFINES NRMC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # tests/launcher: the supervisor (sh children) and nrmc-launch end to end
 # (stand-in shell executables); the tests find nrmc-launch via NRMC_LAUNCH_BINARY.
 nrmc_add_tests(launcher LIBS nrmc_launcher TIMEOUT 120

@@ -38,6 +38,15 @@ Status CheckFields(const google::protobuf::Message& message, const std::string& 
 Result<Compose> LoadCompose(const std::string& path);
 Result<Compose> ParseCompose(const std::string& text, const std::string& source);
 
+// What a valid compose file may get wrong without being invalid, one line
+// each (the launcher prints them as "launcher: warning: ..." and runs it
+// anyway): the motion carries a point out of the true camera's image (or
+// behind it) at the reference pose while learning, so the tracker will lose
+// it and the run fail ("camera_sim.motion: point 1 leaves the image at t =
+// 0.42 s (u = 702.3 px, width 640) seen from the reference pose; ...").
+// Expects a compose that ParseCompose accepted.
+std::vector<std::string> ComposeWarnings(const Compose& compose);
+
 // The component names a compose file may use.
 const std::vector<std::string>& KnownComponents();
 

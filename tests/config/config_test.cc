@@ -4,8 +4,10 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -770,6 +772,61 @@ TEST(ToSimulationConfigTest, UnspecifiedEnumsHaveNoCoreEquivalent) {
   auto r = ToSimulationConfig(c);
   ASSERT_FALSE(r.ok());
   EXPECT_TRUE(Contains(r.status().message(), "servo_controller.control.mode"));
+}
+
+// ---------------------------------------------------------------- warnings
+
+TEST(ComposeWarningsTest, TheShippedComposeFilesHaveNone) {
+  for (const auto& entry : std::filesystem::directory_iterator(std::string(NRMC_SOURCE_DIR) + "/compose")) {
+    if (entry.path().extension() != ".pbtxt") continue;
+    auto compose = LoadCompose(entry.path().string());
+    ASSERT_TRUE(compose.ok()) << compose.status().message();
+    EXPECT_EQ(ComposeWarnings(*compose), std::vector<std::string>{}) << entry.path();
+  }
+}
+
+TEST(ComposeWarningsTest, AMotionOutOfTheImageWarnsNamingThePointTimeAndPixel) {
+  auto compose = ParseCompose("camera_sim { motion { kind: \"oscillatory\" amplitude_deg: 80 } }\n", "file.pbtxt");
+  ASSERT_TRUE(compose.ok()) << compose.status().message();
+  // Point 1 (the +x, -y corner) crosses the right edge first, 0.12 s into learning.
+  EXPECT_EQ(ComposeWarnings(*compose),
+            std::vector<std::string>{"camera_sim.motion: point 1 leaves the image at t = 0.12 s (u = 641.2 px, width "
+                                     "640) seen from the reference pose; the tracker will lose it and the run fail"});
+}
+
+TEST(ComposeWarningsTest, TheOutOfViewTestRunWarns) {
+  auto compose = LoadCompose(std::string(NRMC_SOURCE_DIR) + "/tests/integration/data/oscillatory-out-of-view.pbtxt");
+  ASSERT_TRUE(compose.ok()) << compose.status().message();
+  const std::vector<std::string> warnings = ComposeWarnings(*compose);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_TRUE(Contains(warnings[0], "camera_sim.motion: point 1 leaves the image at t = 0.37 s (u = 640.6 px"));
+}
+
+TEST(ComposeWarningsTest, OnlyTheLearningTimeAtTheReferencePoseCounts) {
+  // 30 deg leaves the image at 0.44 s: not within 0.3 s of learning.
+  auto compose = ParseCompose(
+      "run { learn_seconds: 0.3 }\ncamera_sim { motion { kind: \"oscillatory\" amplitude_deg: 30 } }\n"
+      "manifold_learner { manifold { knots: 8 } }\n",
+      "file.pbtxt");
+  ASSERT_TRUE(compose.ok()) << compose.status().message();
+  EXPECT_EQ(ComposeWarnings(*compose), std::vector<std::string>{});
+  compose->mutable_run()->set_learn_seconds(0.5);
+  EXPECT_EQ(ComposeWarnings(*compose).size(), 1u);
+}
+
+TEST(ComposeWarningsTest, PointsBehindTheCameraAndBelowTheImage) {
+  auto behind = ParseCompose("camera_sim { reference_pose { translation_m { z: -2 } } }\n", "file.pbtxt");
+  ASSERT_TRUE(behind.ok()) << behind.status().message();
+  EXPECT_EQ(ComposeWarnings(*behind),
+            std::vector<std::string>{"camera_sim.motion: point 0 goes behind the camera at t = 0.00 s (depth -1.000 m) "
+                                     "with 3 other points seen from the reference pose; the tracker will lose it and "
+                                     "the run fail"});
+  auto low = ParseCompose("camera_sim { reference_pose { translation_m { y: 0.25 } } }\n", "file.pbtxt");
+  ASSERT_TRUE(low.ok()) << low.status().message();
+  const std::vector<std::string> warnings = ComposeWarnings(*low);
+  ASSERT_EQ(warnings.size(), 1u);
+  EXPECT_TRUE(Contains(warnings[0], "leaves the image at t = 0.00 s (v = "));
+  EXPECT_TRUE(Contains(warnings[0], " px, height 480)"));
 }
 
 }  // namespace
