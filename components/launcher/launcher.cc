@@ -28,6 +28,7 @@
 #include "launcher/host_watch.h"
 #include "launcher/inventory.h"
 #include "launcher/supervisor.h"
+#include "runtime/exit_codes.h"
 
 extern char** environ;
 
@@ -54,6 +55,8 @@ Runs the components of a compose file on this machine (or across the hosts of
   --timeout S            fail the run after S seconds (default 0: no timeout)
   --quiet                do not echo the components' output (still in the logs)
   --help                 this text
+A restart policy (ON_FAILURE) restarts crashes only: a component that exits 1 (it failed; its
+last stderr line is the cause) or 2 ends the run at once, naming the component and the cause.
 Exit status: 0 complete, 1 run failed, 2 usage or setup error, 130/143 SIGINT/SIGTERM.
 )";
 
@@ -112,12 +115,16 @@ Status WriteText(const std::string& path, const std::string& text) {
   return Status::Ok();
 }
 
+// ON_FAILURE restarts crashes only: a component that exits 1 (it failed and
+// said why) or 2 (bad configuration) would fail the same way again, so its
+// exit fails the run at once (docs/design.md, "Failing fast").
 RestartPolicy ToPolicy(const config::RestartPolicy& p) {
   RestartPolicy policy;
   policy.when = p.when() == config::RestartPolicy::ON_FAILURE ? RestartPolicy::When::kOnFailure
                                                               : RestartPolicy::When::kNever;
   policy.max_restarts = p.max_restarts();
   policy.backoff_s = p.backoff_s();
+  policy.final_exit_statuses = {runtime::kExitFailed, runtime::kExitUsage};
   return policy;
 }
 
@@ -575,6 +582,8 @@ int RunLaunch(const LaunchOptions& options) {
     supervisor.Announce("watching hosts " + list + " (nrmc-monitor watch; logs watch-<host>.log)");
   }
   for (const std::string& note : plan->notes) supervisor.Announce(note);
+  // A run that will fail is still run (the user may want to see it fail), but said so first.
+  for (const std::string& warning : config::ComposeWarnings(*compose)) supervisor.Announce("warning: " + warning);
   for (const Step& step : plan->before) {
     supervisor.Announce(step.what);
     if (const Status st = RunStep(step); !st.ok()) {

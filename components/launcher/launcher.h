@@ -10,6 +10,14 @@
 // <out>/<name>.log; manifold-learner's "progress=0.NN" becomes
 // "launcher: learning NN%". At the end the run's summary is printed.
 //
+// Failing fast (docs/design.md, "Failing fast"): the compose file's warnings
+// (config::ComposeWarnings, e.g. a motion that leaves the image) are printed
+// as "launcher: warning: ..." before the run. ON_FAILURE restarts crashes
+// (a signal, an unexpected status) only: a component that exits 1 (it failed
+// and its last stderr line says why, runtime/exit_codes.h) or 2 is not
+// restarted, and the run stops at once with "launcher: run failed:
+// <component> failed: <cause>; exited with status 1".
+//
 // With --inventory (inventory.h) every component runs on its host: the
 // inventory is validated and the components placed before anything is
 // written; each host gets its Cyclone configuration <out>/cyclonedds-<host>.xml

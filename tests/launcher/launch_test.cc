@@ -172,15 +172,78 @@ TEST_F(LaunchTest, QuietHidesComponentOutputButKeepsTheLogs) {
   EXPECT_NE(ReadFile(out() / "camera-sim.args").find("--domain 3\n"), std::string::npos);  // the compose's
 }
 
-TEST_F(LaunchTest, FailingComponentFailsTheRunAfterItsRestarts) {
-  SetComponent("predictor", "echo 'predictor: no model' >&2\nexit 2\n");
+TEST_F(LaunchTest, CrashingComponentFailsTheRunAfterItsRestarts) {
+  SetComponent("predictor", "echo 'predictor: model v1'\nkill -9 $$\n");
   SetComponent("camera-sim", kIdle);
   const Launched r = Launch(Args());
   EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
   EXPECT_NE(r.out.find("launcher: restarting predictor (1/1)\n"), std::string::npos) << r.out;
-  EXPECT_NE(r.out.find("launcher: run failed: predictor exited with status 2 after 1 restart\n"), std::string::npos)
+  EXPECT_NE(r.out.find("launcher: run failed: predictor killed by signal 9 (Killed) after 1 restart\n"),
+            std::string::npos)
       << r.out;
   ExpectNoComponentRemains(out());
+}
+
+// Failing fast: a component that fails (exit 1, its cause last on stderr, as
+// NodeMain does) is not restarted despite ON_FAILURE; the run stops at once
+// and the launcher's last line names the component and the cause.
+TEST_F(LaunchTest, ComponentThatFailsWithItsCauseStopsTheRunWithoutRestart) {
+  WriteFile(root_ / "compose.pbtxt", R"(name: "e2e"
+domain_id: 3
+component { name: "feature-tracker" restart { when: ON_FAILURE max_restarts: 3 backoff_s: 0.05 } }
+component { name: "manifold-learner" }
+component { name: "predictor" restart { when: ON_FAILURE max_restarts: 3 } }
+component { name: "servo-controller" }
+component { name: "camera-sim" }
+)");
+  SetComponent("feature-tracker",
+               "sleep 0.2\necho 'feature-tracker: frame 122: no blob near feature 1' >&2\n"
+               "echo 'feature-tracker: failed: frame 123: feature 1 lost for 11 frames (out of the image or "
+               "occluded?)' >&2\nexit 1\n");
+  SetComponent("camera-sim", kIdle);
+  const auto start = std::chrono::steady_clock::now();
+  const Launched r = Launch(Args({"--quiet"}));
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
+  EXPECT_LT(seconds, 5.0) << r.out;
+  EXPECT_NE(r.out.find("launcher: not restarting feature-tracker: exit status 1 says the run cannot work\n"),
+            std::string::npos)
+      << r.out;
+  EXPECT_EQ(r.out.find("launcher: restarting"), std::string::npos) << r.out;
+  const std::string failed =
+      "launcher: run failed: feature-tracker failed: frame 123: feature 1 lost for 11 frames (out of the image or "
+      "occluded?); exited with status 1\n";
+  EXPECT_NE(r.out.find(failed), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.size() - r.out.rfind(failed), failed.size()) << "not the last line:\n" << r.out;
+  ExpectNoComponentRemains(out());
+}
+
+// Exit 2 (bad configuration) is not restarted either.
+TEST_F(LaunchTest, ComponentWithABadConfigurationIsNotRestarted) {
+  SetComponent("predictor", "echo 'predictor: bad.pbtxt:3: field x is out of range' >&2\nexit 2\n");
+  SetComponent("camera-sim", kIdle);
+  const Launched r = Launch(Args());
+  EXPECT_EQ(r.exit_code, 1) << r.out << r.err;
+  EXPECT_EQ(r.out.find("launcher: restarting predictor"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("launcher: run failed: predictor failed: bad.pbtxt:3: field x is out of range; exited with "
+                       "status 2\n"),
+            std::string::npos)
+      << r.out;
+  ExpectNoComponentRemains(out());
+}
+
+// The compose file's warnings are printed before the run, which still runs.
+TEST_F(LaunchTest, PrintsTheComposeWarningsBeforeTheRun) {
+  WriteFile(root_ / "compose.pbtxt", R"(name: "e2e"
+domain_id: 3
+camera_sim { motion { kind: "oscillatory" amplitude_deg: 80 } }
+)");
+  const Launched r = Launch(Args({"--quiet"}));
+  EXPECT_EQ(r.exit_code, 0) << r.out << r.err;
+  const size_t warning = r.out.find("launcher: warning: camera_sim.motion: point ");
+  ASSERT_NE(warning, std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("seen from the reference pose", warning), std::string::npos) << r.out;
+  EXPECT_LT(warning, r.out.find("launcher: started ")) << r.out;
 }
 
 TEST_F(LaunchTest, TimeoutFailsTheRun) {
