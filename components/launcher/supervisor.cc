@@ -162,7 +162,7 @@ struct Child {
   int restarts = 0;
   Clock::time_point restart_at;
   int log_fd = -1;
-  std::string last_error_line;  // the last non-empty stderr line since the last start
+  std::string last_error_line;  // the last non-empty stderr line (or "<name>: failed: ..." line) since the last start
 };
 
 // What a failed child said: its last stderr line without the "<name>: " and
@@ -351,7 +351,9 @@ class RunLoop {
 
   void EmitLine(Child& c, const Stream& s, std::string line) const {
     if (!line.empty() && line.back() == '\r') line.pop_back();  // a terminal's "\r\n" (ssh -tt)
-    if (&s == &c.err && line.find_first_not_of(" \t") != std::string::npos) c.last_error_line = line;
+    // ssh -tt merges a remote node's stderr into stdout: its last word counts there too.
+    const bool last_word = line.rfind(c.spec->name + ": failed: ", 0) == 0;
+    if ((&s == &c.err && line.find_first_not_of(" \t") != std::string::npos) || last_word) c.last_error_line = line;
     if (options_.echo_child_output && c.spec->echo) WriteLine(options_.out, "[" + c.label() + "] " + line);
     if (c.log_fd >= 0) WriteAll(c.log_fd, line + "\n");
     if (options_.on_line) options_.on_line(c.spec->name, line);

@@ -15,7 +15,8 @@
 // status in the policy's final_exit_statuses is a failure of the run, not a
 // crash: never restarted, it fails the run at once. A child that exits with a
 // status and so fails the run is named with its cause, its last non-empty
-// stderr line (a node's last word, "<name>: failed: <cause>"): "<label>
+// stderr line or "<name>: failed: <cause>" line on either stream (a node's
+// last word; ssh -tt merges the streams): "<label>
 // failed: <cause>; exited with status 1"; one killed by a signal as "<label>
 // killed by signal ...; its last stderr line: ...".
 // When the ends_run child exits 0 the run is complete; a child without

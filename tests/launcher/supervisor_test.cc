@@ -273,6 +273,21 @@ TEST(SupervisorTest, OtherExitStatusesAreStillRestarted) {
   ExpectNoChildRemains(supervisor);
 }
 
+// Through ssh -tt a remote child's stderr arrives on stdout: its last word still names the cause.
+TEST(SupervisorTest, LastWordOnStdoutNamesTheCause) {
+  Capture capture;
+  Supervisor supervisor(Options(capture));
+  ASSERT_TRUE(supervisor.Add(Sh("sim", "exec sleep 100", true)).ok());
+  ChildSpec tracker = Sh("feature-tracker", "echo 'feature-tracker: failed: feature 1 lost'; echo 'Connection closed'; exit 1");
+  tracker.label = "h2/feature-tracker";
+  tracker.restart.final_exit_statuses = {1};
+  ASSERT_TRUE(supervisor.Add(tracker).ok());
+  const Status st = supervisor.Run();
+  ASSERT_FALSE(st.ok());
+  EXPECT_EQ(st.message(), "h2/feature-tracker failed: feature 1 lost; exited with status 1");
+  ExpectNoChildRemains(supervisor);
+}
+
 // A signal's last stderr line may be any line: it is quoted, not called the cause.
 TEST(SupervisorTest, DeathBySignalQuotesTheLastStderrLine) {
   Capture capture;
