@@ -655,6 +655,61 @@ TEST(ToSimulationConfigTest, EveryFieldIsCarried) {
   EXPECT_TRUE(ValidateSimulationConfig(s).ok());
 }
 
+// What only the graph had before the stages were shared: windowed detection
+// and the model update (trigger and service) reach the in-process driver too.
+TEST(ToSimulationConfigTest, WindowAndUpdateAreCarried) {
+  const std::string text = R"pb(
+    feature_tracker { detect { window_px: 24 } }
+    predictor { update { threshold_px: 4 rearm_px: 2 window_frames: 30 request_frames: 300 cooldown_s: 3
+                         relative_threshold: 2 } }
+    manifold_learner { update { forgetting: 0.4 prior_weight: 0.01 min_periods: 3 min_frames: 60 max_frames: 900 }
+                       pca { theta: 0.97 } manifold { knots: 30 } }
+  )pb";
+  auto compose = ParseCompose(text, "update.pbtxt");
+  ASSERT_TRUE(compose.ok()) << compose.status().message();
+  auto r = ToSimulationConfig(*compose);
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_EQ(r->detect_window_px, 24);
+  EXPECT_TRUE(r->update_enabled);
+  EXPECT_EQ(r->trigger.threshold_px, 4);
+  EXPECT_EQ(r->trigger.rearm_px, 2);
+  EXPECT_EQ(r->trigger.window_frames, 30);
+  EXPECT_EQ(r->trigger.request_frames, 300);
+  EXPECT_EQ(r->trigger.cooldown_s, 3);
+  EXPECT_EQ(r->trigger.relative_threshold, 2);
+  EXPECT_EQ(r->model_update.pca.forgetting, 0.4);
+  EXPECT_EQ(r->model_update.prior_weight, 0.01);
+  EXPECT_EQ(r->model_update.min_periods, 3);
+  EXPECT_EQ(r->min_update_frames, 60);
+  EXPECT_EQ(r->max_update_frames, 900);
+  // The update cuts its subspace and fits its manifold with the learner's rules.
+  const LearnerStageOptions learner = LearnerOptionsFor(*r);
+  EXPECT_EQ(learner.update.rank.theta, 0.97);
+  EXPECT_EQ(learner.update.manifold.knots, 30);
+  // Either end off turns the update off.
+  auto off = ParseCompose("predictor { update { enabled: false } }", "off.pbtxt");
+  ASSERT_TRUE(off.ok());
+  EXPECT_FALSE(ToSimulationConfig(*off)->update_enabled);
+  off = ParseCompose("manifold_learner { update { enabled: false } }", "off.pbtxt");
+  ASSERT_TRUE(off.ok());
+  EXPECT_FALSE(ToSimulationConfig(*off)->update_enabled);
+}
+
+// A node's own configuration maps through the same function: its section
+// and run, every other section at its defaults.
+TEST(ToSimulationConfigTest, ANodesSectionMapsAsInTheCompose) {
+  config::FeatureTrackerConfig tracker;
+  tracker.mutable_run()->set_rate_hz(50);
+  tracker.mutable_detect()->set_window_px(16);
+  auto s = ToSimulationConfig(tracker);
+  ASSERT_TRUE(s.ok()) << s.status().message();
+  EXPECT_EQ(s->frame_rate_hz, 50);
+  EXPECT_EQ(s->detect_window_px, 16);
+  const TrackerStageOptions t = TrackerOptionsFor(*s);
+  EXPECT_EQ(t.window_px, 16);
+  EXPECT_EQ(t.rate_hz, 50);
+}
+
 TEST(ToSimulationConfigTest, WorkingPoseDefaultsToTheReferencePose) {
   Compose c;
   c.mutable_camera_sim()->mutable_reference_pose()->mutable_translation_m()->set_y(0.05);
