@@ -9,84 +9,62 @@
 #include "core/stages/run_config.h"
 
 namespace nrmc::predictor {
-namespace {
-using runtime::QosParams;
-using runtime::QosProfile;
+
 namespace topics = runtime::topics;
-}  // namespace
 
-Ports::Ports(const config::PredictorConfig&) {
-  features = {topics::kFeatures, QosProfile::kStream, QosParams{256}};
-  model = {topics::kModel, QosProfile::kLatched};
-  prediction = {topics::kPrediction, QosProfile::kStream, QosParams{64}};
-  update = runtime::UpdateServicePorts();
-}
-
-runtime::NodeInfo Info() {
-  config::PredictorConfig c;
-  const Ports p(c);
+runtime::NodeInfo PredictorNode::Info() {
   return {"predictor",
           "Tracks the object's phase on the learned manifold and predicts its feature motion\n"
           "(features + model -> prediction).",
           "PredictorConfig",
-          {{"in", topics::kFeatures, "nrmc::vision::Features", runtime::DescribeQos(p.features.qos, p.features.params)},
-           {"in", topics::kModel, "nrmc::model::AppearanceModel", runtime::DescribeQos(p.model.qos)},
-           {"out", topics::kPrediction, "nrmc::control::Prediction",
-            runtime::DescribeQos(p.prediction.qos, p.prediction.params)},
-           {"out", topics::kUpdateRequest, "nrmc::model::UpdateRequest",
-            runtime::DescribeQos(p.update.request.qos, p.update.request.params)},
-           {"in", topics::kUpdateReply, "nrmc::model::UpdateReply",
-            runtime::DescribeQos(p.update.reply.qos, p.update.reply.params)},
-           {"out", topics::kStatus, "nrmc::system::ComponentStatus", runtime::DescribeQos(QosProfile::kStatus)}}};
+          {{"in", topics::kFeatures},
+           {"in", topics::kModel},
+           {"out", topics::kPrediction},
+           {"out", topics::kUpdateRequest},
+           {"in", topics::kUpdateReply},
+           {"out", topics::kStatus}}};
 }
 
-PredictorNode::PredictorNode(const config::PredictorConfig& config, const runtime::Participant& participant,
+PredictorNode::PredictorNode(const Config& config, const runtime::Participant& participant,
                              const PredictorStageOptions& options)
-    : config_(config), participant_(participant), ports_(config), loop_(participant), stage_(options),
-      hold_for_update_(options.hold_for_update) {}
+    : Component(participant, "predictor", runtime::RunQosOf(config.run())), update_(config.update()),
+      update_timeout_(loop_.NewTimer()), stage_(options), hold_for_update_(options.hold_for_update) {}
 
-Result<std::unique_ptr<PredictorNode>> PredictorNode::Create(const config::PredictorConfig& config,
+Result<std::unique_ptr<PredictorNode>> PredictorNode::Create(const Config& config,
                                                              const runtime::Participant& participant) {
   // The stage's options through the mapping the in-process driver uses; in
   // realtime the frames go on during an update.
   NRMC_ASSIGN_OR_RETURN(SimulationConfig sim, config::ToSimulationConfig(config));
   const PredictorStageOptions options = PredictorOptionsFor(sim, config.run().clock() == config::LOCKSTEP);
-  std::unique_ptr<PredictorNode> node(new PredictorNode(config, participant, options));
-  NRMC_RETURN_IF_ERROR(node->Init());
-  return node;
+  return Make<PredictorNode>(config, participant, options);
 }
 
 Status PredictorNode::Init() {
-  NRMC_ASSIGN_OR_RETURN(auto status, runtime::StatusReporter::Create(participant_, "predictor"));
-  status_.emplace(std::move(status));
-  NRMC_ASSIGN_OR_RETURN(features_r_, runtime::Reader<nrmc_vision_Features>::Create(participant_, ports_.features));
-  NRMC_ASSIGN_OR_RETURN(model_r_, runtime::Reader<nrmc_model_AppearanceModel>::Create(participant_, ports_.model));
-  NRMC_ASSIGN_OR_RETURN(prediction_w_, runtime::Writer<nrmc_control_Prediction>::Create(participant_, ports_.prediction));
-  NRMC_RETURN_IF_ERROR(loop_.Watch(model_r_.get(), [this] { return OnModel(); }));
-  NRMC_RETURN_IF_ERROR(loop_.Watch(features_r_.get(), [this] { return OnFeatures(); }));
-  if (config_.update().enabled()) {
-    UpdateTriggerOptions options = config::ToCore(config_.update());
+  NRMC_RETURN_IF_ERROR(Out(&prediction_w_, topics::kPrediction));
+  NRMC_RETURN_IF_ERROR(In(&model_r_, topics::kModel, [this] { return OnModel(); }));
+  NRMC_RETURN_IF_ERROR(In(&features_r_, topics::kFeatures, [this] { return OnFeatures(); }));
+  if (update_.enabled()) {
+    UpdateTriggerOptions options = config::ToCore(update_);
     if (options.window_frames == 0) options.window_frames = 1;  // one period, set with the first model
     NRMC_RETURN_IF_ERROR(ValidateUpdateTriggerOptions(options));
     std::random_device rd;
     const std::string client = "predictor-" + std::to_string(getpid()) + "-" + std::to_string(rd() % 100000);
     using Client = runtime::ServiceClient<nrmc_model_UpdateRequest, nrmc_model_UpdateReply>;
-    NRMC_ASSIGN_OR_RETURN(update_client_, Client::Create(participant_, ports_.update, client));
+    NRMC_ASSIGN_OR_RETURN(update_client_, Client::Create(participant_, runtime::UpdateServicePorts(), client));
     NRMC_RETURN_IF_ERROR(loop_.Watch(update_client_.reply_reader(), [this] { return OnUpdateReplies(); }));
   }
   return Status::Ok();
 }
 
 Status PredictorNode::Log(const std::string& decision) {
-  std::printf("update trigger: %s\n", decision.c_str());
-  std::fflush(stdout);
-  return status_->Set(nrmc_system_STATE_RUNNING,
+  Say("update trigger: " + decision);
+  return status().Set(nrmc_system_STATE_RUNNING,
                       "model v" + std::to_string(stage_.model_version()) + "; update: " + decision);
 }
 
-Status PredictorNode::Emit(Result<std::vector<Prediction>> predictions) {
+Status PredictorNode::Handle(Result<std::vector<Prediction>> predictions) {
   if (!predictions.ok()) {
-    NRMC_RETURN_IF_ERROR(status_->Drop(predictions.status().message()));
+    NRMC_RETURN_IF_ERROR(status().Drop(predictions.status().message()));
   } else {
     for (const Prediction& p : *predictions) NRMC_RETURN_IF_ERROR(Publish(p));
   }
@@ -95,9 +73,8 @@ Status PredictorNode::Emit(Result<std::vector<Prediction>> predictions) {
       NRMC_RETURN_IF_ERROR(Log(line.text));
       continue;
     }
-    std::printf("predictor: %s\n", line.text.c_str());
-    std::fflush(stdout);
-    NRMC_RETURN_IF_ERROR(status_->Set(nrmc_system_STATE_RUNNING, "model v" + std::to_string(stage_.model_version())));
+    Say("predictor: " + line.text);
+    NRMC_RETURN_IF_ERROR(status().Set(nrmc_system_STATE_RUNNING, "model v" + std::to_string(stage_.model_version())));
   }
   if (std::optional<UpdateRequest> request = stage_.TakeRequest()) return SendUpdateRequest(std::move(*request));
   return Status::Ok();
@@ -108,9 +85,9 @@ Status PredictorNode::SendUpdateRequest(UpdateRequest request) {
     return CompleteUpdate(false, "no update service (manifold-learner) is matched; not sent");
   runtime::UpdateRequestMsg msg(request.appearances, request.times, request.base_version, request.error_px,
                                 std::move(request.reason));
-  auto seq = update_client_.Send(msg.msg(), config_.update().timeout_s());
+  auto seq = update_client_.Send(msg.msg(), update_.timeout_s());
   if (!seq.ok()) return CompleteUpdate(false, "cannot send the request: " + seq.status().message());
-  loop_.SetTimer(update_client_.NextDeadline(), [this] { return OnUpdateTimeout(); });
+  update_timeout_.Set(update_client_.NextDeadline(), [this] { return OnUpdateTimeout(); });
   return Log("request " + update_client_.client() + "#" + std::to_string(*seq) + " sent (" +
              std::to_string(request.appearances.cols()) + " frames, base v" + std::to_string(request.base_version) +
              ")" + (hold_for_update_ ? "; lockstep: frames wait for the outcome" : ""));
@@ -139,21 +116,22 @@ Status PredictorNode::OnUpdateTimeout() {
   update_client_.Expire(dds_time(), [&](uint64_t seq) {
     if (!st.ok()) return;
     st = CompleteUpdate(false, "request " + update_client_.client() + "#" + std::to_string(seq) + ": no reply within " +
-                                   std::to_string(config_.update().timeout_s()) + " s (timeout)");
+                                   std::to_string(update_.timeout_s()) + " s (timeout)");
   });
   NRMC_RETURN_IF_ERROR(st);
-  if (update_client_.pending() > 0) loop_.SetTimer(update_client_.NextDeadline(), [this] { return OnUpdateTimeout(); });
+  if (update_client_.pending() > 0)
+    update_timeout_.Set(update_client_.NextDeadline(), [this] { return OnUpdateTimeout(); });
   return Status::Ok();
 }
 
 Status PredictorNode::CompleteUpdate(bool ok, const std::string& what, uint32_t new_version) {
   if (!ok) std::fprintf(stderr, "predictor: update failed: %s\n", what.c_str());
-  return Emit(stage_.OnUpdateOutcome(ok, what, new_version));
+  return Handle(stage_.OnUpdateOutcome(ok, what, new_version));
 }
 
 Status PredictorNode::OnModel() {
   NRMC_ASSIGN_OR_RETURN(std::vector<runtime::ModelSample> models,
-                        runtime::TakeChecked(model_r_, *status_, "model", [&](const nrmc_model_AppearanceModel& m) {
+                        runtime::TakeChecked(model_r_, status(), "model", [&](const nrmc_model_AppearanceModel& m) {
                           if (points_ > 0 && m.dim != 2 * points_)
                             return Result<runtime::ModelSample>(Status::InvalidArgument(
                                 "dim " + std::to_string(m.dim) + " for " + std::to_string(points_) + " points"));
@@ -165,17 +143,17 @@ Status PredictorNode::OnModel() {
     if (m.version > stage_.model_version() && (newest == nullptr || m.version > newest->version)) newest = &m;
   if (newest == nullptr) return Status::Ok();
   // Swapped between frames: the loop runs one handler at a time.
-  NRMC_RETURN_IF_ERROR(Emit(stage_.OnModel(std::move(*newest))));
+  NRMC_RETURN_IF_ERROR(Handle(stage_.OnModel(std::move(*newest))));
   points_ = stage_.points();
   return Status::Ok();
 }
 
 Status PredictorNode::OnFeatures() {
   NRMC_ASSIGN_OR_RETURN(std::vector<runtime::FeatureFrame> frames,
-                        runtime::TakeFeatureFrames(features_r_, *status_, &points_, &nrmc_common_Stamps::predictor_in_ns));
+                        runtime::TakeFeatureFrames(features_r_, status(), &points_, &nrmc_common_Stamps::predictor_in_ns));
   for (const runtime::FeatureFrame& f : frames) {
     if (f.camera.phase == RunPhase::kCancelling) stamps_.emplace(f.camera.frame, f.stamps);
-    NRMC_RETURN_IF_ERROR(Emit(stage_.OnFeatures(f)));
+    NRMC_RETURN_IF_ERROR(Handle(stage_.OnFeatures(f)));
   }
   return Status::Ok();
 }
@@ -205,15 +183,7 @@ Status PredictorNode::Publish(const Prediction& p) {
   out.rejected_observations = p.rejected_observations;
   out.reacquisitions = p.reacquisitions;
   out.stamps.predictor_out_ns = dds_time();
-  NRMC_RETURN_IF_ERROR(prediction_w_.Write(out));
-  return p.resend ? Status::Ok() : status_->CountFrame();
-}
-
-Status PredictorNode::Run() {
-  runtime::WhenReady(
-      &loop_, [this] { return features_r_.Matched() > 0; },
-      [this] { return status_->Set(nrmc_system_STATE_READY, stage_.has_model() ? "predicting" : "waiting for the model"); });
-  return loop_.Run();
+  return Emit(prediction_w_, out, p.resend);
 }
 
 }  // namespace nrmc::predictor

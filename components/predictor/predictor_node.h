@@ -19,37 +19,31 @@
 #include <vector>
 
 #include "config.pb.h"
+#include "config/config.h"
 #include "core/stages/predictor_stage.h"
-#include "runtime/loop.h"
+#include "runtime/component.h"
 #include "runtime/messages.h"
-#include "runtime/node_main.h"
 #include "runtime/service.h"
-#include "runtime/status_reporter.h"
-#include "runtime/types.h"
 
 namespace nrmc::predictor {
 
-struct Ports {
-  explicit Ports(const config::PredictorConfig& c);
-  runtime::Port features, model, prediction;
-  runtime::ServicePorts update;
-};
-runtime::NodeInfo Info();
-
-class PredictorNode {
+class PredictorNode : public runtime::Component {
  public:
-  static Result<std::unique_ptr<PredictorNode>> Create(const config::PredictorConfig& config,
-                                                       const runtime::Participant& participant);
-  Status Run();
+  using Config = config::PredictorConfig;
+  static runtime::NodeInfo Info();
+  static Status Validate(const Config& c, const std::string& source) { return config::ValidatePredictor(c, source); }
+  static Result<std::unique_ptr<PredictorNode>> Create(const Config& config, const runtime::Participant& participant);
 
  private:
-  PredictorNode(const config::PredictorConfig& config, const runtime::Participant& participant,
-                const PredictorStageOptions& options);
-  Status Init();
+  friend class runtime::Component;
+  PredictorNode(const Config& config, const runtime::Participant& participant, const PredictorStageOptions& options);
+  Status Init() override;
+  bool Ready() override { return features_r_.Matched() > 0; }
+  std::string ReadyDetail() const override { return stage_.has_model() ? "predicting" : "waiting for the model"; }
   Status OnFeatures();
   Status OnModel();
   // Publishes the stage's predictions, then prints its log and sends its request.
-  Status Emit(Result<std::vector<Prediction>> predictions);
+  Status Handle(Result<std::vector<Prediction>> predictions);
   Status Publish(const Prediction& p);
   Status SendUpdateRequest(UpdateRequest request);
   Status OnUpdateReplies();
@@ -58,15 +52,12 @@ class PredictorNode {
   Status CompleteUpdate(bool ok, const std::string& what, uint32_t new_version = 0);
   Status Log(const std::string& decision);
 
-  config::PredictorConfig config_;
-  const runtime::Participant& participant_;
-  Ports ports_;
-  runtime::Loop loop_;
-  std::optional<runtime::StatusReporter> status_;
+  config::UpdateTriggerConfig update_;
   runtime::Reader<nrmc_vision_Features> features_r_;
   runtime::Reader<nrmc_model_AppearanceModel> model_r_;
   runtime::Writer<nrmc_control_Prediction> prediction_w_;
   runtime::ServiceClient<nrmc_model_UpdateRequest, nrmc_model_UpdateReply> update_client_;
+  runtime::Loop::Timer update_timeout_;  // the next request deadline
   PredictorStage stage_;
   bool hold_for_update_;
   int points_ = -1;

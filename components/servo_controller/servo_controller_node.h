@@ -10,54 +10,52 @@
 
 #include <map>
 #include <memory>
-#include <optional>
+#include <string>
+#include <vector>
 
 #include "config.pb.h"
+#include "config/config.h"
 #include "core/stages/servo_stage.h"
-#include "runtime/loop.h"
+#include "runtime/component.h"
 #include "runtime/messages.h"
-#include "runtime/node_main.h"
-#include "runtime/status_reporter.h"
-#include "runtime/types.h"
 
 namespace nrmc::servo_controller {
 
-struct Ports {
-  explicit Ports(const config::ServoControllerConfig& c);
-  runtime::Port features, prediction, ground_truth, twist, desired;
-};
-runtime::NodeInfo Info();
-
-class ServoControllerNode {
+class ServoControllerNode : public runtime::Component {
  public:
-  static Result<std::unique_ptr<ServoControllerNode>> Create(const config::ServoControllerConfig& config,
-                                                             const runtime::Participant& participant);
-  Status Run();
+  using Config = config::ServoControllerConfig;
+  static runtime::NodeInfo Info();
+  static Status Validate(const Config& c, const std::string& source) { return config::ValidateServoController(c, source); }
+  static Result<std::unique_ptr<ServoControllerNode>> Create(const Config& config, const runtime::Participant& participant);
 
  private:
-  ServoControllerNode(const config::ServoControllerConfig& config, const runtime::Participant& participant,
-                      ServoStageOptions options);
-  Status Init();
+  friend class runtime::Component;
+  ServoControllerNode(const Config& config, const runtime::Participant& participant, ServoStageOptions options);
+  Status Init() override;
+  // Features are enough: a prediction is first needed after learning, and a
+  // predictor may join late (it gets the model from the latched topic).
+  bool Ready() override {
+    return features_r_.Matched() > 0 && (mode_ != ControlMode::kOracle || truth_r_.Matched() > 0);
+  }
+  std::string ReadyDetail() const override { return std::string("servoing, ") + ControlModeName(mode_); }
   Status OnFeatures();
   Status OnPrediction();
   Status OnDesired();
   Status OnTruth();
   Status OnPredictionTimeout();
   // Publishes the stage's twists, then (realtime) arms the wait for the oldest waiting frame.
-  Status Emit(Result<std::vector<TwistCommand>> twists);
-  Status Publish();
+  Status Handle(Result<std::vector<TwistCommand>> twists);
+  Status Publish(bool resend);
 
-  config::ServoControllerConfig config_;
-  const runtime::Participant& participant_;
-  Ports ports_;
-  runtime::Loop loop_;
-  std::optional<runtime::StatusReporter> status_;
   runtime::Reader<nrmc_vision_Features> features_r_, desired_r_;
   runtime::Reader<nrmc_control_Prediction> prediction_r_;
   runtime::Reader<nrmc_camera_GroundTruth> truth_r_;
   runtime::Writer<nrmc_control_Twist> twist_w_;
   ControlMode mode_;
   ServoStage stage_;
+  // Realtime: how long a frame waits for its prediction (half a frame; lockstep waits for it).
+  dds_duration_t prediction_wait_ns_;
+  runtime::Loop::Timer prediction_timeout_;
   int points_ = -1;
   // The hop stamps by frame: of the features given to the stage, of the predictions.
   std::map<int64_t, nrmc_common_Stamps> stamps_, prediction_stamps_;
