@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Realtime benchmark of the process graph (issue 3): runs the oscillatory
+# Realtime benchmark of the process graph: runs the oscillatory
 # graph with the realtime clock at each rate (default 200 and 1000 Hz) and
 # prints frames without a twist, capture-to-twist latency and the per-hop
 # latencies (p50/p99, ms), then measures ddsperf's one-way latency (half the

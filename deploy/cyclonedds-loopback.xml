@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<!-- The project's default Cyclone DDS configuration (DESIGN.md §5): loopback
+<!-- The project's default Cyclone DDS configuration (docs/design.md, "DDS configuration"): loopback
      only, multicast off, unicast discovery to 127.0.0.1, participant indices
      up to 60 (the default 9 is too few for five processes plus tools).
      components/runtime/participant.cc embeds the same settings (a test checks

@@ -96,7 +96,7 @@ nrmc_add_tests(recorder PREFIX recorder_ LIBS nrmc_recorder nrmc_runtime nrmc_st
   DEPENDS ${NRMC_GRAPH_BINARIES} nrmc-record nrmc-replay)
 
 # deploy/ddsperf.sh: the transport baseline on the project's configuration
-# (issue 6's DDS tools); domain 176; it must print a one-way latency.
+# (the DDS tools); domain 176; it must print a one-way latency.
 add_test(NAME DdsperfScript.PrintsOneWayLatency
   COMMAND bash ${PROJECT_SOURCE_DIR}/deploy/ddsperf.sh --domain 176 --seconds 3 200)
 set_tests_properties(DdsperfScript.PrintsOneWayLatency PROPERTIES
@@ -117,7 +117,7 @@ if(NRMC_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
   add_executable(nrmc-bench-core bench/core_bench.cc)
   target_link_libraries(nrmc-bench-core PRIVATE nrmc_core benchmark::benchmark_main)
-  # Incremental PCA update vs batch recompute (issue 5); its own main prints a summary table.
+  # Incremental PCA update vs batch recompute; its own main prints a summary table.
   add_executable(nrmc-bench-pca bench/pca_update_bench.cc)
   target_link_libraries(nrmc-bench-pca PRIVATE nrmc_core benchmark::benchmark)
 endif()

@@ -1,7 +1,7 @@
 // Pinhole camera geometry: intrinsics, poses, projection, the view mapping of
 // the paper's eq. 2, and SE(3) integration of a camera twist.
 //
-// Conventions (DESIGN.md §2, binding): a pose T_cw maps world to camera,
+// Conventions (docs/design.md, "Conventions"; binding): a pose T_cw maps world to camera,
 // P_c = R P_w + t. Pixels (u right, v down); normalised coordinates
 // x = (u - cx)/fx, y = (v - cy)/fy. Point sets are Matrix2Xd / Matrix3Xd with
 // one column per point. Twists are (v, w) in the camera frame, integrated as

@@ -1,4 +1,4 @@
-// Image-based visual servoing for motion canceling (DESIGN.md §2, eqs. 3-5).
+// Image-based visual servoing for motion canceling (docs/design.md, "Control"; the paper's eqs. 3-5).
 //
 // Interaction matrix of point features (unit focal length, depth Z):
 //   [-1/Z, 0, x/Z, x y, -(1+x^2), y ; 0, -1/Z, y/Z, 1+y^2, -x y, -x].

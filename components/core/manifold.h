@@ -1,6 +1,6 @@
 // The appearance manifold: a periodic cubic spline g(phi) through the subspace
 // coordinates of the training frames, parameterised by phase phi in [0, 1) of
-// the estimated period T (DESIGN.md §2), plus its projection, a phase tracker
+// the estimated period T (docs/design.md, "Subspace and manifold"), plus its projection, a phase tracker
 // and prediction.
 //
 // Phase, not frame index: an oscillation passes the same appearance going out

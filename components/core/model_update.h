@@ -1,7 +1,7 @@
 // Model update from new frames: when the object's motion changed and the
 // predictor's errors stay large, the learner folds recent reference-view
 // frames into its incremental PCA and re-fits the appearance manifold,
-// instead of relearning from scratch (DESIGN.md §1 step 5).
+// instead of relearning from scratch (docs/design.md, "Model update").
 //
 // Steps (UpdateAppearanceModel):
 //  1. Subspace: the frames are merged into a copy of the learner's

@@ -2,7 +2,7 @@
 //
 // Mean mu, thin SVD of the centred data A = [a_1 - mu ... a_M - mu], eigenvalues
 // lambda_i = sigma_i^2 / (M - 1); keep the smallest k with
-// sum_{i<=k} lambda_i / sum_i lambda_i >= theta (DESIGN.md §2) and, when
+// sum_{i<=k} lambda_i / sum_i lambda_i >= theta (docs/design.md, "Subspace and manifold") and, when
 // max_residual_rms > 0, whose discarded part leaves at most that RMS error per
 // point: sqrt(sum_{i>k} lambda_i (M-1)/M / (D/2)) <= max_residual_rms. Theta alone
 // measures energy, not pixels: for a 100 px sway theta = 0.99 keeps one component

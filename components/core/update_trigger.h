@@ -1,4 +1,4 @@
-// When to ask for a model update (issue 5's trigger), as a pure state machine
+// When to ask for a model update (docs/design.md, "Model update"), as a pure state machine
 // the predictor feeds once per frame.
 //
 // Each frame brings its reference-view appearance, its time and the error of

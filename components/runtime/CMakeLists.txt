@@ -1,4 +1,4 @@
-# The only library that calls the DDS C API (DESIGN.md §6).
+# The only library that calls the DDS C API (docs/design.md, "Code shape").
 add_library(nrmc_runtime STATIC
   qos.cc topic_table.cc participant.cc loop.cc component.cc status_reporter.cc messages.cc node_main.cc
   builtin.cc     # discovery: DCPSParticipant/Publication/Subscription snapshots (nrmc-monitor)

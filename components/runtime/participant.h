@@ -1,7 +1,7 @@
 // The DDS domain and participant of a process.
 //
 // Unless CYCLONEDDS_URI is set, the domain is created with the project's
-// loopback configuration (DESIGN.md §5): 127.0.0.1 only, multicast off,
+// loopback configuration (docs/design.md, "DDS configuration"): 127.0.0.1 only, multicast off,
 // unicast discovery to 127.0.0.1, participant indices up to 60. The same
 // XML is deploy/cyclonedds-loopback.xml (a test checks they agree), so
 // ddsperf and tshark see the same configuration. A multi-host deploy

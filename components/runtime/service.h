@@ -1,4 +1,4 @@
-// Request/reply over two keyless topics (DESIGN.md §4): a request carries its
+// Request/reply over two keyless topics (docs/design.md, "Model update"): a request carries its
 // id as (client, seq) fields — not a DDS key, so every request is a new
 // sample and nothing is "updated in place" — and the reply echoes both, so a
 // client takes only the answers to its own pending requests. Req and Rep are

@@ -1,4 +1,4 @@
-// Google Benchmark program for the incremental PCA update (issue 5): merging a
+// Google Benchmark program for the incremental PCA update: merging a
 // batch of b = 10 or 100 new frames into an IncrementalPca that already holds
 // M = 1k, 10k or 100k frames, against recomputing FitPca over all M + b frames,
 // for N = 4 points (D = 8, full rank) and N = 1000 points (D = 2000, max_rank

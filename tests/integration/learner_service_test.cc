@@ -1,5 +1,5 @@
 // The manifold learner's update service and model store, with the real
-// manifold-learner process and this test as the client (issue 5):
+// manifold-learner process and this test as the client:
 //  - a model store seeded with v1: the learner restores and publishes it;
 //  - a malformed request (wrong dimension) is answered with the reason and
 //    changes nothing (no new version on the topic, nothing new on disk);
