@@ -4,15 +4,15 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "config/config.h"
 
 namespace nrmc::camera_sim {
 namespace {
 
-using runtime::Port;
-using runtime::QosParams;
-using runtime::QosProfile;
 namespace topics = runtime::topics;
 
 // p50, p90, p99 (linear interpolation) and max of latency samples.
@@ -37,42 +37,19 @@ Quantiles Summarize(std::vector<double> v) {
 
 }  // namespace
 
-Ports::Ports(const config::CameraSimConfig& c) {
-  const bool lockstep = c.run().clock() != config::REALTIME;
-  image = lockstep ? Port{topics::kImage, QosProfile::kStream, QosParams{4}}
-                   : Port{topics::kImage, QosProfile::kStreamLatest};
-  state = {topics::kCameraState, QosProfile::kState};
-  ground_truth = {topics::kGroundTruth, QosProfile::kStream, QosParams{64}};
-  object_model = {topics::kObjectModel, QosProfile::kLatched};
-  QosParams command;
-  if (!lockstep) command.deadline_s = c.run().stale_twist_s();
-  twist = {topics::kTwist, QosProfile::kCommand, command};
-  model = {topics::kModel, QosProfile::kLatched};
-  prediction = {topics::kPrediction, QosProfile::kStream, QosParams{64}};
-}
-
-runtime::NodeInfo Info() {
-  config::CameraSimConfig lockstep, realtime;
-  realtime.mutable_run()->set_clock(config::REALTIME);
-  const Ports l(lockstep), r(realtime);
+runtime::NodeInfo CameraSimNode::Info() {
   return {"camera-sim",
           "The simulated world: moves the object, renders the camera image, applies the twists,\n"
           "and judges the run from ground truth (residual, passive residual, rho, latencies).",
           "CameraSimConfig",
-          {{"out", topics::kImage, "nrmc::camera::Image",
-            "lockstep: " + runtime::DescribeQos(l.image.qos, l.image.params) + "; realtime: " +
-                runtime::DescribeQos(r.image.qos, r.image.params)},
-           {"out", topics::kCameraState, "nrmc::common::CameraState", runtime::DescribeQos(l.state.qos)},
-           {"out", topics::kGroundTruth, "nrmc::camera::GroundTruth",
-            runtime::DescribeQos(l.ground_truth.qos, l.ground_truth.params)},
-           {"out", topics::kObjectModel, "nrmc::camera::ObjectModel", runtime::DescribeQos(l.object_model.qos)},
-           {"in", topics::kTwist, "nrmc::control::Twist",
-            "lockstep: " + runtime::DescribeQos(l.twist.qos, l.twist.params) +
-                "; realtime: deadline = run.stale_twist_s"},
-           {"in", topics::kModel, "nrmc::model::AppearanceModel", runtime::DescribeQos(l.model.qos)},
-           {"in", topics::kPrediction, "nrmc::control::Prediction",
-            runtime::DescribeQos(l.prediction.qos, l.prediction.params)},
-           {"out", topics::kStatus, "nrmc::system::ComponentStatus", runtime::DescribeQos(QosProfile::kStatus)}}};
+          {{"out", topics::kImage},
+           {"out", topics::kCameraState},
+           {"out", topics::kGroundTruth},
+           {"out", topics::kObjectModel},
+           {"in", topics::kTwist},
+           {"in", topics::kModel},
+           {"in", topics::kPrediction},
+           {"out", topics::kStatus}}};
 }
 
 void HopLatencies::Add(const nrmc_common_Stamps& s, int64_t camera_in_ns) {
@@ -90,36 +67,32 @@ void HopLatencies::Add(const nrmc_common_Stamps& s, int64_t camera_in_ns) {
   add("capture_to_twist", s.capture_ns, camera_in_ns);
 }
 
-CameraSimNode::CameraSimNode(const config::CameraSimConfig& config, const runtime::Participant& participant)
-    : config_(config), participant_(participant), ports_(config), loop_(participant) {}
+CameraSimNode::CameraSimNode(const Config& config, const runtime::Participant& participant,
+                             std::unique_ptr<CameraWorld> world)
+    : Component(participant, "camera-sim", runtime::RunQosOf(config.run())), config_(config),
+      start_timer_(loop_.NewTimer()), resend_timer_(loop_.NewTimer()), tick_timer_(loop_.NewTimer()),
+      summary_timer_(loop_.NewTimer()), world_(std::move(world)) {}
 
-Result<std::unique_ptr<CameraSimNode>> CameraSimNode::Create(const config::CameraSimConfig& config,
+Result<std::unique_ptr<CameraSimNode>> CameraSimNode::Create(const Config& config,
                                                              const runtime::Participant& participant) {
-  std::unique_ptr<CameraSimNode> node(new CameraSimNode(config, participant));
-  NRMC_RETURN_IF_ERROR(node->Init());
-  return node;
+  // The in-process driver's mapping (core/stages/run_config.h); the oracle is this node's own switch.
+  NRMC_ASSIGN_OR_RETURN(SimulationConfig sim, config::ToSimulationConfig(config));
+  WorldOptions options = WorldOptionsFor(sim);
+  options.oracle = config.publish_oracle();
+  NRMC_ASSIGN_OR_RETURN(std::unique_ptr<CameraWorld> world, CameraWorld::Make(options));
+  return Make<CameraSimNode>(config, participant, std::move(world));
 }
 
 Status CameraSimNode::Init() {
-  // The in-process driver's mapping (core/stages/run_config.h); the oracle is this node's own switch.
-  NRMC_ASSIGN_OR_RETURN(SimulationConfig sim, config::ToSimulationConfig(config_));
-  WorldOptions options = WorldOptionsFor(sim);
-  options.oracle = config_.publish_oracle();
-  NRMC_ASSIGN_OR_RETURN(world_, CameraWorld::Make(options));
-
-  NRMC_ASSIGN_OR_RETURN(auto status, runtime::StatusReporter::Create(participant_, "camera-sim"));
-  status_.emplace(std::move(status));
-  NRMC_ASSIGN_OR_RETURN(image_w_, runtime::Writer<nrmc_camera_Image>::Create(participant_, ports_.image));
-  NRMC_ASSIGN_OR_RETURN(state_w_, runtime::Writer<nrmc_common_CameraState>::Create(participant_, ports_.state));
-  NRMC_ASSIGN_OR_RETURN(truth_w_, runtime::Writer<nrmc_camera_GroundTruth>::Create(participant_, ports_.ground_truth));
-  NRMC_ASSIGN_OR_RETURN(object_w_, runtime::Writer<nrmc_camera_ObjectModel>::Create(participant_, ports_.object_model));
-  NRMC_ASSIGN_OR_RETURN(twist_r_, runtime::Reader<nrmc_control_Twist>::Create(participant_, ports_.twist));
-  NRMC_ASSIGN_OR_RETURN(model_r_, runtime::Reader<nrmc_model_AppearanceModel>::Create(participant_, ports_.model));
-  NRMC_ASSIGN_OR_RETURN(prediction_r_, runtime::Reader<nrmc_control_Prediction>::Create(participant_, ports_.prediction));
-  NRMC_ASSIGN_OR_RETURN(status_r_, runtime::Reader<nrmc_system_ComponentStatus>::Create(participant_, runtime::StatusPort()));
-  NRMC_RETURN_IF_ERROR(loop_.Watch(twist_r_.get(), [this] { return OnTwist(); }));
-  NRMC_RETURN_IF_ERROR(loop_.Watch(model_r_.get(), [this] { return OnModel(); }));
-  NRMC_RETURN_IF_ERROR(loop_.Watch(prediction_r_.get(), [this] { return OnPrediction(); }));
+  NRMC_RETURN_IF_ERROR(Out(&image_w_, topics::kImage));
+  NRMC_RETURN_IF_ERROR(Out(&state_w_, topics::kCameraState));
+  NRMC_RETURN_IF_ERROR(Out(&truth_w_, topics::kGroundTruth));
+  NRMC_RETURN_IF_ERROR(Out(&object_w_, topics::kObjectModel));
+  NRMC_RETURN_IF_ERROR(In(&twist_r_, topics::kTwist, [this] { return OnTwist(); }));
+  NRMC_RETURN_IF_ERROR(In(&model_r_, topics::kModel, [this] { return OnModel(); }));
+  NRMC_RETURN_IF_ERROR(In(&prediction_r_, topics::kPrediction, [this] { return OnPrediction(); }));
+  NRMC_ASSIGN_OR_RETURN(status_r_,
+                        runtime::MakeReader<nrmc_system_ComponentStatus>(participant_, topics::kStatus, run_qos()));
 
   // The partial 3-D model, latched for the tracker.
   const Eigen::Matrix3Xd& shape = world_->object_model();
@@ -156,17 +129,15 @@ Status CameraSimNode::PublishFrame() {
   // Ground truth first: the servo (oracle) and the judge need it no later than the image.
   NRMC_RETURN_IF_ERROR(truth_w_.Write(truth));
   NRMC_RETURN_IF_ERROR(state_w_.Write(state.msg));
-  NRMC_RETURN_IF_ERROR(image_w_.Write(img));
   last_send_ns_ = img.stamps.capture_ns;
-  if (!f.first_render) return Status::Ok();  // a lockstep resend is not counted twice
-  published_ns_ = img.stamps.capture_ns;
-  return status_->CountFrame();
+  if (f.first_render) published_ns_ = img.stamps.capture_ns;
+  return Emit(image_w_, img, !f.first_render);  // a lockstep resend is not counted twice
 }
 
 Status CameraSimNode::OnTwist() {
   const int64_t now = dds_time();
   NRMC_ASSIGN_OR_RETURN(std::vector<nrmc_control_Twist> twists,
-                        runtime::TakeChecked(twist_r_, *status_, "twist", [](const nrmc_control_Twist& t) {
+                        runtime::TakeChecked(twist_r_, status(), "twist", [](const nrmc_control_Twist& t) {
                           bool finite = std::isfinite(t.t);
                           for (double v : t.velocity) finite = finite && std::isfinite(v);
                           if (!finite)
@@ -201,7 +172,7 @@ Status CameraSimNode::OnTwist() {
 
 Status CameraSimNode::OnModel() {
   NRMC_ASSIGN_OR_RETURN(std::vector<runtime::ModelSample> models,
-                        runtime::TakeChecked(model_r_, *status_, "model", runtime::FromModelMsg));
+                        runtime::TakeChecked(model_r_, status(), "model", runtime::FromModelMsg));
   if (models.empty()) return Status::Ok();
   Judge& judge = world_->judge();
   const uint32_t before = judge.model_version();
@@ -215,7 +186,7 @@ Status CameraSimNode::OnModel() {
   if (waiting_for_model_ && Lockstep()) {
     waiting_for_model_ = false;
     world_->StartCancelling();
-    NRMC_RETURN_IF_ERROR(status_->Set(nrmc_system_STATE_RUNNING, "cancelling"));
+    NRMC_RETURN_IF_ERROR(status().Set(nrmc_system_STATE_RUNNING, "cancelling"));
     return PublishFrame();
   }
   return Status::Ok();
@@ -225,7 +196,7 @@ Status CameraSimNode::OnPrediction() {
   const int n = world_->motion().size();
   using Predicted = std::pair<int64_t, Eigen::VectorXd>;  // frame, reference appearance (empty: none yet)
   NRMC_ASSIGN_OR_RETURN(std::vector<Predicted> preds,
-                        runtime::TakeChecked(prediction_r_, *status_, "prediction",
+                        runtime::TakeChecked(prediction_r_, status(), "prediction",
                                              [&](const nrmc_control_Prediction& p) -> Result<Predicted> {
                                                if (p.predicted_reference._length == 0) return Predicted{};
                                                NRMC_ASSIGN_OR_RETURN(Eigen::VectorXd a,
@@ -249,11 +220,11 @@ Status CameraSimNode::Advance(const Vector6d& twist) {
       if (Lockstep()) {
         waiting_for_model_ = true;
         waiting_since_ns_ = dds_time();
-        return status_->Set(nrmc_system_STATE_RUNNING, "learning done; waiting for the model");
+        return status().Set(nrmc_system_STATE_RUNNING, "learning done; waiting for the model");
       }
       if (waiting_since_ns_ == 0) {
         waiting_since_ns_ = dds_time();
-        NRMC_RETURN_IF_ERROR(status_->Set(nrmc_system_STATE_RUNNING, "learning done; waiting for the model"));
+        NRMC_RETURN_IF_ERROR(status().Set(nrmc_system_STATE_RUNNING, "learning done; waiting for the model"));
       } else if ((dds_time() - waiting_since_ns_) * 1e-9 > config_.run().model_timeout_s()) {
         return Status::FailedPrecondition("no model on " + std::string(runtime::topics::kModel) + " after " +
                                           std::to_string(config_.run().model_timeout_s()) + " s");
@@ -261,7 +232,7 @@ Status CameraSimNode::Advance(const Vector6d& twist) {
       break;
     case CameraWorld::Step::kFrame:
       if (world_->started_cancelling_now())
-        NRMC_RETURN_IF_ERROR(status_->Set(nrmc_system_STATE_RUNNING, "cancelling"));
+        NRMC_RETURN_IF_ERROR(status().Set(nrmc_system_STATE_RUNNING, "cancelling"));
       break;
   }
   return PublishFrame();
@@ -287,7 +258,7 @@ Status CameraSimNode::OnResend() {
   if (waiting_for_model_ && (dds_time() - waiting_since_ns_) * 1e-9 > config_.run().model_timeout_s())
     return Status::FailedPrecondition("no model on " + std::string(runtime::topics::kModel) + " after " +
                                       std::to_string(config_.run().model_timeout_s()) + " s");
-  loop_.SetTimer(dds_time() + static_cast<dds_duration_t>(0.25e9), [this] { return OnResend(); });
+  resend_timer_.Set(dds_time() + static_cast<dds_duration_t>(0.25e9), [this] { return OnResend(); });
   return Status::Ok();
 }
 
@@ -326,16 +297,18 @@ Status CameraSimNode::OnTick() {
   next_tick_ns_ += dt_ns;
   const dds_time_t after = dds_time();
   if (next_tick_ns_ < after - dt_ns) next_tick_ns_ = after;
-  loop_.SetTimer(std::max<dds_time_t>(next_tick_ns_, after), [this] { return OnTick(); });
+  tick_timer_.Set(std::max<dds_time_t>(next_tick_ns_, after), [this] { return OnTick(); });
   return Status::Ok();
 }
 
 Status CameraSimNode::Finish() {
   done_ = true;
+  resend_timer_.Cancel();  // nothing but the summary fires after the last frame
+  tick_timer_.Cancel();
   if (world_->judge().metric_frames() == 0) return Status::InvalidArgument("no cancelling frames after settle_seconds");
   // The last predictions may trail the twists (different writers): keep the
   // loop serving them for a moment, then write the summary.
-  loop_.SetTimer(dds_time() + DDS_MSECS(200), [this] { return WriteSummary(); });
+  summary_timer_.Set(dds_time() + DDS_MSECS(200), [this] { return WriteSummary(); });
   return Status::Ok();
 }
 
@@ -357,7 +330,7 @@ Status CameraSimNode::WriteSummary() {
   j.Add("stale_twist_s", config_.run().stale_twist_s());
   j.Add("lockstep_resends", static_cast<double>(resends_));
   j.Add("deadline_missed", static_cast<double>(twist_r_.DeadlinesMissed()));
-  j.Add("dropped_samples", static_cast<double>(status_->dropped()));
+  j.Add("dropped_samples", static_cast<double>(status().dropped()));
   JsonObject lat;
   std::string lat_text;
   for (const auto& [hop, v] : latency_.ms) {
@@ -399,7 +372,7 @@ Status CameraSimNode::WriteSummary() {
   frame.intrinsics = world_->calibrated_camera();
   runtime::CameraStateMsg state(frame);
   NRMC_RETURN_IF_ERROR(state_w_.Write(state.msg));
-  NRMC_RETURN_IF_ERROR(status_->Set(nrmc_system_STATE_STOPPING, "run complete"));
+  NRMC_RETURN_IF_ERROR(status().Set(nrmc_system_STATE_STOPPING, "run complete"));
   summarized_ = true;
   loop_.Stop();
   return Status::Ok();
@@ -417,31 +390,34 @@ bool CameraSimNode::GraphReady() {
   return image_w_.Matched() > 0 && twist_r_.Matched() > 0;
 }
 
-Status CameraSimNode::Start() {
-  NRMC_RETURN_IF_ERROR(status_->Set(nrmc_system_STATE_RUNNING, "learning", 0));
+Status CameraSimNode::StartRun() {
+  NRMC_RETURN_IF_ERROR(status().Set(nrmc_system_STATE_RUNNING, "learning", 0));
   std::printf("camera-sim: graph ready; learning for %lld frames at %g Hz (%s)\n",
               static_cast<long long>(world_->learn_frames()), config_.run().rate_hz(), Lockstep() ? "lockstep" : "realtime");
   std::fflush(stdout);
   NRMC_RETURN_IF_ERROR(PublishFrame());
   if (Lockstep()) {
-    loop_.SetTimer(dds_time() + static_cast<dds_duration_t>(0.25e9), [this] { return OnResend(); });
+    resend_timer_.Set(dds_time() + static_cast<dds_duration_t>(0.25e9), [this] { return OnResend(); });
   } else {
     next_tick_ns_ = published_ns_ + static_cast<dds_duration_t>(Dt() * 1e9);
-    loop_.SetTimer(next_tick_ns_, [this] { return OnTick(); });
+    tick_timer_.Set(next_tick_ns_, [this] { return OnTick(); });
   }
   return Status::Ok();
 }
 
-Status CameraSimNode::Run() {
-  NRMC_RETURN_IF_ERROR(status_->Set(nrmc_system_STATE_READY, "waiting for the graph"));
+Status CameraSimNode::OnReady() {
   runtime::WhenReady(
       &loop_, [this] { return GraphReady(); },
       [this] {
-        loop_.SetTimer(dds_time() + static_cast<dds_duration_t>(config_.start_settle_s() * 1e9),
-                       [this] { return Start(); });
+        start_timer_.Set(dds_time() + static_cast<dds_duration_t>(config_.start_settle_s() * 1e9),
+                         [this] { return StartRun(); });
         return Status::Ok();
       });
-  NRMC_RETURN_IF_ERROR(loop_.Run());
+  return Status::Ok();
+}
+
+Status CameraSimNode::AfterLoop(Status loop_status) {
+  NRMC_RETURN_IF_ERROR(loop_status);
   if (!done_ && runtime::ShutdownSignal() != 0) std::printf("camera-sim: stopped by signal before the run ended\n");
   return summarized_ ? Status::Ok() : Status::FailedPrecondition("stopped before the run ended");
 }

@@ -24,23 +24,14 @@
 #include <vector>
 
 #include "config.pb.h"
+#include "config/config.h"
 #include "core/camera.h"
 #include "core/stages/camera_world.h"
 #include "core/stages/judge.h"
-#include "runtime/loop.h"
+#include "runtime/component.h"
 #include "runtime/messages.h"
-#include "runtime/node_main.h"
-#include "runtime/status_reporter.h"
-#include "runtime/types.h"
 
 namespace nrmc::camera_sim {
-
-// The ports, declared once (used to create the endpoints and in --help).
-struct Ports {
-  explicit Ports(const config::CameraSimConfig& c);
-  runtime::Port image, state, ground_truth, object_model, twist, model, prediction;
-};
-runtime::NodeInfo Info();
 
 // Per-hop latency samples (ms) of the cancelling frames.
 struct HopLatencies {
@@ -48,16 +39,23 @@ struct HopLatencies {
   void Add(const nrmc_common_Stamps& s, int64_t camera_in_ns);
 };
 
-class CameraSimNode {
+class CameraSimNode : public runtime::Component {
  public:
-  static Result<std::unique_ptr<CameraSimNode>> Create(const config::CameraSimConfig& config,
-                                                       const runtime::Participant& participant);
-  // Runs the whole run; returns when it is done (OK), stopped, or failed.
-  Status Run();
+  using Config = config::CameraSimConfig;
+  static runtime::NodeInfo Info();
+  static Status Validate(const Config& c, const std::string& source) { return config::ValidateCameraSim(c, source); }
+  static Result<std::unique_ptr<CameraSimNode>> Create(const Config& config, const runtime::Participant& participant);
 
  private:
-  CameraSimNode(const config::CameraSimConfig& config, const runtime::Participant& participant);
-  Status Init();
+  friend class runtime::Component;
+  CameraSimNode(const Config& config, const runtime::Participant& participant, std::unique_ptr<CameraWorld> world);
+  Status Init() override;
+  // READY at once; the run starts once GraphReady() holds (OnReady), after start_settle_s.
+  bool Ready() override { return true; }
+  std::string ReadyDetail() const override { return "waiting for the graph"; }
+  Status OnReady() override;
+  // OK once the run was summarized; an error when it was stopped before.
+  Status AfterLoop(Status loop_status) override;
   Status PublishFrame();        // renders and publishes frame k_
   Status OnTwist();
   Status OnModel();
@@ -70,11 +68,7 @@ class CameraSimNode {
   double Dt() const { return 1.0 / config_.run().rate_hz(); }
   bool Lockstep() const { return config_.run().clock() != config::REALTIME; }
 
-  config::CameraSimConfig config_;
-  const runtime::Participant& participant_;
-  Ports ports_;
-  runtime::Loop loop_;
-  std::optional<runtime::StatusReporter> status_;
+  Config config_;
   runtime::Writer<nrmc_camera_Image> image_w_;
   runtime::Writer<nrmc_common_CameraState> state_w_;
   runtime::Writer<nrmc_camera_GroundTruth> truth_w_;
@@ -82,10 +76,11 @@ class CameraSimNode {
   runtime::Reader<nrmc_control_Twist> twist_r_;
   runtime::Reader<nrmc_model_AppearanceModel> model_r_;
   runtime::Reader<nrmc_control_Prediction> prediction_r_;
-  runtime::Reader<nrmc_system_ComponentStatus> status_r_;
+  runtime::Reader<nrmc_system_ComponentStatus> status_r_;  // the start gate's (not watched)
   std::map<std::string, nrmc_system_ComponentState> peers_;
   bool GraphReady();
-  Status Start();
+  Status StartRun();  // the first frame, then the resend or tick timer
+  runtime::Loop::Timer start_timer_, resend_timer_, tick_timer_, summary_timer_;
 
   std::unique_ptr<CameraWorld> world_;  // the world, the render, the judge
   bool waiting_for_model_ = false, have_model_ = false, done_ = false, summarized_ = false;

@@ -2,62 +2,47 @@
 
 #include <chrono>
 #include <cstdio>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "config/config.h"
 #include "core/stages/run_config.h"
 
 namespace nrmc::manifold_learner {
-namespace {
-using runtime::QosParams;
-using runtime::QosProfile;
+
 namespace topics = runtime::topics;
-}  // namespace
 
-Ports::Ports(const config::ManifoldLearnerConfig&) {
-  features = {topics::kFeatures, QosProfile::kStream, QosParams{256}};
-  model = {topics::kModel, QosProfile::kLatched};
-  update = runtime::UpdateServicePorts();
-}
-
-runtime::NodeInfo Info() {
-  config::ManifoldLearnerConfig c;
-  const Ports p(c);
+runtime::NodeInfo ManifoldLearnerNode::Info() {
   return {"manifold-learner",
           "Learns the appearance model (PCA subspace + periodic manifold) from the learning phase's\n"
           "features and publishes it transient-local (late joiners get it).",
           "ManifoldLearnerConfig",
-          {{"in", topics::kFeatures, "nrmc::vision::Features", runtime::DescribeQos(p.features.qos, p.features.params)},
-           {"out", topics::kModel, "nrmc::model::AppearanceModel", runtime::DescribeQos(p.model.qos)},
-           {"in", topics::kUpdateRequest, "nrmc::model::UpdateRequest",
-            runtime::DescribeQos(p.update.request.qos, p.update.request.params)},
-           {"out", topics::kUpdateReply, "nrmc::model::UpdateReply",
-            runtime::DescribeQos(p.update.reply.qos, p.update.reply.params)},
-           {"out", topics::kStatus, "nrmc::system::ComponentStatus", runtime::DescribeQos(QosProfile::kStatus)}}};
+          {{"in", topics::kFeatures},
+           {"out", topics::kModel},
+           {"in", topics::kUpdateRequest},
+           {"out", topics::kUpdateReply},
+           {"out", topics::kStatus}}};
 }
 
-ManifoldLearnerNode::ManifoldLearnerNode(const config::ManifoldLearnerConfig& config,
-                                         const runtime::Participant& participant, const LearnerStageOptions& options)
-    : config_(config), participant_(participant), ports_(config), loop_(participant), stage_(options),
+ManifoldLearnerNode::ManifoldLearnerNode(const Config& config, const runtime::Participant& participant,
+                                         const LearnerStageOptions& options)
+    : Component(participant, "manifold-learner", runtime::RunQosOf(config.run())), config_(config), stage_(options),
       dt_(1.0 / options.rate_hz) {}
 
-Result<std::unique_ptr<ManifoldLearnerNode>> ManifoldLearnerNode::Create(const config::ManifoldLearnerConfig& config,
+Result<std::unique_ptr<ManifoldLearnerNode>> ManifoldLearnerNode::Create(const Config& config,
                                                                          const runtime::Participant& participant) {
   // The stage's options through the mapping the in-process driver uses.
   NRMC_ASSIGN_OR_RETURN(SimulationConfig sim, config::ToSimulationConfig(config));
-  std::unique_ptr<ManifoldLearnerNode> node(new ManifoldLearnerNode(config, participant, LearnerOptionsFor(sim)));
-  NRMC_RETURN_IF_ERROR(node->Init());
-  return node;
+  return Make<ManifoldLearnerNode>(config, participant, LearnerOptionsFor(sim));
 }
 
 Status ManifoldLearnerNode::Init() {
-  NRMC_ASSIGN_OR_RETURN(auto status, runtime::StatusReporter::Create(participant_, "manifold-learner"));
-  status_.emplace(std::move(status));
-  NRMC_ASSIGN_OR_RETURN(features_r_, runtime::Reader<nrmc_vision_Features>::Create(participant_, ports_.features));
-  NRMC_ASSIGN_OR_RETURN(model_w_, runtime::Writer<nrmc_model_AppearanceModel>::Create(participant_, ports_.model));
-  NRMC_RETURN_IF_ERROR(loop_.Watch(features_r_.get(), [this] { return OnFeatures(); }));
+  NRMC_RETURN_IF_ERROR(Out(&model_w_, topics::kModel));
+  NRMC_RETURN_IF_ERROR(In(&features_r_, topics::kFeatures, [this] { return OnFeatures(); }));
   if (config_.update().enabled()) {
     using Server = runtime::ServiceServer<nrmc_model_UpdateRequest, nrmc_model_UpdateReply>;
-    NRMC_ASSIGN_OR_RETURN(update_srv_, Server::Create(participant_, ports_.update));
+    NRMC_ASSIGN_OR_RETURN(update_srv_, Server::Create(participant_, runtime::UpdateServicePorts()));
     NRMC_RETURN_IF_ERROR(loop_.Watch(update_srv_.request_reader(), [this] { return OnUpdateRequests(); }));
   }
   if (!config_.store_dir().empty()) {
@@ -72,7 +57,7 @@ Status ManifoldLearnerNode::Restore() {
   NRMC_ASSIGN_OR_RETURN(ModelStore::Loaded loaded, store_->LoadLatest());
   for (const std::string& why : loaded.rejected) {
     std::fprintf(stderr, "manifold-learner: model store: rejected %s\n", why.c_str());
-    NRMC_RETURN_IF_ERROR(status_->Drop("model store: rejected " + why));
+    NRMC_RETURN_IF_ERROR(status().Drop("model store: rejected " + why));
   }
   if (!loaded.model) {
     std::printf("model store %s: no stored model; learning\n", store_->dir().c_str());
@@ -97,7 +82,7 @@ Status ManifoldLearnerNode::Restore() {
               v.origin.c_str(), v.model.subspace.k(), v.model.manifold.period(),
               loaded.rejected.empty() ? "" : " (newer files rejected, see stderr)");
   std::fflush(stdout);
-  return status_->Set(nrmc_system_STATE_RUNNING, "model v" + std::to_string(v.version) + " restored", 1.0);
+  return status().Set(nrmc_system_STATE_RUNNING, "model v" + std::to_string(v.version) + " restored", 1.0);
 }
 
 Status ManifoldLearnerNode::StoreAndPublish(const ModelVersion& v) {
@@ -144,7 +129,7 @@ void ManifoldLearnerNode::HandleUpdate(const nrmc_model_UpdateRequest& req, nrmc
     const uint32_t version = stage_.current() ? stage_.current()->version : 0;
     std::printf("update %s refused: %s (model stays v%u)\n", who.c_str(), why.c_str(), version);
     std::fflush(stdout);
-    (void)status_->Drop("update " + who + " refused: " + why);
+    (void)status().Drop("update " + who + " refused: " + why);
   };
   // The cheap checks first: nothing is copied for a request of the wrong shape.
   if (Status st = stage_.CheckUpdate(req.dim, req.times._length); !st.ok()) return refuse(st.message());
@@ -175,21 +160,21 @@ void ManifoldLearnerNode::HandleUpdate(const nrmc_model_UpdateRequest& req, nrmc
               r.old_k, r.new_k, r.old_period_s, r.new_period_s, r.period_reestimated ? "" : " (kept)",
               r.max_principal_angle_rad, r.fit_rms, updated->elapsed_ms);
   std::fflush(stdout);
-  (void)status_->Set(nrmc_system_STATE_RUNNING, "model v" + std::to_string(updated->version) + " (update " +
-                                                    std::to_string(updated->updates) + " from " + who + ")",
-                     1.0);
+  (void)status().Set(nrmc_system_STATE_RUNNING, "model v" + std::to_string(updated->version) + " (update " +
+                                                     std::to_string(updated->updates) + " from " + who + ")",
+                      1.0);
 }
 
 Status ManifoldLearnerNode::OnFeatures() {
   NRMC_ASSIGN_OR_RETURN(std::vector<runtime::FeatureFrame> frames,
-                        runtime::TakeFeatureFrames(features_r_, *status_, &points_, nullptr));
+                        runtime::TakeFeatureFrames(features_r_, status(), &points_, nullptr));
   for (const runtime::FeatureFrame& f : frames) {
     const int64_t before = stage_.collected();
     if (Status st = stage_.Add(f); !st.ok()) {
-      NRMC_RETURN_IF_ERROR(status_->Drop(st.message()));
+      NRMC_RETURN_IF_ERROR(status().Drop(st.message()));
       continue;
     }
-    if (stage_.collected() > before) NRMC_RETURN_IF_ERROR(status_->CountFrame());
+    if (stage_.collected() > before) NRMC_RETURN_IF_ERROR(status().CountFrame());
   }
   if (stage_.learned()) return Status::Ok();
   const int64_t n = stage_.collected(), total = stage_.learn_frames();
@@ -198,7 +183,7 @@ Status ManifoldLearnerNode::OnFeatures() {
     std::printf("learning: %lld/%lld frames progress=%.2f\n", static_cast<long long>(n),
                 static_cast<long long>(total), p);
     std::fflush(stdout);
-    NRMC_RETURN_IF_ERROR(status_->Set(nrmc_system_STATE_RUNNING, "learning", p));
+    NRMC_RETURN_IF_ERROR(status().Set(nrmc_system_STATE_RUNNING, "learning", p));
     ++next_progress_decile_;
   }
   return stage_.ready_to_learn() ? Learn() : Status::Ok();
@@ -207,7 +192,7 @@ Status ManifoldLearnerNode::OnFeatures() {
 Status ManifoldLearnerNode::Learn() {
   auto learned = stage_.Learn([this](const ModelVersion& v) { return StoreAndPublish(v); });
   if (!learned.ok()) {
-    (void)status_->Set(nrmc_system_STATE_FAILED, "learning failed: " + learned.status().message());
+    (void)status().Set(nrmc_system_STATE_FAILED, "learning failed: " + learned.status().message());
     return learned.status();
   }
   std::printf("learning: %lld frames (%lld interpolated) from frame %lld; fitting the model\n",
@@ -218,14 +203,7 @@ Status ManifoldLearnerNode::Learn() {
   std::printf("model v1 published: k = %d (energy %.6f), period %.4f s, manifold fit %.3g\n", s.k(),
               s.EnergyFraction(s.k()), model.manifold.period(), model.manifold.fit_rms());
   std::fflush(stdout);
-  return status_->Set(nrmc_system_STATE_RUNNING, "model v1 published", 1.0);
-}
-
-Status ManifoldLearnerNode::Run() {
-  runtime::WhenReady(
-      &loop_, [this] { return features_r_.Matched() > 0; },
-      [this] { return status_->Set(nrmc_system_STATE_READY, "waiting for learning frames", 0); });
-  return loop_.Run();
+  return status().Set(nrmc_system_STATE_RUNNING, "model v1 published", 1.0);
 }
 
 }  // namespace nrmc::manifold_learner

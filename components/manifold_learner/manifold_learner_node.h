@@ -23,34 +23,28 @@
 #include <string>
 
 #include "config.pb.h"
+#include "config/config.h"
 #include "core/stages/learner_stage.h"
-#include "runtime/loop.h"
+#include "runtime/component.h"
 #include "runtime/messages.h"
-#include "runtime/node_main.h"
 #include "runtime/service.h"
-#include "runtime/status_reporter.h"
-#include "runtime/types.h"
 #include "storage/model_store.h"
 
 namespace nrmc::manifold_learner {
 
-struct Ports {
-  explicit Ports(const config::ManifoldLearnerConfig& c);
-  runtime::Port features, model;
-  runtime::ServicePorts update;
-};
-runtime::NodeInfo Info();
-
-class ManifoldLearnerNode {
+class ManifoldLearnerNode : public runtime::Component {
  public:
-  static Result<std::unique_ptr<ManifoldLearnerNode>> Create(const config::ManifoldLearnerConfig& config,
-                                                             const runtime::Participant& participant);
-  Status Run();
+  using Config = config::ManifoldLearnerConfig;
+  static runtime::NodeInfo Info();
+  static Status Validate(const Config& c, const std::string& source) { return config::ValidateManifoldLearner(c, source); }
+  static Result<std::unique_ptr<ManifoldLearnerNode>> Create(const Config& config, const runtime::Participant& participant);
 
  private:
-  ManifoldLearnerNode(const config::ManifoldLearnerConfig& config, const runtime::Participant& participant,
-                      const LearnerStageOptions& options);
-  Status Init();
+  friend class runtime::Component;
+  ManifoldLearnerNode(const Config& config, const runtime::Participant& participant, const LearnerStageOptions& options);
+  Status Init() override;
+  bool Ready() override { return features_r_.Matched() > 0; }
+  std::string ReadyDetail() const override { return "waiting for learning frames"; }
   Status OnFeatures();
   Status Learn();
   // Loads the newest good stored version (if any) and publishes it.
@@ -61,11 +55,7 @@ class ManifoldLearnerNode {
   // Handles one request; a bad one gets ok = false and the reason.
   void HandleUpdate(const nrmc_model_UpdateRequest& req, nrmc_model_UpdateReply* rep);
 
-  config::ManifoldLearnerConfig config_;
-  const runtime::Participant& participant_;
-  Ports ports_;
-  runtime::Loop loop_;
-  std::optional<runtime::StatusReporter> status_;
+  Config config_;
   runtime::Reader<nrmc_vision_Features> features_r_;
   runtime::Writer<nrmc_model_AppearanceModel> model_w_;
   runtime::ServiceServer<nrmc_model_UpdateRequest, nrmc_model_UpdateReply> update_srv_;
