@@ -45,6 +45,7 @@ class ManifoldLearnerNode : public runtime::Component {
   Status Init() override;
   bool Ready() override { return features_r_.Matched() > 0; }
   std::string ReadyDetail() const override { return "waiting for learning frames"; }
+  double ReadyProgress() const override { return 0; }
   Status OnFeatures();
   Status Learn();
   // Loads the newest good stored version (if any) and publishes it.

@@ -17,7 +17,7 @@ Status Component::Run() {
   WhenReady(
       &loop_, [this] { return Ready(); },
       [this] {
-        NRMC_RETURN_IF_ERROR(status().Set(nrmc_system_STATE_READY, ReadyDetail()));
+        NRMC_RETURN_IF_ERROR(status().Set(nrmc_system_STATE_READY, ReadyDetail(), ReadyProgress()));
         return OnReady();
       });
   return AfterLoop(loop_.Run());

@@ -37,7 +37,7 @@ class Component {
   template <typename Node, typename... Args>
   static Result<std::unique_ptr<Node>> Make(Args&&... args) {
     std::unique_ptr<Node> node(new Node(std::forward<Args>(args)...));
-    NRMC_RETURN_IF_ERROR(node->Start());
+    NRMC_RETURN_IF_ERROR(node->Component::Start());  // never a node's own Start()
     return node;
   }
 
@@ -49,6 +49,8 @@ class Component {
   // Whether the node's inputs are matched (checked every 20 ms until true).
   virtual bool Ready() = 0;
   virtual std::string ReadyDetail() const = 0;
+  // The progress the READY status carries (-1: none).
+  virtual double ReadyProgress() const { return -1; }
   virtual Status OnReady() { return Status::Ok(); }
   // What Run() returns once the loop has ended with `loop_status`.
   virtual Status AfterLoop(Status loop_status) { return loop_status; }
