@@ -14,7 +14,7 @@ namespace nrmc {
 
 enum class Code { kOk = 0, kInvalidArgument, kFailedPrecondition, kNotFound, kInternal, kIo };
 
-class Status {
+class [[nodiscard]] Status {
  public:
   Status() = default;
   static Status Ok() { return {}; }
@@ -41,7 +41,7 @@ class Status {
 
 // A value or the Status explaining why there is none.
 template <typename T>
-class Result {
+class [[nodiscard]] Result {
  public:
   using value_type = T;
   Result(T value) : value_(std::move(value)) {}                  // NOLINT: implicit by design

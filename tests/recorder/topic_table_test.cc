@@ -79,6 +79,26 @@ TEST(RecorderTopicTableTest, PortForSetsTheRunsDeadline) {
   EXPECT_TRUE(runtime::CheckTopicType<nrmc_camera_Image>(runtime::topics::kImage).ok());
 }
 
+// The docs show the table: README.md's and docs/design.md's topic tables
+// have one row per topic with the table's IDL type, QoS and writer, so a
+// change to the table that the docs do not follow fails here.
+TEST(RecorderTopicTableTest, TheDocsShowTheTable) {
+  for (const std::string doc : {"README.md", "docs/design.md"}) {
+    const std::string text = ReadFile(SourceDir() + "/" + doc);
+    ASSERT_FALSE(text.empty()) << doc;
+    for (const runtime::TopicInfo& t : runtime::KnownTopics()) {
+      const std::string row_start = std::string("| `") + t.name + "` | `" + t.type_name() + "`";
+      const size_t at = text.find(row_start);
+      ASSERT_NE(at, std::string::npos) << doc << " has no row " << row_start;
+      const std::string row = text.substr(at, text.find('\n', at) - at);
+      EXPECT_NE(row.find("| " + runtime::DescribeTopicQos(t) + " |"), std::string::npos)
+          << doc << ": " << row << "\nexpected the QoS | " << runtime::DescribeTopicQos(t) << " |";
+      EXPECT_NE(row.find(std::string("| ") + t.written_by + " |"), std::string::npos)
+          << doc << ": " << row << "\nexpected the writer " << t.written_by;
+    }
+  }
+}
+
 TEST(RecorderTopicTableTest, NamesAreUniqueAndFound) {
   std::set<std::string> names;
   for (const runtime::TopicInfo& t : runtime::KnownTopics()) {

@@ -404,11 +404,11 @@ struct FeaturesFixture {
     CameraFrame f;
     f.frame = 42;
     f.t = 0.42;
-    f.phase = nrmc_common_PHASE_CANCELLING;
+    f.phase = RunPhase::kCancelling;
     f.pose = MakePose({0.0, 0.1, 0.0}, {0.0, 0.0, 1.5});
     msg.state.frame = f.frame;
     msg.state.t = f.t;
-    msg.state.phase = f.phase;
+    msg.state.phase = nrmc_common_PHASE_CANCELLING;
     msg.state.pose_jump = true;
     msg.state.pose = ToMsg(f.pose);
     msg.state.intrinsics = ToMsg(f.intrinsics);
@@ -445,7 +445,7 @@ TEST(FeaturesMsgTest, ParsesAValidSample) {
   EXPECT_EQ(f->stamps.tracker_out_ns, 2000);
   EXPECT_EQ(f->camera.frame, 42u);
   EXPECT_EQ(f->camera.t, 0.42);
-  EXPECT_EQ(f->camera.phase, nrmc_common_PHASE_CANCELLING);
+  EXPECT_EQ(f->camera.phase, RunPhase::kCancelling);
   EXPECT_TRUE(f->camera.pose_jump);
   EXPECT_TRUE(f->camera.pose.matrix() == MakePose({0.0, 0.1, 0.0}, {0.0, 0.0, 1.5}).matrix());
   ASSERT_EQ(f->camera.depth.size(), 4);
