@@ -108,7 +108,7 @@ Status FeatureTrackerNode::Handle(Result<std::optional<TrackerOutput>> result) {
     p.u = f.px(0, i);
     p.v = f.px(1, i);
     p.measured = f.measured[static_cast<size_t>(i)];
-    p.valid = true;  // all valid: an invalid one failed the run above
+    p.valid = f.valid.empty() || f.valid[static_cast<size_t>(i)];
   }
   out_state_.emplace(f.camera);
   out_ = nrmc_vision_Features{};

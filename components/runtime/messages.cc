@@ -107,6 +107,7 @@ Result<FeatureFrame> FromMsg(const nrmc_vision_Features& m, int expected_points)
   NRMC_ASSIGN_OR_RETURN(f.camera, FromMsg(m.state, static_cast<int>(n)));
   f.px.resize(2, n);
   f.measured.resize(n);
+  f.valid.resize(n);
   for (uint32_t i = 0; i < n; ++i) {
     const nrmc_vision_Feature& p = m.points._buffer[i];
     if (p.id != static_cast<int32_t>(i))
@@ -117,6 +118,7 @@ Result<FeatureFrame> FromMsg(const nrmc_vision_Features& m, int expected_points)
     f.px(1, i) = p.v;
     f.measured[i] = p.measured;
     if (!p.measured) ++f.unmeasured;
+    f.valid[i] = p.valid;
     if (!p.valid) f.all_valid = false;
   }
   return f;

@@ -172,6 +172,28 @@ TEST(TrackerStageTest, FeatureLeavingTheImageFailsHealthNamingIt) {
   EXPECT_EQ(stage.Healthy().message(), h.message());
 }
 
+// While cancelling, a loss can be transient (the camera stopped by a cut
+// link, an occlusion): the feature is reported invalid, the stage stays
+// healthy, and it is re-acquired when a detection comes back near it.
+TEST(TrackerStageTest, FeatureLostWhileCancellingIsInvalidNotFatal) {
+  TrackerStage stage(TrackerStageOptions{});
+  ASSERT_TRUE(stage.SetObjectModel(ObjectModel()).ok());
+  std::vector<Eigen::Vector2d> hidden = BasePixels();
+  hidden.erase(hidden.begin() + 1);  // feature 1 occluded (ids stay with the others by position)
+  int k = 0;
+  Expect(stage.Process(Frame(k++, BasePixels(), RunPhase::kCancelling)));
+  TrackerOutput out;
+  for (int i = 0; i < 15; ++i) out = Expect(stage.Process(Frame(k++, hidden, RunPhase::kCancelling)));
+  EXPECT_TRUE(stage.Healthy().ok()) << stage.Healthy().message();
+  EXPECT_FALSE(out.features.all_valid);
+  ASSERT_EQ(out.features.valid.size(), 5u);
+  for (size_t i = 0; i < 5; ++i) EXPECT_EQ(out.features.valid[i], i != 1) << "feature " << i;
+  // It comes back where it was: re-acquired, valid again.
+  out = Expect(stage.Process(Frame(k++, BasePixels(), RunPhase::kCancelling)));
+  EXPECT_TRUE(out.features.all_valid);
+  EXPECT_TRUE(out.features.measured[1]);
+}
+
 TEST(TrackerStageTest, FrameBeforeTheModelWaitsAndIsProcessedWithIt) {
   TrackerStage stage(TrackerStageOptions{});
   EXPECT_FALSE(stage.has_object_model());

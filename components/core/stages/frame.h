@@ -38,6 +38,7 @@ struct FeatureFrame {
   CameraFrame camera;
   Eigen::Matrix2Xd px;         // pixels, column i = feature i
   std::vector<bool> measured;  // matched to a detection this frame (else coasting)
+  std::vector<bool> valid;     // not lost for good (coasting within max_lost_frames is valid); empty: all
   bool all_valid = true;       // no feature lost for good
   int unmeasured = 0;          // features coasting this frame
   // The features in normalised coordinates of the frame's calibrated K.

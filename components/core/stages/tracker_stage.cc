@@ -81,18 +81,24 @@ Result<std::optional<TrackerOutput>> TrackerStage::Track(TrackerInput in) {
   FeatureFrame& f = out.features;
   f.px.resize(2, static_cast<Eigen::Index>(tracked->size()));
   f.measured.assign(tracked->size(), false);
+  f.valid.assign(tracked->size(), true);
   const TrackedFeature* lost = nullptr;
   for (const TrackedFeature& t : *tracked) {
     f.px.col(t.id) = t.px;
     f.measured[static_cast<size_t>(t.id)] = t.measured;
     if (!t.measured) ++f.unmeasured;
     if (!t.valid) {
+      f.valid[static_cast<size_t>(t.id)] = false;
       f.all_valid = false;
       if (lost == nullptr) lost = &t;
     }
   }
-  if (lost != nullptr && health_.ok())
-    // Lost for good: the run cannot go on (docs/design.md, "Failing fast").
+  // Lost for good while the camera holds still at the reference pose: the
+  // configured motion leaves the view, and no model can be learned; the run
+  // cannot go on (docs/design.md, "Failing fast"). While cancelling a loss
+  // can be transient (a stopped camera, an occlusion): the feature is
+  // reported invalid, the servo holds, and the tracker may re-acquire it.
+  if (lost != nullptr && health_.ok() && in.camera.phase != RunPhase::kCancelling)
     health_ = Status::FailedPrecondition(Where(k) + ": feature " + std::to_string(lost->id) + " lost for " +
                                          std::to_string(lost->frames_lost) +
                                          " frames (out of the image or occluded?)");

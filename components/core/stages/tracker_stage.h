@@ -6,9 +6,12 @@
 // (the object model) at the first frame and whenever the camera jumps. The
 // first cancelling frame's features are marked as s_d. A repeated frame (a
 // lockstep resend) returns the cached output; an older frame is ignored.
-// A feature lost for good (longer than max_lost_frames) makes the run
+// A feature lost for good (longer than max_lost_frames) before cancelling,
+// when the camera holds still at the reference pose, makes the run
 // unworkable: Healthy() says so, and both the node and the in-process driver
-// stop the run on it (docs/design.md, "Failing fast"). No transport.
+// stop the run on it (docs/design.md, "Failing fast"); while cancelling the
+// feature is reported invalid (the servo holds) and may be re-acquired. No
+// transport.
 // Not thread-safe.
 #pragma once
 
@@ -55,8 +58,8 @@ class TrackerStage {
   // depth size): the caller drops it with a counted warning; the state stays.
   Result<std::optional<TrackerOutput>> Process(TrackerInput in);
 
-  // OK while every feature is valid; after a feature was lost for good:
-  // FailedPrecondition "feature i lost for n frames (...)" with the frame.
+  // OK unless a feature was lost for good before cancelling:
+  // FailedPrecondition "frame k: feature i lost for n frames (...)".
   const Status& Healthy() const { return health_; }
 
  private:
