@@ -78,6 +78,7 @@ Status ServoControllerNode::OnDesired() {
 
 Status ServoControllerNode::OnPrediction() {
   const int n2 = points_ > 0 ? 2 * points_ : -1;
+  const int64_t now = dds_time();  // the prediction's reception: the servo hop starts here
   struct Entry {
     int64_t frame;
     Feedforward ff;
@@ -99,6 +100,7 @@ Status ServoControllerNode::OnPrediction() {
                                              }));
   for (Entry& e : entries) {
     prediction_stamps_[e.frame] = e.stamps;
+    prediction_stamps_[e.frame].servo_in_ns = now;  // when this input came (not the law's end)
     if (!stage_.has_desired()) NRMC_RETURN_IF_ERROR(OnDesired());
     NRMC_RETURN_IF_ERROR(Handle(stage_.OnFeedforward(e.frame, std::move(e.ff))));
   }
@@ -148,7 +150,8 @@ Status ServoControllerNode::Handle(Result<std::vector<TwistCommand>> twists) {
         p->second.predictor_out_ns > 0) {
       out_.stamps.predictor_in_ns = p->second.predictor_in_ns;
       out_.stamps.predictor_out_ns = p->second.predictor_out_ns;
-      out_.stamps.servo_in_ns = std::max(out_.stamps.servo_in_ns, dds_time());  // both inputs here
+      // Both inputs here: the later of the features' and the prediction's reception.
+      out_.stamps.servo_in_ns = std::max(out_.stamps.servo_in_ns, p->second.servo_in_ns);
     }
     stamps_.erase(k);
     prediction_stamps_.erase(prediction_stamps_.begin(), prediction_stamps_.upper_bound(k));  // as the stage's
