@@ -12,7 +12,12 @@
 //     enclosing section that appears in the file).
 #include "config/config.h"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -184,18 +189,56 @@ Status ParseInto(const std::string& text, const std::string& source, pb::Message
   return WalkFields(*out, tree, "", source, -1);
 }
 
+// Configuration files are small text: a FIFO, a device or a huge file is an
+// error naming the path, never a hang or an allocation of its size.
+constexpr size_t kMaxConfigBytes = 1 << 20;
+
 Result<std::string> ReadFile(const std::string& path) {
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (f == nullptr) return Status::Io("cannot read " + path + ": " + std::strerror(errno));
+  // O_NONBLOCK: opening a FIFO with no writer must not block (it is refused below).
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NONBLOCK | O_CLOEXEC);
+  if (fd < 0) return Status::Io("cannot read " + path + ": " + std::strerror(errno));
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) {
+    const int err = errno;
+    ::close(fd);
+    return Status::Io("cannot read " + path + ": " + std::strerror(err));
+  }
+  if (!S_ISREG(st.st_mode)) {
+    ::close(fd);
+    return Status::InvalidArgument(path + ": not a regular file (a FIFO, a device or a directory); " +
+                                   "a configuration is a text file");
+  }
   std::string text;
   char buf[65536];
-  size_t n = 0;
-  while ((n = std::fread(buf, 1, sizeof(buf), f)) > 0) text.append(buf, n);
-  const bool failed = std::ferror(f) != 0;
-  const int err = errno;
-  std::fclose(f);
-  if (failed) return Status::Io("cannot read " + path + ": " + std::strerror(err));
+  for (;;) {
+    const ssize_t n = ::read(fd, buf, sizeof(buf));
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) {
+      const int err = errno;
+      ::close(fd);
+      return Status::Io("cannot read " + path + ": " + std::strerror(err));
+    }
+    if (n == 0) break;
+    text.append(buf, static_cast<size_t>(n));
+    if (text.size() > kMaxConfigBytes) {
+      ::close(fd);
+      return Status::InvalidArgument(path + ": more than " + std::to_string(kMaxConfigBytes) +
+                                     " bytes; a configuration is a small text file");
+    }
+  }
+  ::close(fd);
   return text;
+}
+
+// Whether `text` holds anything but whitespace and # comments.
+bool HasContent(const std::string& text) {
+  bool comment = false;
+  for (char c : text) {
+    if (c == '\n') comment = false;
+    else if (!comment && c == '#') comment = true;
+    else if (!comment && !std::isspace(static_cast<unsigned char>(c))) return true;
+  }
+  return false;
 }
 
 // Maps a dotted field path ("camera_sim.motion.kind", "component[2].name")
@@ -447,6 +490,8 @@ Status ParseTextConfig(const std::string& text, const std::string& source, pb::M
   return Status::Ok();
 }
 
+Result<std::string> ReadConfigFile(const std::string& path) { return ReadFile(path); }
+
 Status LoadTextConfig(const std::string& path, pb::Message* message) {
   NRMC_ASSIGN_OR_RETURN(std::string text, ReadFile(path));
   return ParseTextConfig(text, path, message);
@@ -472,6 +517,10 @@ Result<Compose> ParseCompose(const std::string& text, const std::string& source)
 
 Result<Compose> LoadCompose(const std::string& path) {
   NRMC_ASSIGN_OR_RETURN(std::string text, ReadFile(path));
+  // An empty file is a mistake (a wrong path, a truncated copy), not "the default graph".
+  if (!HasContent(text))
+    return Status::InvalidArgument(path + ": empty compose file (no run, no component); compose/oscillatory.pbtxt "
+                                   "is the default run");
   return ParseCompose(text, path);
 }
 

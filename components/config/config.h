@@ -25,7 +25,10 @@ namespace nrmc::config {
 // Parses `text` (named `source` in messages) into `message` and checks the
 // declared ranges. `message` is only modified on success.
 Status ParseTextConfig(const std::string& text, const std::string& source, google::protobuf::Message* message);
-// Reads and parses a file. Errors: unreadable file, and as ParseTextConfig.
+// Reads a configuration file's text. Errors, naming the path: unreadable,
+// not a regular file (a FIFO, a device: never a hang), over 1 MiB.
+Result<std::string> ReadConfigFile(const std::string& path);
+// Reads and parses a file. Errors: as ReadConfigFile, and as ParseTextConfig.
 Status LoadTextConfig(const std::string& path, google::protobuf::Message* message);
 // The load-time field checks for a message built or edited in code: declared
 // ranges, finite doubles, no *_UNSPECIFIED enum value (messages name `source`, no line).

@@ -14,8 +14,6 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
-#include <fstream>
-#include <sstream>
 #include <vector>
 
 #include "config/config.h"
@@ -218,13 +216,7 @@ Status CheckInventory(const Inventory& inv, const Errors& err) {
   return Status::Ok();
 }
 
-Result<std::string> ReadText(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::Io("cannot read " + path + ": " + std::strerror(errno));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+Result<std::string> ReadText(const std::string& path) { return config::ReadConfigFile(path); }
 
 }  // namespace
 

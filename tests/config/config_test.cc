@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include <sys/stat.h>
+
 #include <gtest/gtest.h>
 
 namespace nrmc::config {
@@ -173,6 +175,44 @@ TEST(LoadTextConfigTest, UnreadableFile) {
   const Status st = LoadTextConfig("/nonexistent/dir/run.pbtxt", &run);
   ASSERT_FALSE(st.ok());
   EXPECT_EQ(st.message(), "cannot read /nonexistent/dir/run.pbtxt: No such file or directory");
+}
+
+// Hostile "files": a FIFO with no writer (would block a plain open), a
+// device (endless bytes), a directory, a file over the size cap; each is an
+// error naming the path at once.
+TEST(LoadTextConfigTest, RefusesWhatIsNotASmallRegularFile) {
+  config::Run run;
+  const std::string fifo = TempPath("fifo.pbtxt");
+  std::remove(fifo.c_str());
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  Status st = LoadTextConfig(fifo, &run);
+  EXPECT_TRUE(Contains(st.message(), fifo + ": not a regular file")) << st.message();
+  std::remove(fifo.c_str());
+  for (const char* device : {"/dev/zero", "/dev/urandom", "/tmp"}) {
+    st = LoadTextConfig(device, &run);
+    EXPECT_TRUE(Contains(st.message(), std::string(device) + ": not a regular file")) << st.message();
+  }
+  const std::string big = TempPath("big.pbtxt");
+  WriteFile(big, std::string((1 << 20) + 10, ' '));
+  st = LoadTextConfig(big, &run);
+  EXPECT_TRUE(Contains(st.message(), big + ": more than 1048576 bytes")) << st.message();
+  auto compose = LoadCompose(big);
+  EXPECT_TRUE(Contains(compose.status().message(), "more than 1048576 bytes")) << compose.status().message();
+  std::remove(big.c_str());
+}
+
+// An empty compose file (or only comments) is refused: it would silently
+// run the whole default graph. ParseCompose("") in code stays the default.
+TEST(ComposeTest, EmptyComposeFileIsRefused) {
+  const std::string path = TempPath("empty.pbtxt");
+  for (const std::string& text : {std::string(""), std::string("  \n# only a comment\n\n")}) {
+    WriteFile(path, text);
+    auto r = LoadCompose(path);
+    ASSERT_FALSE(r.ok());
+    EXPECT_EQ(r.status().message(), path + ": empty compose file (no run, no component); compose/oscillatory.pbtxt "
+                                           "is the default run");
+  }
+  std::remove(path.c_str());
 }
 
 TEST(CheckFieldsTest, ChecksMessagesBuiltInCode) {
