@@ -66,10 +66,6 @@ Status ValidateManifoldLearner(const ManifoldLearnerConfig& c, const std::string
 Status ValidatePredictor(const PredictorConfig& c, const std::string& source);
 Status ValidateServoController(const ServoControllerConfig& c, const std::string& source);
 
-// Time to the predicted appearance: run.horizon_s, or one frame plus the
-// actuation delay (the in-process driver's rule).
-double Horizon(const Run& run);
-
 // Conversions to the core library's structs (defaults as in the schema).
 // Core types are spelled ::nrmc::X where a schema message has the same name.
 ::nrmc::ObjectConfig ToCore(const ObjectConfig& c);

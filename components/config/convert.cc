@@ -7,11 +7,8 @@
 #include <Eigen/Core>
 
 #include "config/config.h"
-#include "core/stages/frame.h"
 
 namespace nrmc::config {
-
-double Horizon(const Run& run) { return StageHorizon(run.horizon_s(), run.delay_frames(), run.rate_hz()); }
 
 namespace {
 
