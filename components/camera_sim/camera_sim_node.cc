@@ -15,26 +15,6 @@ namespace {
 
 namespace topics = runtime::topics;
 
-// p50, p90, p99 (linear interpolation) and max of latency samples.
-struct Quantiles {
-  double p50 = 0, p90 = 0, p99 = 0, max = 0;
-};
-Quantiles Summarize(std::vector<double> v) {
-  Quantiles q;
-  if (v.empty()) return q;
-  std::sort(v.begin(), v.end());
-  auto at = [&](double f) {
-    const double pos = f * (v.size() - 1);
-    const size_t i = static_cast<size_t>(pos);
-    return i + 1 < v.size() ? v[i] * (1 - (pos - i)) + v[i + 1] * (pos - i) : v[i];
-  };
-  q.p50 = at(0.5);
-  q.p90 = at(0.9);
-  q.p99 = at(0.99);
-  q.max = v.back();
-  return q;
-}
-
 }  // namespace
 
 runtime::NodeInfo CameraSimNode::Info() {
@@ -54,7 +34,7 @@ runtime::NodeInfo CameraSimNode::Info() {
 
 void HopLatencies::Add(const nrmc_common_Stamps& s, int64_t camera_in_ns) {
   auto add = [&](const char* name, int64_t from, int64_t to) {
-    if (from > 0 && to > 0) ms[name].push_back((to - from) * 1e-6);
+    if (from > 0 && to > 0) ms[name].Add((to - from) * 1e-6);
   };
   add("camera_to_tracker", s.capture_ns, s.tracker_in_ns);
   add("tracker", s.tracker_in_ns, s.tracker_out_ns);
@@ -333,13 +313,14 @@ Status CameraSimNode::WriteSummary() {
   j.Add("dropped_samples", static_cast<double>(status().dropped()));
   JsonObject lat;
   std::string lat_text;
-  for (const auto& [hop, v] : latency_.ms) {
-    const Quantiles q = Summarize(v);
+  for (const auto& [hop, q] : latency_.ms) {
     JsonObject h;
-    h.Add("count", static_cast<int>(v.size())).Add("p50", q.p50).Add("p90", q.p90).Add("p99", q.p99).Add("max", q.max);
+    h.Add("count", static_cast<int>(q.count())).Add("p50", q.Quantile(0.5)).Add("p90", q.Quantile(0.9));
+    h.Add("p99", q.Quantile(0.99)).Add("max", q.max());
     lat.Add(hop, h);
     char line[160];
-    std::snprintf(line, sizeof(line), "    %-22s p50 %8.3f  p99 %8.3f  max %8.3f ms\n", hop.c_str(), q.p50, q.p99, q.max);
+    std::snprintf(line, sizeof(line), "    %-22s p50 %8.3f  p99 %8.3f  max %8.3f ms\n", hop.c_str(), q.Quantile(0.5),
+                  q.Quantile(0.99), q.max());
     lat_text += line;
   }
   j.Add("latency_ms", lat);

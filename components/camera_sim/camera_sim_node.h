@@ -26,6 +26,7 @@
 #include "config.pb.h"
 #include "config/config.h"
 #include "core/camera.h"
+#include "core/quantile_sketch.h"
 #include "core/stages/camera_world.h"
 #include "core/stages/judge.h"
 #include "runtime/component.h"
@@ -33,9 +34,11 @@
 
 namespace nrmc::camera_sim {
 
-// Per-hop latency samples (ms) of the cancelling frames.
+// Per-hop latencies (ms) of the cancelling frames, in bounded memory: a
+// quantile sketch per hop (core/quantile_sketch.h: p50/p90/p99 within 0.5 %,
+// count and max exact; docs/design.md, "Long runs").
 struct HopLatencies {
-  std::map<std::string, std::vector<double>> ms;
+  std::map<std::string, QuantileSketch> ms;
   void Add(const nrmc_common_Stamps& s, int64_t camera_in_ns);
 };
 
