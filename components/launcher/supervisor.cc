@@ -302,7 +302,10 @@ class RunLoop {
       sigset_t none;
       sigemptyset(&none);
       sigprocmask(SIG_SETMASK, &none, nullptr);
-      prctl(PR_SET_PDEATHSIG, SIGTERM);
+      // SIGKILL, not SIGTERM: a stopped child (SIGSTOP, a debugger) does not act on
+      // SIGTERM until continued, and with the launcher gone nobody would continue it or
+      // escalate; SIGKILL ends it in any state (docs/design.md, "Supervision").
+      prctl(PR_SET_PDEATHSIG, SIGKILL);
       if (getppid() != parent) _exit(127);  // the launcher died before prctl
       const int devnull = open("/dev/null", O_RDONLY);
       if (devnull >= 0) dup2(devnull, STDIN_FILENO);
@@ -527,7 +530,9 @@ class RunLoop {
     if (!result_.ok()) Announce("stopping: " + result_.message());
     if (AnyRunning()) Announce("stopping " + RunningNames());
     for (Child& c : children_) {
-      if (c.state == Child::State::kRunning) kill(c.pid, SIGTERM);
+      if (c.state != Child::State::kRunning) continue;
+      kill(c.pid, SIGTERM);
+      kill(c.pid, SIGCONT);  // a stopped child acts on the SIGTERM now, not after the grace period
     }
     stop_deadline_ = Clock::now() + Seconds(options_.stop_grace_s);
   }

@@ -21,11 +21,12 @@
 // killed by signal ...; its last stderr line: ...".
 // When the ends_run child exits 0 the run is complete; a child without
 // ends_run that exits 0 is reported and not restarted. Stopping (completion,
-// failure, SIGINT/SIGTERM, overall timeout) sends SIGTERM to every live child,
-// SIGKILLs those still alive after the grace period, and reaps them all: when
-// Run() returns no child process of this supervisor remains. Children get
-// PR_SET_PDEATHSIG(SIGTERM), so they die too if the launcher's thread that
-// started them dies (including SIGKILL of the launcher).
+// failure, SIGINT/SIGTERM, overall timeout) sends SIGTERM and SIGCONT (so a
+// stopped child acts on it) to every live child, SIGKILLs those still alive
+// after the grace period, and reaps them all: when Run() returns no child
+// process of this supervisor remains. Children get PR_SET_PDEATHSIG(SIGKILL),
+// so they die too, stopped or not, if the launcher's thread that started them
+// dies (SIGKILL of the launcher included; docs/design.md, "Supervision").
 //
 // Event loop. One poll() over the child pipes and a self-pipe that the
 // SIGCHLD/SIGINT/SIGTERM handlers write to; the poll timeout is computed from

@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -16,6 +18,7 @@
 #include <fstream>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 namespace nrmc::launcher {
 namespace {
@@ -331,6 +334,86 @@ TEST(SupervisorTest, ChildIgnoringSigtermIsKilledAfterTheGracePeriod) {
   EXPECT_NE(out.find("launcher: grace period of 0.3 s over, killing stubborn\n"), std::string::npos) << out;
   EXPECT_NE(out.find("launcher: stubborn killed by signal 9 (Killed)\n"), std::string::npos) << out;
   ExpectNoChildRemains(supervisor);
+}
+
+// A stopped child (SIGSTOP) does not act on SIGTERM until continued: stopping
+// the run continues it, so it ends on the SIGTERM, not on the grace period's SIGKILL.
+TEST(SupervisorTest, StoppingContinuesAStoppedChild) {
+  Capture capture;
+  SupervisorOptions options = Options(capture);
+  options.stop_grace_s = 5.0;
+  Supervisor supervisor(options);
+  ASSERT_TRUE(supervisor.Add(Sh("frozen", "kill -STOP $$; exec sleep 100")).ok());
+  ASSERT_TRUE(supervisor.Add(Sh("sim", "sleep 0.5", true)).ok());
+  const Status st = supervisor.Run();
+  EXPECT_TRUE(st.ok()) << st.ToString();
+  const std::string out = capture.text();
+  EXPECT_NE(out.find("launcher: frozen killed by signal 15 (Terminated)\n"), std::string::npos) << out;
+  EXPECT_EQ(out.find("grace period"), std::string::npos) << out;
+  ExpectNoChildRemains(supervisor);
+}
+
+// The launcher SIGKILLed (nothing of it runs any more) with one child stopped
+// and one running: both die (PR_SET_PDEATHSIG is SIGKILL, which a stopped
+// process acts on at once). This process is their subreaper, so it sees them.
+// The launcher leads a process group of its own and this process stays in the
+// same session: the children's group is not orphaned when the launcher dies,
+// so the kernel does not rescue the stopped one with SIGHUP + SIGCONT (it does
+// when an interactive shell ran the launcher; not when a script did).
+TEST(SupervisorTest, KilledSupervisorLeavesNoChildEvenAStoppedOne) {
+  ASSERT_EQ(prctl(PR_SET_CHILD_SUBREAPER, 1), 0);
+  int fds[2];
+  ASSERT_EQ(pipe(fds), 0);
+  const pid_t launcher = fork();
+  ASSERT_GE(launcher, 0);
+  if (launcher == 0) {
+    setpgid(0, 0);
+    close(fds[0]);
+    SupervisorOptions options;
+    options.out = fdopen(fds[1], "w");
+    options.timeout_s = 60;
+    Supervisor supervisor(options);
+    (void)supervisor.Add(Sh("frozen", "exec sleep 100"));
+    (void)supervisor.Add(Sh("sim", "exec sleep 100", true));
+    (void)supervisor.Run();
+    _exit(0);
+  }
+  close(fds[1]);
+  FILE* in = fdopen(fds[0], "r");
+  std::vector<pid_t> children;
+  char line[512];
+  while (children.size() < 2 && std::fgets(line, sizeof line, in) != nullptr) {
+    int pid = 0;
+    if (std::sscanf(line, "launcher: started %*s (pid %d)", &pid) == 1) children.push_back(pid);
+  }
+  std::fclose(in);
+  ASSERT_EQ(children.size(), 2u);
+  ASSERT_EQ(kill(children[0], SIGSTOP), 0);
+  auto state = [](pid_t pid) {
+    std::ifstream in("/proc/" + std::to_string(pid) + "/stat");
+    std::string stat((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const size_t paren = stat.rfind(')');
+    return paren != std::string::npos && paren + 2 < stat.size() ? stat[paren + 2] : '?';
+  };
+  for (int i = 0; i < 500 && state(children[0]) != 'T'; ++i) usleep(10 * 1000);
+  ASSERT_EQ(state(children[0]), 'T');
+  int status = 0;
+  ASSERT_EQ(kill(launcher, SIGKILL), 0);
+  ASSERT_EQ(waitpid(launcher, &status, 0), launcher);
+  // Orphans now, reparented to this process; each must die, not wait in state T.
+  for (pid_t pid : children) {
+    const auto start = Clock::now();
+    pid_t r = 0;
+    while ((r = waitpid(pid, &status, WNOHANG)) == 0 && SecondsSince(start) < 10) usleep(10 * 1000);
+    EXPECT_EQ(r, pid) << "pid " << pid << " outlived the killed launcher";
+    if (r == pid) {
+      EXPECT_TRUE(WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL) << DescribeWaitStatus(status);
+    } else {
+      kill(pid, SIGKILL);
+      waitpid(pid, &status, 0);
+    }
+  }
+  prctl(PR_SET_CHILD_SUBREAPER, 0);
 }
 
 TEST(SupervisorTest, StartsChildrenInOrderAfterTheirDelays) {

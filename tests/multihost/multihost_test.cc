@@ -160,14 +160,6 @@ std::vector<pid_t> PidsIn(const std::string& ns) {
   return pids;
 }
 
-// Gone, or a zombie waiting for a reaper (an orphan's parent may not reap at once).
-bool Dead(pid_t pid) {
-  if (ProcessGone(pid)) return true;
-  const std::string stat = ReadFile("/proc/" + std::to_string(pid) + "/stat");
-  const size_t paren = stat.rfind(')');
-  return paren != std::string::npos && paren + 2 < stat.size() && stat[paren + 2] == 'Z';
-}
-
 bool SameFile(const std::string& a, const std::string& b) {
   struct stat sa {
   }, sb{};
@@ -382,7 +374,7 @@ TEST(MultihostTest, SigintStopsTheComponentsOfEveryHost) {
 }
 
 // SIGKILL of the launcher: PR_SET_PDEATHSIG survives both execs, so the
-// components in the namespaces get SIGTERM and exit.
+// components in the namespaces get SIGKILL, a stopped one (SIGSTOP) too.
 TEST(MultihostTest, KilledLauncherTakesItsNamespaceChildrenAlong) {
   NRMC_REQUIRE_NETNS();
   TempDir tmp("nrmc-multihost");
@@ -394,6 +386,8 @@ TEST(MultihostTest, KilledLauncherTakesItsNamespaceChildrenAlong) {
                                 /*quiet=*/true, "launcher: started h3/servo-controller", 60);
   ASSERT_TRUE(run.launcher);
   ASSERT_EQ(run.started.size(), 5u) << Tail(run.launcher->lines());
+  const Started& stopped = run.started[1];
+  ASSERT_EQ(kill(stopped.pid, SIGSTOP), 0) << stopped.name;  // state T: SIGTERM would wait for a SIGCONT
   ASSERT_EQ(kill(run.launcher->pid(), SIGKILL), 0);  // the launcher only, not its process group
   ASSERT_TRUE(run.launcher->Wait(10));
   const auto start = Clock::now();

@@ -356,6 +356,14 @@ inline int CountLines(const std::vector<std::string>& lines, const std::string& 
 // True when no process with this pid exists (kill(pid, 0) fails with ESRCH).
 inline bool ProcessGone(pid_t pid) { return kill(pid, 0) == -1 && errno == ESRCH; }
 
+// Gone, or a zombie waiting for a reaper (an orphan's parent may not reap at once).
+inline bool Dead(pid_t pid) {
+  if (ProcessGone(pid)) return true;
+  const std::string stat = ReadFile("/proc/" + std::to_string(pid) + "/stat");
+  const size_t paren = stat.rfind(')');
+  return paren != std::string::npos && paren + 2 < stat.size() && stat[paren + 2] == 'Z';
+}
+
 // The last `n` lines, for failure messages.
 inline std::string Tail(const std::vector<std::string>& lines, size_t n = 40) {
   std::string out;
