@@ -15,14 +15,12 @@
 #include <algorithm>
 #include <cstdio>
 #include <functional>
-#include <sstream>
 #include <string>
 #include <vector>
 
 #include <gtest/gtest.h>
 
-#include "config/config.h"
-#include "core/closed_loop.h"
+#include "in_process.h"
 #include "process_util.h"
 
 namespace nrmc::itest {
@@ -56,24 +54,6 @@ void UpdatedOverDds(const LaunchResult& r, const TempDir& tmp) {
 }
 
 std::ostream& operator<<(std::ostream& os, const Case& c) { return os << c.name; }
-
-// The in-process summary for a compose file.
-Result<SimulationResult> InProcess(const std::string& compose_path) {
-  NRMC_ASSIGN_OR_RETURN(const config::Compose compose, config::LoadCompose(compose_path));
-  NRMC_ASSIGN_OR_RETURN(const SimulationConfig sim, config::ToSimulationConfig(compose));
-  return RunSimulation(sim);
-}
-
-// The "key": value lines of a summary (trailing commas removed).
-std::vector<std::string> KeyLines(const std::string& json) {
-  std::vector<std::string> out;
-  std::istringstream in(json);
-  for (std::string line; std::getline(in, line);) {
-    while (!line.empty() && (line.back() == ',' || line.back() == ' ')) line.pop_back();
-    if (line.find("\":") != std::string::npos) out.push_back(line);
-  }
-  return out;
-}
 
 class GraphEqualsInProcessTest : public testing::TestWithParam<Case> {};
 

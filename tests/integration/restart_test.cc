@@ -1,6 +1,7 @@
 // A realtime run survives the servo being killed: the launcher restarts it
 // (ON_FAILURE), and while no fresh command arrives the camera stops instead
 // of moving on a stale twist (tests/integration/data/realtime-short.pbtxt).
+// Every component killed (and stopped) in lockstep: fault_test.cc.
 //
 // DDS domains (one per test; every integration test has its own, 100..229):
 //   120 KillServoInRealtimeRestartsAndCameraStops
@@ -18,7 +19,6 @@ namespace nrmc::itest {
 namespace {
 
 constexpr unsigned kDomainKillServo = 120;
-constexpr unsigned kDomainKillPredictor = 121;
 
 TEST(RestartTest, KillServoInRealtimeRestartsAndCameraStops) {
   TempDir tmp;
@@ -83,49 +83,6 @@ TEST(RestartTest, KillServoInRealtimeRestartsAndCameraStops) {
                           lines[i].find("latched reference") != std::string::npos);
   EXPECT_TRUE(resumed) << "the restarted servo did not take s_d from the latched reference\n" << Tail(lines, 80);
   EXPECT_LT(JsonNumber(summary, "ratio").value_or(1), 0.3);
-}
-
-// Lockstep: the predictor is killed while cancelling. The servo waits for the
-// frame's prediction, so the graph stalls until camera-sim re-sends the frame;
-// the restarted predictor gets the latched model, answers the re-sent frame
-// (the tracker answers it from its cache) and re-acquires the phase; the run
-// completes and still cancels.
-TEST(RestartTest, KillPredictorInLockstepResendsAndRecovers) {
-  TempDir tmp;
-  ASSERT_TRUE(tmp.ok());
-  std::string error;
-  std::unique_ptr<Process> launch =
-      Process::Start({LaunchBinary(), ComposeFile("oscillatory.pbtxt"), "--domain",
-                      std::to_string(kDomainKillPredictor), "--out", tmp / "out", "--timeout", "120"},
-                     &error);
-  ASSERT_NE(launch, nullptr) << error;
-  const std::optional<std::string> started = launch->WaitForLine("launcher: started predictor (pid", 30);
-  ASSERT_TRUE(started.has_value()) << Tail(launch->lines());
-  std::smatch m;
-  ASSERT_TRUE(std::regex_search(*started, m, std::regex("\\(pid ([0-9]+)\\)"))) << *started;
-  const pid_t predictor = static_cast<pid_t>(std::stol(m[1].str()));
-  ASSERT_TRUE(launch->WaitForLine("servo-controller: s_d captured", 60).has_value()) << Tail(launch->lines());
-  launch->ReadFor(1.0);
-  ASSERT_TRUE(launch->Running()) << Tail(launch->lines());
-  ASSERT_EQ(kill(predictor, SIGKILL), 0);
-
-  ASSERT_TRUE(launch->Wait(120)) << "nrmc-launch still running\n" << Tail(launch->lines());
-  const std::vector<std::string>& lines = launch->lines();
-  EXPECT_EQ(launch->exit_code(), 0) << Tail(lines, 80);
-  EXPECT_GE(FindLine(lines, "launcher: predictor killed by signal 9"), 0) << Tail(lines, 80);
-  EXPECT_GE(FindLine(lines, "launcher: restarting predictor (1/3)"), 0) << Tail(lines, 80);
-  EXPECT_EQ(CountLines(lines, "predictor: model v1"), 2) << "the restarted predictor did not get the latched model\n"
-                                                          << Tail(lines, 80);
-  for (const Started& s : StartedPids(lines)) EXPECT_TRUE(ProcessGone(s.pid)) << s.name << " left behind";
-  const std::string summary = ReadFile(tmp / "out/summary.json");
-  ASSERT_FALSE(summary.empty()) << Tail(lines, 80);
-  const double resends = JsonNumber(summary, "lockstep_resends").value_or(-1);
-  const double ratio = JsonNumber(summary, "ratio").value_or(1);
-  std::printf("[integration] predictor killed in lockstep: %.0f resends, feedforward_skipped %.0f, ratio %.4f\n",
-              resends, JsonNumber(summary, "feedforward_skipped").value_or(-1), ratio);
-  EXPECT_GE(resends, 1) << "the stalled frame was never sent again";
-  EXPECT_EQ(JsonNumber(summary, "frames").value_or(0), 3000);
-  EXPECT_LT(ratio, 0.1) << "no cancelling after the predictor's restart";
 }
 
 }  // namespace
