@@ -8,7 +8,7 @@
 # A leak of 160 B per frame (what camera-sim had) is 57 600 kB/h at 100 Hz.
 #   bash deploy/soak.sh [DURATION_S]
 #   env: INTERVAL_S=10 WARMUP_S=(10 % of the run, at least 120) BOUND_KB_H=1024 DOMAIN=230
-#        RATE_HZ=100 BIN_DIR=build/components/launcher OUT=out/soak
+#        RATE_HZ=100 MAX_LOST_FRAMES=100 BIN_DIR=build/components/launcher OUT=out/soak
 # The executables are copied to OUT/bin first, so rebuilding during the soak
 # does not change what runs. Samples go to OUT/rss.csv (t_s,name,pid,rss_kb).
 set -euo pipefail
@@ -34,6 +34,9 @@ done
 compose="$out/soak.pbtxt"
 sed -e "s/rate_hz: 100/rate_hz: $rate/" -e "s/cancel_seconds: 20/cancel_seconds: $duration/" \
     -e 's/name: "oscillatory-realtime"/name: "soak"/' compose/oscillatory-realtime.pbtxt > "$compose"
+# On a loaded machine the tracker drops images (best-effort, keep-last 1) and its features
+# coast over the gap; an hour must not end on one long stall (MAX_LOST_FRAMES=10 is the default).
+printf 'feature_tracker { tracking { max_lost_frames: %d } }\n' "${MAX_LOST_FRAMES:-100}" >> "$compose"
 echo "machine: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), $(uname -r)"
 echo "soak: realtime $rate Hz, cancelling $duration s, RSS every $interval s, slope after $warmup s, bound $bound kB/h, domain $domain"
 
