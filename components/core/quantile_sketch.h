@@ -11,9 +11,10 @@
 // floor(p (n-1)) and the next, as a sorted vector would (numpy's default);
 // each is within a relative error a (0.5 % by default) of the exact one, so
 // the quantile is too when both have the same sign. Memory: at most
-// max_buckets() counters (2 * log_g(kMaxMagnitude / kMinMagnitude) + 3,
-// 5530 at a = 0.5 %), whatever the number of samples; samples spread over
-// [lo, hi] use about log_g(hi / lo) + 2 (e.g. 922 for 0.01 .. 100 ms).
+// max_buckets() counters (two signs of about log_g(kMaxMagnitude /
+// kMinMagnitude) + 1 buckets, plus the small one: 5529 at a = 0.5 %),
+// whatever the number of samples; samples spread over [lo, hi] use at most
+// log_g(hi / lo) + 2 (924 for 0.01 .. 100 ms).
 // Not thread-safe.
 #pragma once
 
