@@ -71,8 +71,7 @@ Status CameraSimNode::Init() {
   NRMC_RETURN_IF_ERROR(In(&twist_r_, topics::kTwist, [this] { return OnTwist(); }));
   NRMC_RETURN_IF_ERROR(In(&model_r_, topics::kModel, [this] { return OnModel(); }));
   NRMC_RETURN_IF_ERROR(In(&prediction_r_, topics::kPrediction, [this] { return OnPrediction(); }));
-  NRMC_ASSIGN_OR_RETURN(status_r_,
-                        runtime::MakeReader<nrmc_system_ComponentStatus>(participant_, topics::kStatus, run_qos()));
+  NRMC_RETURN_IF_ERROR(In(&status_r_, topics::kStatus, nullptr));  // the start gate's, polled
 
   // The partial 3-D model, latched for the tracker.
   const Eigen::Matrix3Xd& shape = world_->object_model();

@@ -43,6 +43,7 @@ Status ManifoldLearnerNode::Init() {
   if (config_.update().enabled()) {
     using Server = runtime::ServiceServer<nrmc_model_UpdateRequest, nrmc_model_UpdateReply>;
     NRMC_ASSIGN_OR_RETURN(update_srv_, Server::Create(participant_, runtime::UpdateServicePorts()));
+    runtime::CountRefusedWriters(update_srv_.request_admission(), status());
     NRMC_RETURN_IF_ERROR(loop_.Watch(update_srv_.request_reader(), [this] { return OnUpdateRequests(); }));
   }
   if (!config_.store_dir().empty()) {

@@ -51,6 +51,7 @@ Status PredictorNode::Init() {
     const std::string client = "predictor-" + std::to_string(getpid()) + "-" + std::to_string(rd() % 100000);
     using Client = runtime::ServiceClient<nrmc_model_UpdateRequest, nrmc_model_UpdateReply>;
     NRMC_ASSIGN_OR_RETURN(update_client_, Client::Create(participant_, runtime::UpdateServicePorts(), client));
+    runtime::CountRefusedWriters(update_client_.reply_admission(), status());
     NRMC_RETURN_IF_ERROR(loop_.Watch(update_client_.reply_reader(), [this] { return OnUpdateReplies(); }));
   }
   return Status::Ok();

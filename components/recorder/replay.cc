@@ -121,7 +121,10 @@ class Replayer {
       const auto history = options_.max_rate && options_.step_after.empty() && !runtime::IsTransientLocal(port)
                                ? RawWriter::History::kKeepAll
                                : RawWriter::History::kPort;
-      NRMC_ASSIGN_OR_RETURN(RawWriter w, RawWriter::Create(participant_, *info, port, history));
+      // With the recorded writer's identity, so the nodes admit the replayed samples
+      // (docs/design.md, "Writer identity"); the status topic as nrmc-replay (for tools).
+      const std::string as = std::string(info->written_by) == runtime::kEveryComponent ? "" : info->written_by;
+      NRMC_ASSIGN_OR_RETURN(RawWriter w, RawWriter::Create(participant_, *info, port, history, as));
       writers_[i].emplace(std::move(w));
       pc.replayed[i] = true;
       replayed_names_ += (replayed_names_.empty() ? "" : ", ") + t.name();

@@ -55,11 +55,14 @@ class Component {
   // What Run() returns once the loop has ended with `loop_status`.
   virtual Status AfterLoop(Status loop_status) { return loop_status; }
 
-  // A reader of a table topic, watched by the loop (on_data on new samples).
+  // A reader of a table topic, watched by the loop (on_data on new samples;
+  // none: not watched). It takes only the table writer's samples; the
+  // others are counted on the status (runtime/writer_identity.h).
   template <typename T>
   Status In(Reader<T>* reader, const char* topic, Loop::Handler on_data) {
     NRMC_ASSIGN_OR_RETURN(*reader, MakeReader<T>(participant_, topic, run_));
-    return loop_.Watch(reader->get(), std::move(on_data));
+    CountRefusedWriters(*reader, status());
+    return on_data ? loop_.Watch(reader->get(), std::move(on_data)) : Status::Ok();
   }
   // A writer of a table topic.
   template <typename T>

@@ -4,9 +4,13 @@
 // project's types). Writer<T>/Reader<T> own their topic and endpoint; reads
 // use loans (no copy) and hand the caller only valid samples. A port is a
 // topic name plus a QoS profile, declared once per node (see each node's
-// ports) so both ends name the same thing. Not thread-safe per object.
+// ports) so both ends name the same thing. Every writer carries its
+// identity in user_data; a reader given a WriterAdmission (MakeReader) hands
+// on only its admitted writers' samples (runtime/writer_identity.h). Not
+// thread-safe per object.
 #pragma once
 
+#include <memory>
 #include <string>
 #include <utility>
 
@@ -17,6 +21,7 @@
 #include "runtime/entity.h"
 #include "runtime/participant.h"
 #include "runtime/qos.h"
+#include "runtime/writer_identity.h"
 
 namespace nrmc::runtime {
 
@@ -49,9 +54,12 @@ template <typename T>
 class Writer {
  public:
   Writer() = default;
-  static Result<Writer> Create(const Participant& p, const Port& port) {
+  // The writer speaks for `as_component` (its user_data identity; empty: the
+  // participant's name, which is the component's in a node).
+  static Result<Writer> Create(const Participant& p, const Port& port, const std::string& as_component = "") {
     NRMC_ASSIGN_OR_RETURN(Entity topic, internal::MakeTopic<T>(p, port.topic));
     Qos qos = MakeQos(port.qos, port.params);
+    SetWriterIdentity(qos.get(), as_component.empty() ? p.name() : as_component);
     const dds_entity_t w = dds_create_writer(p.get(), topic.get(), qos.get(), nullptr);
     if (w < 0) return DdsCheck(w, (std::string("dds_create_writer(") + port.topic + ")").c_str());
     return Writer(std::move(topic), Entity(w), port.topic);
@@ -90,8 +98,11 @@ class Reader {
     if (r < 0) return DdsCheck(r, ("dds_create_reader(" + topic_name + ")").c_str());
     return Reader(std::move(topic), Entity(r), topic_name);
   }
+  // From now on, only the samples of writers `admission` admits are handed on.
+  void AdmitOnly(std::shared_ptr<WriterAdmission> admission) { admission_ = std::move(admission); }
+  WriterAdmission* admission() const { return admission_.get(); }
   // Takes everything available and calls f(const T&, const dds_sample_info_t&)
-  // for each valid sample, in order. Returns the number of valid samples.
+  // for each valid sample of an admitted writer, in order. Returns their number.
   template <typename F>
   Result<int> Take(F&& f) {
     constexpr int kBatch = 16;
@@ -104,6 +115,7 @@ class Reader {
       if (n == 0) break;
       for (int i = 0; i < n; ++i) {
         if (!infos[i].valid_data) continue;
+        if (admission_ && !admission_->Admit(reader_.get(), infos[i])) continue;
         ++valid;
         f(*static_cast<const T*>(samples[i]), infos[i]);
       }
@@ -130,6 +142,7 @@ class Reader {
       : topic_(std::move(topic)), reader_(std::move(reader)), topic_name_(std::move(name)) {}
   Entity topic_, reader_;
   std::string topic_name_;
+  std::shared_ptr<WriterAdmission> admission_;
 };
 
 }  // namespace nrmc::runtime

@@ -112,9 +112,10 @@ uint32_t RawReader::IncompatibleWriters() const {
 // ------------------------------------------------------------------ RawWriter
 
 Result<RawWriter> RawWriter::Create(const Participant& p, const TopicInfo& topic, const Port& port,
-                                    History history) {
+                                    History history, const std::string& as_component) {
   NRMC_ASSIGN_OR_RETURN(Entity t, MakeRawTopic(p, topic));
   Qos qos = MakeQos(port.qos, port.params);
+  SetWriterIdentity(qos.get(), as_component.empty() ? p.name() : as_component);
   if (history == History::kKeepAll) dds_qset_history(qos.get(), DDS_HISTORY_KEEP_ALL, 0);
   const dds_entity_t w = dds_create_writer(p.get(), t.get(), qos.get(), nullptr);
   if (w < 0) return DdsCheck(w, (std::string("dds_create_writer(") + topic.name + ")").c_str());

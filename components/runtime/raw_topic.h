@@ -102,9 +102,11 @@ class RawWriter {
                // is not a matching policy: the same readers match.
   };
   // A writer of `topic` with the QoS of `port` (normally topic.lockstep or
-  // the port a recording names). Errors: a failing dds_* call, naming the topic.
+  // the port a recording names), speaking for `as_component` (its user_data
+  // identity, runtime/writer_identity.h; empty: the participant's name).
+  // Errors: a failing dds_* call, naming the topic.
   static Result<RawWriter> Create(const Participant& p, const TopicInfo& topic, const Port& port,
-                                  History history = History::kPort);
+                                  History history = History::kPort, const std::string& as_component = "");
   // Writes one serialized sample. Errors: InvalidArgument when the bytes are
   // not a sample of this topic's type (reason given: header, bounds, ...;
   // nothing is written), FailedPrecondition when a keep-all writer stayed

@@ -7,7 +7,8 @@
 // The client tracks a deadline per request: Expire() hands back the requests
 // whose reply did not come in time (the caller reports the timeout); a reply
 // that arrives after that is ignored as stale. Both ends run inside a node's
-// Loop (single-threaded); neither blocks. Not thread-safe.
+// Loop (single-threaded); neither blocks. On table topics each end takes
+// only the table writer's samples (AdmitTableWriter). Not thread-safe.
 #pragma once
 
 #include <algorithm>
@@ -20,6 +21,7 @@
 
 #include "core/status.h"
 #include "runtime/endpoint.h"
+#include "runtime/topic_table.h"
 
 namespace nrmc::runtime {
 
@@ -37,6 +39,7 @@ class ServiceClient {
     if (client.empty()) return Status::InvalidArgument("service client: empty client id");
     NRMC_ASSIGN_OR_RETURN(auto w, Writer<Req>::Create(p, ports.request));
     NRMC_ASSIGN_OR_RETURN(auto r, Reader<Rep>::Create(p, ports.reply));
+    AdmitTableWriter(&r);
     return ServiceClient(std::move(w), std::move(r), std::move(client));
   }
 
@@ -97,6 +100,7 @@ class ServiceClient {
   // Servers able to answer this client (reply writers currently matched).
   int RepliersMatched() const { return reader_.Matched(); }
   dds_entity_t reply_reader() const { return reader_.get(); }
+  WriterAdmission* reply_admission() const { return reader_.admission(); }
 
  private:
   ServiceClient(Writer<Req> w, Reader<Rep> r, std::string client)
@@ -114,6 +118,7 @@ class ServiceServer {
   ServiceServer() = default;
   static Result<ServiceServer> Create(const Participant& p, const ServicePorts& ports) {
     NRMC_ASSIGN_OR_RETURN(auto r, Reader<Req>::Create(p, ports.request));
+    AdmitTableWriter(&r);
     NRMC_ASSIGN_OR_RETURN(auto w, Writer<Rep>::Create(p, ports.reply));
     return ServiceServer(std::move(r), std::move(w));
   }
@@ -139,6 +144,7 @@ class ServiceServer {
     return *taken;
   }
   dds_entity_t request_reader() const { return reader_.get(); }
+  WriterAdmission* request_admission() const { return reader_.admission(); }
   // Clients able to hear a reply (reply readers currently matched).
   int ClientsMatched() const { return writer_.Matched(); }
 

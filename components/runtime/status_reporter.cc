@@ -35,10 +35,22 @@ Status StatusReporter::CountFrame() {
   return Publish();
 }
 
-Status StatusReporter::Drop(const std::string& warning) {
+const char* RefusalName(Refusal r) {
+  switch (r) {
+    case Refusal::kMalformed: return "malformed";
+    case Refusal::kWriter: return "writer";
+    case Refusal::kFrame: return "frame";
+    case Refusal::kEnvelope: return "envelope";
+    case Refusal::kOther: return "other";
+  }
+  return "?";
+}
+
+Status StatusReporter::Refuse(Refusal reason, const std::string& topic, const std::string& warning, bool always_log) {
   ++dropped_;
+  ++refusals_[{reason, topic}];
   last_warning_ = warning;
-  if (dropped_ <= 10 || dropped_ % 100 == 0)
+  if (always_log || dropped_ <= 10 || dropped_ % 100 == 0)
     std::fprintf(stderr, "warning: dropped sample #%llu: %s\n", static_cast<unsigned long long>(dropped_),
                  warning.c_str());
   return Publish();
@@ -58,6 +70,13 @@ Status StatusReporter::Publish() {
   s.stamp_ns = dds_time();
   last_publish_ns_ = s.stamp_ns;
   return writer_.Write(s);
+}
+
+void CountRefusedWriters(WriterAdmission* admission, StatusReporter& status) {
+  if (admission == nullptr) return;
+  admission->set_sink([&status, topic = admission->topic()](const std::string& warning, bool new_writer) {
+    (void)status.Refuse(Refusal::kWriter, topic, warning, new_writer);
+  });
 }
 
 Result<std::vector<FeatureFrame>> TakeFeatureFrames(Reader<nrmc_vision_Features>& reader, StatusReporter& status,

@@ -5,8 +5,10 @@
 #pragma once
 
 #include <cstdint>
-#include <type_traits>
+#include <map>
 #include <string>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
 #include "core/status.h"
@@ -14,6 +16,16 @@
 #include "runtime/types.h"
 
 namespace nrmc::runtime {
+
+// Why a sample was refused (counted per reason and topic).
+enum class Refusal {
+  kMalformed,  // its content failed the checks (runtime/messages.h)
+  kWriter,     // its writer is not the topic's table writer (runtime/writer_identity.h)
+  kFrame,      // a frame that cannot be the next: future, or older than the last
+  kEnvelope,   // a twist outside the safety envelope
+  kOther,      // a stage refused what the sample asked for
+};
+const char* RefusalName(Refusal r);  // "malformed", "writer", "frame", "envelope", "other"
 
 class StatusReporter {
  public:
@@ -23,9 +35,15 @@ class StatusReporter {
   Status Set(nrmc_system_ComponentState state, const std::string& detail, double progress = -1);
   // One processed frame; publishes at most every 0.5 s.
   Status CountFrame();
-  // A dropped sample: counted, logged (the first 10, then every 100th), published.
-  Status Drop(const std::string& warning);
+  // A refused sample of `topic` (empty: none in particular): counted per
+  // reason and topic, logged (the first 10, then every 100th, or always when
+  // `always_log`: a new writer is named once), published.
+  Status Refuse(Refusal reason, const std::string& topic, const std::string& warning, bool always_log = false);
+  // Refuse(kOther, "", warning).
+  Status Drop(const std::string& warning) { return Refuse(Refusal::kOther, "", warning); }
   uint64_t dropped() const { return dropped_; }
+  // Every refusal so far by (reason, topic).
+  const std::map<std::pair<Refusal, std::string>, uint64_t>& refusals() const { return refusals_; }
   uint64_t frames() const { return frames_; }
   const std::string& component() const { return component_; }
 
@@ -37,15 +55,24 @@ class StatusReporter {
   nrmc_system_ComponentState state_ = nrmc_system_STATE_STARTING;
   double progress_ = -1;
   uint64_t frames_ = 0, dropped_ = 0;
+  std::map<std::pair<Refusal, std::string>, uint64_t> refusals_;
   int64_t last_publish_ns_ = 0;
 };
 
 // The status topic's port (used by writers and by tools that read it).
 Port StatusPort();
 
+// Counts the samples `admission` (may be null) refuses on `status` (kWriter).
+void CountRefusedWriters(WriterAdmission* admission, StatusReporter& status);
+template <typename T>
+void CountRefusedWriters(Reader<T>& reader, StatusReporter& status) {
+  CountRefusedWriters(reader.admission(), status);
+}
+
 // Takes every sample of `reader` and converts it with `convert` (sample ->
 // Result<Out>); a sample that fails is dropped with a counted warning
-// "<what>: <reason>" and the rest go on. Errors: only a failing dds_take.
+// "<what>: <reason>" (kMalformed on the reader's topic) and the rest go on.
+// Errors: only a failing dds_take.
 template <typename T, typename Convert>
 auto TakeChecked(Reader<T>& reader, StatusReporter& status, const std::string& what, Convert&& convert)
     -> Result<std::vector<typename std::invoke_result_t<Convert, const T&>::value_type>> {
@@ -56,7 +83,7 @@ auto TakeChecked(Reader<T>& reader, StatusReporter& status, const std::string& w
     if (converted.ok()) {
       out.push_back(std::move(converted).value());
     } else {
-      (void)status.Drop(what + ": " + converted.status().message());
+      (void)status.Refuse(Refusal::kMalformed, reader.topic(), what + ": " + converted.status().message());
     }
   });
   if (!taken.ok()) return taken.status();

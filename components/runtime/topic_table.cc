@@ -97,6 +97,14 @@ Result<QosProfile> QosProfileFromName(std::string_view name) {
   return Status::InvalidArgument("unknown QoS profile \"" + std::string(name) + "\"");
 }
 
+Qos NodeReaderQos(const Port& port) {
+  Qos qos = MakeQos(port.qos, port.params);
+  if (port.qos == QosProfile::kCommand || port.qos == QosProfile::kLatched || port.qos == QosProfile::kStatus ||
+      port.qos == QosProfile::kState)
+    dds_qset_history(qos.get(), DDS_HISTORY_KEEP_LAST, kNodeReaderDepth);
+  return qos;
+}
+
 bool IsReliable(const Port& p) { return p.qos != QosProfile::kStreamLatest; }
 bool IsTransientLocal(const Port& p) { return p.qos == QosProfile::kLatched || p.qos == QosProfile::kStatus; }
 

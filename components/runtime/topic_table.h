@@ -39,7 +39,7 @@ struct TopicInfo {
   const dds_topic_descriptor_t* descriptor;  // idlc's; descriptor->m_typename is the type name
   Port lockstep;                             // the port in a lockstep run
   Port realtime;                             // ... in a realtime run (differs for the image and the twist)
-  const char* written_by;                    // for docs and tools
+  const char* written_by;                    // the only writer the nodes' readers admit (runtime/writer_identity.h)
   bool periodic;                             // one sample per frame (rates and deadlines make sense)
   // The IDL type name as discovery shows it ("nrmc::camera::Image").
   const char* type_name() const { return descriptor->m_typename; }
@@ -87,11 +87,29 @@ Result<Writer<T>> MakeWriter(const Participant& p, std::string_view topic, const
   NRMC_ASSIGN_OR_RETURN(Port port, PortFor(topic, run));
   return Writer<T>::Create(p, port);
 }
+// Makes `reader` take samples only from its topic's table writer
+// (runtime/writer_identity.h), when its topic is a table topic.
+template <typename T>
+void AdmitTableWriter(Reader<T>* reader) {
+  if (const TopicInfo* t = FindTopic(reader->topic()))
+    reader->AdmitOnly(std::make_shared<WriterAdmission>(t->name, t->written_by));
+}
+// The QoS of a node's reader of `port`: the port's, except that a reliable
+// keep-last-1 topic (command, latched, status) keeps the last
+// kNodeReaderDepth samples: the history is filled before the writer's
+// identity is checked, so a burst of refused samples must not push the
+// table writer's sample out before it is taken (docs/design.md, "Writer
+// identity"). History is not a matching policy.
+inline constexpr int kNodeReaderDepth = 16;
+Qos NodeReaderQos(const Port& port);
+// A node's reader: it admits only the topic's table writer (AdmitTableWriter).
 template <typename T>
 Result<Reader<T>> MakeReader(const Participant& p, std::string_view topic, const RunQos& run) {
   NRMC_RETURN_IF_ERROR(CheckTopicType<T>(topic));
   NRMC_ASSIGN_OR_RETURN(Port port, PortFor(topic, run));
-  return Reader<T>::Create(p, port);
+  NRMC_ASSIGN_OR_RETURN(Reader<T> reader, Reader<T>::Create(p, port.topic, NodeReaderQos(port)));
+  AdmitTableWriter(&reader);
+  return reader;
 }
 
 }  // namespace nrmc::runtime

@@ -96,7 +96,9 @@ std::unique_ptr<Process> StartLearner(const std::string& config, unsigned domain
 class Peer {
  public:
   explicit Peer(unsigned domain) {
-    auto p = runtime::Participant::Create(domain, "learner-service-test");
+    // Named as the service's client component: its request writer carries that
+    // identity, which the learner admits (docs/design.md, "Writer identity").
+    auto p = runtime::Participant::Create(domain, "predictor");
     EXPECT_TRUE(p.ok()) << p.status().ToString();
     participant_.emplace(std::move(p).value());
     auto r = runtime::Reader<nrmc_model_AppearanceModel>::Create(

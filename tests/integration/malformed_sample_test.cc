@@ -2,7 +2,7 @@
 // servo-controller drop malformed features samples with a counted warning
 // (status topic: dropped, last_warning; stderr: one line per drop) and keep
 // running. The test is the publisher: its own participant writes
-// nrmc/vision/features with the nodes' QoS.
+// nrmc/vision/features with the nodes' QoS and the tracker's writer identity.
 //
 // DDS domains (one per test; every integration test has its own, 100..229):
 //   150 MalformedSamplesAreDroppedAndCounted
@@ -93,8 +93,10 @@ class MalformedSampleTest : public testing::Test {
     auto p = runtime::Participant::Create(domain_id, "malformed-sample-test");
     ASSERT_TRUE(p.ok()) << p.status().ToString();
     participant.emplace(std::move(p).value());
+    // With the tracker's writer identity: the content checks are what is tested
+    // (docs/design.md, "Writer identity").
     auto w = runtime::Writer<nrmc_vision_Features>::Create(
-        *participant, {topics::kFeatures, runtime::QosProfile::kStream, runtime::QosParams{256}});
+        *participant, {topics::kFeatures, runtime::QosProfile::kStream, runtime::QosParams{256}}, "feature-tracker");
     ASSERT_TRUE(w.ok()) << w.status().ToString();
     writer = std::move(w).value();
     auto s = runtime::Reader<nrmc_system_ComponentStatus>::Create(*participant, runtime::StatusPort());

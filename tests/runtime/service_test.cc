@@ -66,8 +66,8 @@ Status Answer(const nrmc_model_UpdateRequest& req, nrmc_model_UpdateReply* rep) 
 }
 
 TEST(ServiceTest, RepliesReachOnlyTheirClient) {
-  auto pc = Must(Participant::Create(kDomainRoundTrip, "service-test-clients"), "participant");
-  auto ps = Must(Participant::Create(kDomainRoundTrip, "service-test-server"), "participant");
+  auto pc = Must(Participant::Create(kDomainRoundTrip, "predictor"), "participant");
+  auto ps = Must(Participant::Create(kDomainRoundTrip, "manifold-learner"), "participant");
   Client a = Must(Client::Create(pc, Ports(), "client-a"), "client a");
   Client b = Must(Client::Create(pc, Ports(), "client-b"), "client b");
   Server server = Must(Server::Create(ps, Ports()), "server");
@@ -100,7 +100,7 @@ TEST(ServiceTest, RepliesReachOnlyTheirClient) {
 }
 
 TEST(ServiceTest, TimeoutWithoutServerAndStaleReplyIgnored) {
-  auto pc = Must(Participant::Create(kDomainTimeout, "service-test-client"), "participant");
+  auto pc = Must(Participant::Create(kDomainTimeout, "predictor"), "participant");
   Client c = Must(Client::Create(pc, Ports(), "client-timeout"), "client");
   UpdateRequestMsg r = MakeRequest(10, 1);
   const dds_time_t before = dds_time();
@@ -118,7 +118,7 @@ TEST(ServiceTest, TimeoutWithoutServerAndStaleReplyIgnored) {
   EXPECT_EQ(c.NextDeadline(), DDS_NEVER);
 
   // A server that answers late (here: a reply to the expired sequence) is ignored.
-  auto ps = Must(Participant::Create(kDomainTimeout, "service-test-late-server"), "participant");
+  auto ps = Must(Participant::Create(kDomainTimeout, "manifold-learner"), "participant");
   Server server = Must(Server::Create(ps, Ports()), "server");
   ASSERT_TRUE(WaitFor([&] { return c.ServersMatched() > 0 && server.ClientsMatched() > 0; }));
   UpdateRequestMsg again = MakeRequest(10, 7);
