@@ -1,10 +1,105 @@
 #include "core/appearance_model.h"
 
+#include <charconv>
+#include <cmath>
 #include <string>
+
+#include <Eigen/Dense>
 
 #include "core/camera.h"
 
 namespace nrmc {
+
+namespace {
+
+constexpr double kOrthonormalTolerance = 1e-8;  // ||B^T B - I||_F, as IncrementalPca::FromState
+constexpr double kRotationTolerance = 1e-6;     // ||R^T R - I||_F, as the DDS pose check
+
+// Shortest text that reads back as the same double ("1e-09", "nan").
+std::string Num(double v) {
+  char buf[32];
+  const auto r = std::to_chars(buf, buf + sizeof(buf), v);
+  return std::string(buf, r.ptr);
+}
+
+Status FiniteEntries(const Eigen::Ref<const Eigen::MatrixXd>& m, const std::string& what, const char* field) {
+  for (Eigen::Index i = 0; i < m.size(); ++i)
+    if (!std::isfinite(m.data()[i]))
+      return Status::InvalidArgument(what + ": " + field + "[" + std::to_string(i) + "] is not finite");
+  return Status::Ok();
+}
+
+}  // namespace
+
+ModelFields FieldsOf(const AppearanceModel& model) {
+  const Subspace& s = model.subspace;
+  const Manifold& g = model.manifold;
+  return {s.mean.size(), s.basis.cols(), g.knots(), s.eigenvalues.size(), s.theta, g.period(), g.fit_rms()};
+}
+
+Status CheckModelHeader(const ModelFields& f, const ModelHeader& header, const std::string& what) {
+  const auto bad = [&](const std::string& reason) { return Status::InvalidArgument(what + ": " + reason); };
+  if (f.dim < 6 || f.dim > kMaxModelDim || f.dim % 2 != 0)
+    return bad("dim " + std::to_string(f.dim) + " is not an even number in [6, " + std::to_string(kMaxModelDim) +
+               "] (2 per point, at least 3 points)");
+  if (f.k < 1 || f.k > f.dim)
+    return bad("k " + std::to_string(f.k) + " is not in [1, dim = " + std::to_string(f.dim) + "]");
+  if (f.knots < 4 || f.knots > kMaxModelKnots)
+    return bad("knots " + std::to_string(f.knots) + " is not in [4, " + std::to_string(kMaxModelKnots) + "]");
+  if (header.learned_frames < 2 * static_cast<uint64_t>(f.knots))
+    return bad("knots " + std::to_string(f.knots) + " needs learned_frames >= 2 x knots (2 frames per knot), got " +
+               std::to_string(header.learned_frames));
+  // 64-bit products: hostile dim x k cannot wrap around the length checks.
+  if (f.dim * f.k > kMaxModelEntries || f.k * f.knots > kMaxModelEntries)
+    return bad("dim " + std::to_string(f.dim) + " x k " + std::to_string(f.k) + " x knots " + std::to_string(f.knots) +
+               " is too large");
+  const int64_t max_eigenvalues =
+      header.learned_frames < static_cast<uint64_t>(f.dim) ? static_cast<int64_t>(header.learned_frames) : f.dim;
+  if (f.eigenvalues < f.k || f.eigenvalues > max_eigenvalues)
+    return bad("eigenvalues has " + std::to_string(f.eigenvalues) + " values, expected k = " + std::to_string(f.k) +
+               " to min(dim, learned_frames) = " + std::to_string(max_eigenvalues));
+  if (!(f.theta > 0 && f.theta <= 1)) return bad("theta = " + Num(f.theta) + " is not in (0, 1]");
+  if (!(std::isfinite(header.dt) && header.dt > 0)) return bad("dt = " + Num(header.dt) + " is not finite and > 0");
+  if (!(std::isfinite(f.period_s) && f.period_s > 0)) return bad("period_s = " + Num(f.period_s) + " is not finite and > 0");
+  const double min_period = 2 * header.dt, max_period = static_cast<double>(header.learned_frames) * header.dt;
+  if (!(f.period_s >= min_period && f.period_s <= max_period))
+    return bad("period_s = " + Num(f.period_s) + " is not in [2 dt, learned_frames x dt] = [" + Num(min_period) + ", " +
+               Num(max_period) + "]");
+  if (!(std::isfinite(f.fit_rms) && f.fit_rms >= 0)) return bad("fit_rms = " + Num(f.fit_rms) + " is not finite and >= 0");
+  const Eigen::Matrix3d r = header.reference_pose.linear();
+  const Eigen::Vector3d t = header.reference_pose.translation();
+  if (!r.allFinite()) return bad("reference_pose.rotation is not finite");
+  if (!t.allFinite()) return bad("reference_pose.translation is not finite");
+  const double rot = (r.transpose() * r - Eigen::Matrix3d::Identity()).norm(), det = r.determinant();
+  if (!(rot <= kRotationTolerance) || !(det > 0))
+    return bad("reference_pose.rotation is not a rotation matrix (||R^T R - I||_F = " + Num(rot) + ", det = " +
+               Num(det) + ")");
+  return Status::Ok();
+}
+
+Status ValidateModel(const AppearanceModel& model, const ModelHeader& header, const std::string& what) {
+  const auto bad = [&](const std::string& reason) { return Status::InvalidArgument(what + ": " + reason); };
+  const Subspace& s = model.subspace;
+  const Manifold& g = model.manifold;
+  NRMC_RETURN_IF_ERROR(CheckModelHeader(FieldsOf(model), header, what));
+  if (s.basis.rows() != s.mean.size())
+    return bad("basis has " + std::to_string(s.basis.rows()) + " rows, expected dim = " + std::to_string(s.dim()));
+  if (g.dim() != s.k())
+    return bad("control_points have dimension " + std::to_string(g.dim()) + ", expected k = " + std::to_string(s.k()));
+  NRMC_RETURN_IF_ERROR(FiniteEntries(s.mean, what, "mean"));
+  NRMC_RETURN_IF_ERROR(FiniteEntries(s.basis, what, "basis"));
+  NRMC_RETURN_IF_ERROR(FiniteEntries(s.eigenvalues, what, "eigenvalues"));
+  NRMC_RETURN_IF_ERROR(FiniteEntries(g.control_points(), what, "control_points"));
+  for (Eigen::Index i = 0; i < s.eigenvalues.size(); ++i) {
+    if (s.eigenvalues(i) < 0)
+      return bad("eigenvalues[" + std::to_string(i) + "] = " + Num(s.eigenvalues(i)) + " is negative");
+    if (i > 0 && s.eigenvalues(i) > s.eigenvalues(i - 1))
+      return bad("eigenvalues are not descending at index " + std::to_string(i));
+  }
+  const double ortho = (s.basis.transpose() * s.basis - Eigen::MatrixXd::Identity(s.k(), s.k())).norm();
+  if (!(ortho <= kOrthonormalTolerance)) return bad("basis is not orthonormal (||B^T B - I||_F = " + Num(ortho) + ")");
+  return Status::Ok();
+}
 
 Result<AppearanceModel> LearnAppearanceModel(const Eigen::MatrixXd& appearances, double dt,
                                              const LearnOptions& options) {

@@ -7,8 +7,12 @@
 // not thread-safe and must outlive nothing but its model pointer.
 #pragma once
 
+#include <cstdint>
+#include <string>
+
 #include <Eigen/Core>
 
+#include "core/camera.h"
 #include "core/manifold.h"
 #include "core/status.h"
 #include "core/subspace.h"
@@ -19,6 +23,44 @@ struct AppearanceModel {
   Subspace subspace;
   Manifold manifold;
 };
+
+// Model checks (docs/design.md, "Model checks"): the bounds every model the
+// learner can produce satisfies. One set of checks for the model store (load
+// and save), the DDS conversion of a received model and the learner's commit,
+// so what one of them refuses none of them takes. Errors read
+// "<what>: <field> ..." (what: a file's path, "model v3", ...).
+inline constexpr int kMaxModelDim = 2000000;  // D = 2N
+// ManifoldConfig.knots' range (idl/config.proto): the learner never fits more.
+inline constexpr int kMaxModelKnots = 10000;
+inline constexpr int64_t kMaxModelEntries = int64_t{1} << 26;  // per matrix: 512 MiB of doubles
+
+// What travels with a model (message and file) besides the model itself.
+struct ModelHeader {
+  uint64_t learned_frames = 0;  // training frames M (+ the frames of every update)
+  double dt = 0;                // their spacing, s
+  Pose reference_pose = Pose::Identity();
+};
+
+// A model's sizes and scalars, as a message or a file declares them.
+struct ModelFields {
+  int64_t dim = 0, k = 0, knots = 0, eigenvalues = 0;
+  double theta = 0, period_s = 0, fit_rms = 0;
+};
+ModelFields FieldsOf(const AppearanceModel& model);
+
+// Everything but the arrays' contents, before anything is copied or
+// allocated (products in 64 bits): D even in [6, kMaxModelDim] (at least 3
+// points); k in [1, D]; knots in [4, kMaxModelKnots] and at most
+// learned_frames / 2 (the fit needs 2 frames per knot); k to
+// min(D, learned_frames) eigenvalues; D x k and k x knots at most
+// kMaxModelEntries; theta in (0, 1]; dt finite and > 0; period finite in
+// [2 dt, learned_frames x dt] (sampled at least twice a period, estimated
+// within the frames); fit_rms finite >= 0; the reference pose a rotation
+// (||R^T R - I||_F <= 1e-6, det > 0) with a finite translation.
+Status CheckModelHeader(const ModelFields& fields, const ModelHeader& header, const std::string& what);
+// CheckModelHeader, then the arrays: finite, an orthonormal basis
+// (||B^T B - I||_F <= 1e-8), eigenvalues >= 0 and descending.
+Status ValidateModel(const AppearanceModel& model, const ModelHeader& header, const std::string& what);
 
 struct LearnOptions {
   // Theta = 0.99 plus a residual floor of 2.5e-5 (normalised; 0.02 px at f = 800):

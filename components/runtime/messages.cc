@@ -185,36 +185,36 @@ Result<UpdateRequestFrames> FromMsg(const nrmc_model_UpdateRequest& m) {
 }
 
 Result<AppearanceModel> FromMsg(const nrmc_model_AppearanceModel& m) {
-  if (m.dim < 2 || m.dim > 2000000 || m.dim % 2 != 0)
-    return Status::InvalidArgument("model: dim " + std::to_string(m.dim) + " is not an even number >= 2");
-  if (m.k < 1 || m.k > m.dim) return Status::InvalidArgument("model: k " + std::to_string(m.k) + " not in [1, dim]");
-  if (m.knots < 4 || m.knots > 100000) return Status::InvalidArgument("model: knots " + std::to_string(m.knots));
-  // Sizes in 64 bits: a hostile dim x k must not wrap around the length checks.
-  constexpr int64_t kMaxEntries = int64_t{1} << 26;  // 512 MiB of doubles
+  const std::string what = "model v" + std::to_string(m.version);
+  // The pose as it is; whether it is a rotation is the model check's.
+  ModelHeader header{m.learned_frames, m.dt, Pose::Identity()};
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) header.reference_pose.linear()(r, c) = m.reference_pose.rotation[3 * r + c];
+    header.reference_pose.translation()[r] = m.reference_pose.translation[r];
+  }
+  // Sizes first (core/appearance_model.h, the store's check too): nothing of a
+  // hostile size is copied.
+  NRMC_RETURN_IF_ERROR(CheckModelHeader({m.dim, m.k, m.knots, m.eigenvalues._length, m.theta, m.period_s, m.fit_rms},
+                                        header, what));
   const int64_t basis_len = int64_t{m.dim} * m.k, control_len = int64_t{m.k} * m.knots;
-  if (basis_len > kMaxEntries || control_len > kMaxEntries)
-    return Status::InvalidArgument("model: dim " + std::to_string(m.dim) + " x k " + std::to_string(m.k) + " x knots " +
-                                   std::to_string(m.knots) + " is too large");
   Subspace subspace;
   NRMC_ASSIGN_OR_RETURN(subspace.mean, FromSequence(m.mean, m.dim, "model mean"));
   NRMC_ASSIGN_OR_RETURN(Eigen::VectorXd basis, FromSequence(m.basis, static_cast<int>(basis_len), "model basis"));
   NRMC_ASSIGN_OR_RETURN(subspace.eigenvalues, FromSequence(m.eigenvalues, -1, "model eigenvalues"));
-  if (subspace.eigenvalues.size() < m.k) return Status::InvalidArgument("model: fewer eigenvalues than k");
   NRMC_ASSIGN_OR_RETURN(Eigen::VectorXd control, FromSequence(m.control_points, static_cast<int>(control_len), "model control points"));
   subspace.basis = Eigen::Map<const Eigen::MatrixXd>(basis.data(), m.dim, m.k);
-  if (!(subspace.basis.transpose() * subspace.basis).isApprox(Eigen::MatrixXd::Identity(m.k, m.k), 1e-6))
-    return Status::InvalidArgument("model: basis is not orthonormal");
-  if (!(m.theta > 0 && m.theta <= 1)) return Status::InvalidArgument("model: theta not in (0, 1]");
   subspace.theta = m.theta;
   auto manifold = Manifold::FromControlPoints(Eigen::Map<const Eigen::MatrixXd>(control.data(), m.k, m.knots),
                                               m.period_s, m.fit_rms);
-  if (!manifold.ok()) return manifold.status().WithContext("model");
-  return AppearanceModel{std::move(subspace), std::move(manifold).value()};
+  if (!manifold.ok()) return manifold.status().WithContext(what);
+  AppearanceModel model{std::move(subspace), std::move(manifold).value()};
+  NRMC_RETURN_IF_ERROR(ValidateModel(model, header, what));
+  return model;
 }
 
 Result<ModelSample> FromModelMsg(const nrmc_model_AppearanceModel& m) {
-  NRMC_ASSIGN_OR_RETURN(Pose pose, FromMsg(m.reference_pose));
   NRMC_ASSIGN_OR_RETURN(AppearanceModel model, FromMsg(m));
+  NRMC_ASSIGN_OR_RETURN(Pose pose, FromMsg(m.reference_pose));  // checked with the model
   return ModelSample{m.version, pose, std::move(model)};
 }
 

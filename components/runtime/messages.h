@@ -73,8 +73,9 @@ class ModelMsg {
   std::vector<double> mean_, basis_, eigenvalues_, control_;
 };
 
-// A received model, rebuilt bit-for-bit. Errors: inconsistent sizes, k > D,
-// non-finite values, a basis that is not orthonormal (1e-6), bad manifold.
+// A received model, rebuilt bit-for-bit. Errors "model v<version>: ...": the
+// model check the store uses too (core/appearance_model.h, CheckModelHeader
+// before anything is copied, then ValidateModel), sequence lengths.
 Result<AppearanceModel> FromMsg(const nrmc_model_AppearanceModel& m);
 
 // A received model with its header (version, the pose it was learned from):

@@ -5,7 +5,6 @@
 
 #include <algorithm>
 #include <cerrno>
-#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -27,19 +26,8 @@ constexpr char kSuffix[] = ".nrmcm";
 constexpr char kTempSuffix[] = ".tmp";
 constexpr int kVersionDigits = 10;  // uint32 max has 10 digits, so names sort like versions
 
-// Limits shared with the DDS model message checks (runtime/messages.cc).
-constexpr int kMaxDim = 2000000;
-constexpr int kMaxKnots = 100000;
-constexpr int64_t kMaxEntries = int64_t{1} << 26;  // per matrix: 512 MiB of doubles
-constexpr double kOrthonormalTolerance = 1e-8;     // ||B^T B - I||_F, as IncrementalPca::FromState
-constexpr double kRotationTolerance = 1e-6;        // ||R^T R - I||_F, as the DDS pose check
-
-// Shortest text that reads back as the same double ("1e-09", "nan").
-std::string Num(double v) {
-  char buf[32];
-  const auto r = std::to_chars(buf, buf + sizeof(buf), v);
-  return std::string(buf, r.ptr);
-}
+// Sizes and values are checked by the one model check (core/appearance_model.h,
+// CheckModelHeader and ValidateModel), shared with the DDS conversion.
 
 template <typename Repeated>
 void CopyTo(const double* data, Eigen::Index n, Repeated* out) {
@@ -67,15 +55,6 @@ class Checker {
       if (!std::isfinite(values.Get(i))) return Bad(std::string(field) + "[" + std::to_string(i) + "] is not finite");
     return Status::Ok();
   }
-  Status Orthonormal(const Eigen::MatrixXd& b, const char* field) const {
-    const Eigen::Index k = b.cols();
-    if (k == 0) return Status::Ok();
-    const double err = (b.transpose() * b - Eigen::MatrixXd::Identity(k, k)).norm();
-    if (!(err <= kOrthonormalTolerance))
-      return Bad(std::string(field) + " is not orthonormal (||B^T B - I||_F = " + Num(err) + ")");
-    return Status::Ok();
-  }
-
  private:
   const std::string& what_;
 };
@@ -85,19 +64,13 @@ Eigen::Map<const Eigen::MatrixXd> AsMatrix(const Repeated& values, Eigen::Index 
   return Eigen::Map<const Eigen::MatrixXd>(values.data(), rows, cols);
 }
 
+// Lengths and finiteness; whether it is a rotation is the model check's.
 Result<Pose> PoseFromProto(const store::Pose& p, const Checker& check) {
   NRMC_RETURN_IF_ERROR(check.Values(p.rotation(), "reference_pose.rotation", 9, ""));
   NRMC_RETURN_IF_ERROR(check.Values(p.translation(), "reference_pose.translation", 3, ""));
-  Eigen::Matrix3d r;
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) r(i, j) = p.rotation(3 * i + j);
-  const double err = (r.transpose() * r - Eigen::Matrix3d::Identity()).norm();
-  const double det = r.determinant();
-  if (!(err <= kRotationTolerance) || !(det > 0))
-    return check.Bad("reference_pose.rotation is not a rotation matrix (||R^T R - I||_F = " + Num(err) +
-                     ", det = " + Num(det) + ")");
   Pose pose = Pose::Identity();
-  pose.linear() = r;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) pose.linear()(i, j) = p.rotation(3 * i + j);
   pose.translation() = Eigen::Vector3d(p.translation(0), p.translation(1), p.translation(2));
   return pose;
 }
@@ -217,49 +190,26 @@ Result<StoredModel> FromProto(const store::PersistedModel& p, const std::string&
   for (const auto& r : required)
     if (!r.present) return check.Bad(std::string(r.field) + " is missing");
   const int32_t dim = p.dim(), k = p.k(), knots = p.knots();
-  if (dim < 2 || dim > kMaxDim || dim % 2 != 0)
-    return check.Bad("dim " + std::to_string(dim) + " is not an even number in [2, " + std::to_string(kMaxDim) + "]");
-  if (k < 1 || k > dim) return check.Bad("k " + std::to_string(k) + " is not in [1, dim = " + std::to_string(dim) + "]");
-  if (knots < 4 || knots > kMaxKnots)
-    return check.Bad("knots " + std::to_string(knots) + " is not in [4, " + std::to_string(kMaxKnots) + "]");
-  // 64-bit products: hostile dim x k cannot wrap around the length checks.
-  const int64_t basis_len = int64_t{dim} * k, control_len = int64_t{k} * knots;
-  if (basis_len > kMaxEntries || control_len > kMaxEntries)
-    return check.Bad("dim " + std::to_string(dim) + " x k " + std::to_string(k) + " x knots " + std::to_string(knots) +
-                     " is too large");
-  if (!(std::isfinite(p.dt()) && p.dt() > 0)) return check.Bad("dt = " + Num(p.dt()) + " is not finite and > 0");
-  if (!(p.theta() > 0 && p.theta() <= 1)) return check.Bad("theta = " + Num(p.theta()) + " is not in (0, 1]");
-  if (!(std::isfinite(p.period_s()) && p.period_s() > 0))
-    return check.Bad("period_s = " + Num(p.period_s()) + " is not finite and > 0");
-  if (!(std::isfinite(p.fit_rms()) && p.fit_rms() >= 0))
-    return check.Bad("fit_rms = " + Num(p.fit_rms()) + " is not finite and >= 0");
-
+  NRMC_ASSIGN_OR_RETURN(Pose pose, PoseFromProto(p.reference_pose(), check));
+  const ModelHeader header{p.learned_frames(), p.dt(), pose};
+  NRMC_RETURN_IF_ERROR(CheckModelHeader({dim, k, knots, p.eigenvalues_size(), p.theta(), p.period_s(), p.fit_rms()},
+                                        header, what));
   NRMC_RETURN_IF_ERROR(check.Values(p.mean(), "mean", dim, "dim"));
-  NRMC_RETURN_IF_ERROR(check.Values(p.basis(), "basis", basis_len, "dim*k"));
-  if (p.eigenvalues_size() < k || p.eigenvalues_size() > dim)
-    return check.Bad("eigenvalues has " + std::to_string(p.eigenvalues_size()) + " values, expected k = " +
-                     std::to_string(k) + " to dim = " + std::to_string(dim));
+  NRMC_RETURN_IF_ERROR(check.Values(p.basis(), "basis", int64_t{dim} * k, "dim*k"));
   NRMC_RETURN_IF_ERROR(check.Finite(p.eigenvalues(), "eigenvalues"));
-  for (int i = 0; i < p.eigenvalues_size(); ++i) {
-    if (p.eigenvalues(i) < 0)
-      return check.Bad("eigenvalues[" + std::to_string(i) + "] = " + Num(p.eigenvalues(i)) + " is negative");
-    if (i > 0 && p.eigenvalues(i) > p.eigenvalues(i - 1))
-      return check.Bad("eigenvalues are not descending at index " + std::to_string(i));
-  }
-  NRMC_RETURN_IF_ERROR(check.Values(p.control_points(), "control_points", control_len, "k*knots"));
+  NRMC_RETURN_IF_ERROR(check.Values(p.control_points(), "control_points", int64_t{k} * knots, "k*knots"));
 
   Subspace s;
   s.mean = Eigen::Map<const Eigen::VectorXd>(p.mean().data(), dim);
   s.basis = AsMatrix(p.basis(), dim, k);
-  NRMC_RETURN_IF_ERROR(check.Orthonormal(s.basis, "basis"));
   s.eigenvalues = Eigen::Map<const Eigen::VectorXd>(p.eigenvalues().data(), p.eigenvalues_size());
   s.theta = p.theta();
   auto manifold = Manifold::FromControlPoints(AsMatrix(p.control_points(), k, knots), p.period_s(), p.fit_rms());
   if (!manifold.ok()) return check.Bad("control_points: " + manifold.status().message());
-  NRMC_ASSIGN_OR_RETURN(Pose pose, PoseFromProto(p.reference_pose(), check));
   // Aggregate initialisation: a Manifold has no default state.
   StoredModel out{p.version(), p.created_unix_ns(), p.origin(), p.learned_frames(), p.dt(),
                   AppearanceModel{std::move(s), std::move(manifold).value()}, pose, {}, {}};
+  NRMC_RETURN_IF_ERROR(ValidateModel(out.model, header, what));
   if (p.has_pca()) NRMC_RETURN_IF_ERROR(PcaFromProto(p.pca(), dim, check, &out));
   return out;
 }

@@ -203,6 +203,7 @@ TEST_F(ModelMsgTest, RejectsWrongMeanLength) {
     // dim says 6 while the vectors hold 8.
     EditableModelMsg e(msg_.msg());
     e.m.dim = 6;
+    e.eigenvalues.resize(6);  // at most dim of them
     EXPECT_ERROR_NAMES(e.Parse(), "model mean: length 8, expected 6");
   }
 }
@@ -283,7 +284,7 @@ TEST_F(ModelMsgTest, RejectsThetaOutOfRange) {
 TEST_F(ModelMsgTest, RejectsFewerEigenvaluesThanK) {
   EditableModelMsg e(msg_.msg());
   e.eigenvalues.resize(1);  // k = 2
-  EXPECT_ERROR_NAMES(e.Parse(), "fewer eigenvalues than k");
+  EXPECT_ERROR_NAMES(e.Parse(), "model v3: eigenvalues has 1 values, expected k = 2");
 }
 
 TEST_F(ModelMsgTest, RejectsBadFitRms) {
@@ -311,6 +312,59 @@ TEST_F(ModelMsgTest, RejectsSizesWhoseProductOverflows) {
   e.m.knots = 4;
   e.control.assign(32768 * 4, 0.0);
   EXPECT_ERROR_NAMES(e.Parse(), "too large");
+}
+
+// The received model gets the store's checks (core/appearance_model.h,
+// ValidateModel): these once passed the DDS conversion.
+TEST_F(ModelMsgTest, GetsTheModelStoresChecks) {
+  {
+    // The probe's degenerate model: 100 000 knots (it stalled the predictor for seconds).
+    EditableModelMsg e(msg_.msg());
+    e.m.knots = 100000;
+    e.m.learned_frames = 1000000;
+    e.control.assign(2 * 100000, 0.0);
+    EXPECT_ERROR_NAMES(e.Parse(), "model v3: knots 100000 is not in [4, 10000]");
+  }
+  {
+    EditableModelMsg e(msg_.msg());
+    e.eigenvalues[3] = e.eigenvalues[2] * 2 + 1e-3;
+    EXPECT_ERROR_NAMES(e.Parse(), "model v3: eigenvalues are not descending at index 3");
+  }
+  {
+    EditableModelMsg e(msg_.msg());
+    e.eigenvalues.back() = -1e-12;
+    EXPECT_ERROR_NAMES(e.Parse(), "is negative");
+  }
+  {
+    EditableModelMsg e(msg_.msg());
+    e.m.learned_frames = 79;  // 40 knots need 80
+    EXPECT_ERROR_NAMES(e.Parse(), "model v3: knots 40 needs learned_frames >= 2 x knots (2 frames per knot), got 79");
+  }
+  {
+    EditableModelMsg e(msg_.msg());
+    e.m.dt = kNaN;
+    EXPECT_ERROR_NAMES(e.Parse(), "model v3: dt = nan is not finite and > 0");
+  }
+  {
+    EditableModelMsg e(msg_.msg());
+    e.m.period_s = 400 * kDt * 1.01;  // longer than the frames it was learned from
+    EXPECT_ERROR_NAMES(e.Parse(), "model v3: period_s = 4.04 is not in [2 dt, learned_frames x dt]");
+  }
+  {
+    EditableModelMsg e(msg_.msg());
+    e.m.reference_pose.rotation[0] = 1.5;
+    EXPECT_ERROR_NAMES(e.Parse(), "model v3: reference_pose.rotation is not a rotation matrix");
+  }
+  {
+    EditableModelMsg e(msg_.msg());
+    e.m.reference_pose.translation[1] = kNaN;
+    EXPECT_ERROR_NAMES(e.Parse(), "model v3: reference_pose.translation is not finite");
+  }
+  {
+    EditableModelMsg e(msg_.msg());
+    e.m.dim = 2000002;
+    EXPECT_ERROR_NAMES(e.Parse(), "model v3: dim 2000002 is not an even number in [6, 2000000]");
+  }
 }
 
 // ---------------------------------------------------------------- poses
