@@ -219,6 +219,7 @@ Result<::nrmc::SimulationConfig> ToSimulationConfig(const Compose& compose) {
                           compose.manifold_learner().manifold());
   s.min_update_frames = compose.manifold_learner().update().min_frames();
   s.max_update_frames = compose.manifold_learner().update().max_frames();
+  s.min_update_interval_s = compose.manifold_learner().update().min_interval_s();
   return s;
 }
 

@@ -67,6 +67,7 @@ Result<FeatureFrame> Driver::Track(const WorldFrame& wf) {
 }
 
 Status Driver::Learn(const FeatureFrame& f) {
+  learner_.NoteFrameTime(f.camera.t);  // as the node, which reads every frame
   if (f.camera.phase != RunPhase::kLearning || learner_.learned()) return Status::Ok();
   NRMC_RETURN_IF_ERROR(learner_.Add(f));
   if (!learner_.ready_to_learn()) return Status::Ok();

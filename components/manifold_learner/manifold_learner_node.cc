@@ -170,6 +170,7 @@ Status ManifoldLearnerNode::OnFeatures() {
   NRMC_ASSIGN_OR_RETURN(std::vector<runtime::FeatureFrame> frames,
                         runtime::TakeFeatureFrames(features_r_, status(), &points_, nullptr));
   for (const runtime::FeatureFrame& f : frames) {
+    stage_.NoteFrameTime(f.camera.t);  // bounds an update request's times
     const int64_t before = stage_.collected();
     if (Status st = stage_.Add(f); !st.ok()) {
       NRMC_RETURN_IF_ERROR(status().Drop(st.message()));

@@ -86,6 +86,7 @@ Status PredictorNode::SendUpdateRequest(UpdateRequest request) {
     return CompleteUpdate(false, "no update service (manifold-learner) is matched; not sent");
   runtime::UpdateRequestMsg msg(request.appearances, request.times, request.base_version, request.error_px,
                                 std::move(request.reason));
+  request_base_version_ = request.base_version;
   auto seq = update_client_.Send(msg.msg(), update_.timeout_s());
   if (!seq.ok()) return CompleteUpdate(false, "cannot send the request: " + seq.status().message());
   update_timeout_.Set(update_client_.NextDeadline(), [this] { return OnUpdateTimeout(); });
@@ -99,6 +100,13 @@ Status PredictorNode::OnUpdateReplies() {
   auto ignored = update_client_.TakeReplies([&](const nrmc_model_UpdateReply& rep) {
     if (!st.ok()) return;
     const std::string id = update_client_.client() + "#" + std::to_string(rep.seq);
+    // A malformed reply is counted and fails the update (the request is no
+    // longer pending, so waiting frames must not wait for it).
+    if (Status bad = runtime::CheckUpdateReply(rep, request_base_version_); !bad.ok()) {
+      st = status().Drop("reply " + id + ": " + bad.message());
+      if (st.ok()) st = CompleteUpdate(false, "reply " + id + " refused: " + bad.message());
+      return;
+    }
     if (rep.ok) {
       char what[200];
       std::snprintf(what, sizeof(what), "reply %s: model v%u (k = %d, period %.4f s, %.1f ms)", id.c_str(), rep.version,
@@ -138,14 +146,13 @@ Status PredictorNode::OnModel() {
                                 "dim " + std::to_string(m.dim) + " for " + std::to_string(points_) + " points"));
                           return runtime::FromModelMsg(m);
                         }));
-  // The newest version wins; older or repeated versions are ignored.
-  runtime::ModelSample* newest = nullptr;
-  for (runtime::ModelSample& m : models)
-    if (m.version > stage_.model_version() && (newest == nullptr || m.version > newest->version)) newest = &m;
-  if (newest == nullptr) return Status::Ok();
-  // Swapped between frames: the loop runs one handler at a time.
-  NRMC_RETURN_IF_ERROR(Handle(stage_.OnModel(std::move(*newest))));
-  points_ = stage_.points();
+  // Each in turn through the stage's version policy (a refused one is dropped
+  // and counted, and changes nothing). Swapped between frames: the loop runs
+  // one handler at a time.
+  for (runtime::ModelSample& m : models) {
+    NRMC_RETURN_IF_ERROR(Handle(stage_.OnModel(std::move(m))));
+    points_ = stage_.points();
+  }
   return Status::Ok();
 }
 

@@ -60,6 +60,7 @@ class PredictorNode : public runtime::Component {
   runtime::Loop::Timer update_timeout_;  // the next request deadline
   PredictorStage stage_;
   bool hold_for_update_;
+  uint32_t request_base_version_ = 0;  // of the request in flight (one at a time)
   int points_ = -1;
   std::map<uint64_t, nrmc_common_Stamps> stamps_;  // of the cancelling frames not yet answered
   nrmc_common_Stamps last_stamps_{};               // of the last answer (a resend repeats it)

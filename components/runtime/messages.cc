@@ -163,8 +163,9 @@ UpdateRequestMsg::UpdateRequestMsg(const Eigen::MatrixXd& appearances, const Eig
 }
 
 Result<UpdateRequestFrames> FromMsg(const nrmc_model_UpdateRequest& m) {
-  if (m.dim < 2 || m.dim > 2000000 || m.dim % 2 != 0)
-    return Status::InvalidArgument("update request: dim " + std::to_string(m.dim) + " is not an even number >= 2");
+  if (m.dim < 6 || m.dim > kMaxModelDim || m.dim % 2 != 0)
+    return Status::InvalidArgument("update request: dim " + std::to_string(m.dim) + " is not an even number in [6, " +
+                                   std::to_string(kMaxModelDim) + "]");
   const uint64_t frames = m.times._length;
   if (frames == 0) return Status::InvalidArgument("update request: no frames");
   if (static_cast<uint64_t>(m.dim) * frames != m.appearances._length)
@@ -173,7 +174,10 @@ Result<UpdateRequestFrames> FromMsg(const nrmc_model_UpdateRequest& m) {
                                    std::to_string(frames) + " frames");
   UpdateRequestFrames out;
   out.base_version = m.base_version;
-  out.error_px = std::isfinite(m.error_px) ? m.error_px : 0.0;
+  if (!(std::isfinite(m.error_px) && m.error_px >= 0))
+    return Status::InvalidArgument("update request: error_px = " + std::to_string(m.error_px) +
+                                   " is not finite and >= 0");
+  out.error_px = m.error_px;
   NRMC_ASSIGN_OR_RETURN(out.times, FromSequence(m.times, -1, "update request: times"));
   for (uint64_t j = 1; j < frames; ++j)
     if (!(out.times(j) > out.times(j - 1)))
@@ -182,6 +186,21 @@ Result<UpdateRequestFrames> FromMsg(const nrmc_model_UpdateRequest& m) {
   NRMC_ASSIGN_OR_RETURN(Eigen::VectorXd a, FromSequence(m.appearances, -1, "update request: appearances"));
   out.appearances = Eigen::Map<const Eigen::MatrixXd>(a.data(), m.dim, static_cast<Eigen::Index>(frames));
   return out;
+}
+
+Status CheckUpdateReply(const nrmc_model_UpdateReply& r, uint32_t base_version) {
+  if (!r.ok) {
+    if (r.error == nullptr || r.error[0] == '\0') return Status::InvalidArgument("update reply: not ok and no error");
+    return Status::Ok();
+  }
+  if (r.version <= base_version)
+    return Status::InvalidArgument("update reply: version " + std::to_string(r.version) +
+                                   " is not above the request's base v" + std::to_string(base_version));
+  if (r.k < 1) return Status::InvalidArgument("update reply: k " + std::to_string(r.k) + " is not >= 1");
+  if (!(std::isfinite(r.period_s) && r.period_s > 0))
+    return Status::InvalidArgument("update reply: period_s = " + std::to_string(r.period_s) + " is not finite and > 0");
+  if (!std::isfinite(r.elapsed_ms)) return Status::InvalidArgument("update reply: elapsed_ms is not finite");
+  return Status::Ok();
 }
 
 Result<AppearanceModel> FromMsg(const nrmc_model_AppearanceModel& m) {

@@ -97,8 +97,9 @@ class UpdateRequestMsg {
 };
 
 // A received update request. Errors (the learner replies with them): dim not
-// even and >= 2, appearances != dim x times (sizes in 64 bits), no frames,
-// non-finite values, times not strictly increasing.
+// even in [6, kMaxModelDim], appearances != dim x times (sizes in 64 bits), no
+// frames, non-finite values, times not strictly increasing, error_px not
+// finite and >= 0. Its content against the model: LearnerStage::Update.
 struct UpdateRequestFrames {
   uint32_t base_version = 0;
   Eigen::MatrixXd appearances;  // D x m
@@ -106,6 +107,11 @@ struct UpdateRequestFrames {
   double error_px = 0;
 };
 Result<UpdateRequestFrames> FromMsg(const nrmc_model_UpdateRequest& m);
+
+// A received update reply to a request based on `base_version`. Errors: ok
+// with a version not above the base, k < 1, a period not
+// finite and > 0, elapsed_ms not finite; not ok without an error text.
+Status CheckUpdateReply(const nrmc_model_UpdateReply& r, uint32_t base_version);
 
 // A received feed-forward (prediction or oracle): s_obj' with `n2` entries
 // (any length when n2 < 0) and the object lead, of the same length or empty.

@@ -79,9 +79,9 @@ std::unique_ptr<LearnerStage> Learned(const MotionModel& motion, Committer* c) {
   return stage;
 }
 
-UpdateBatch Batch(const MotionModel& motion, int64_t first, int frames) {
+UpdateBatch Batch(const MotionModel& motion, int64_t first, int frames, uint32_t base_version = 1) {
   UpdateBatch b;
-  b.base_version = 1;
+  b.base_version = base_version;
   b.appearances.resize(2 * motion.size(), frames);
   b.times.resize(frames);
   for (int j = 0; j < frames; ++j) {
@@ -248,6 +248,68 @@ TEST(LearnerStageTest, BadUpdatesAreRefusedAndChangeNothing) {
   EXPECT_EQ(stage->CheckUpdate(6, 100).message(), "dimension 6 does not match the model's 8");
 }
 
+// A request's content against the model and the clock (docs/design.md, "Model
+// update"): each bound just inside (accepted) and just outside (refused, nothing committed).
+TEST(LearnerStageTest, UpdateRequestsAreCheckedAgainstTheModelAndTheClock) {
+  const auto motion = Motion();
+  Committer c;
+  auto stage = Learned(*motion, &c);
+  auto refused = [&](const UpdateBatch& b) {
+    const uint32_t before = stage->current()->version;
+    auto r = stage->Update(b, c.commit());
+    EXPECT_FALSE(r.ok());
+    EXPECT_EQ(stage->current()->version, before);
+    return r.ok() ? std::string() : r.status().message();
+  };
+  // Base version: the current one only (1).
+  EXPECT_EQ(refused(Batch(*motion, 1000, 100, 0)), "base version 0 is not the current version 1 (a stale, replayed or foreign request)");
+  EXPECT_EQ(refused(Batch(*motion, 1000, 100, 2)), "base version 2 is not the current version 1 (a stale, replayed or foreign request)");
+  // error_px finite and >= 0.
+  UpdateBatch bad_error = Batch(*motion, 1000, 100);
+  bad_error.error_px = std::nan("");
+  EXPECT_EQ(refused(bad_error), "error_px = nan is not finite and >= 0");
+  bad_error.error_px = -1e-9;
+  EXPECT_EQ(refused(bad_error), "error_px = -1e-09 is not finite and >= 0");
+  // Times: >= 0, finite, at least half a frame apart.
+  UpdateBatch negative = Batch(*motion, 1000, 100);
+  negative.times(0) = -1e-9;
+  EXPECT_EQ(refused(negative), "times[0] = -1e-09 s is not finite and >= 0");
+  UpdateBatch inf = Batch(*motion, 1000, 100);
+  inf.times(99) = INFINITY;
+  EXPECT_EQ(refused(inf), "times[99] = inf s is not finite and >= 0");
+  UpdateBatch close = Batch(*motion, 1000, 100);
+  close.times(10) = close.times(9) + 0.5 * kDt * (1 - 1e-9);
+  EXPECT_EQ(refused(close), "times[10] = 10.095 s is not half a frame after times[9] = 10.09 s");
+  // Not more than 1 s after the newest frame seen.
+  UpdateBatch late = Batch(*motion, 1000, 100);
+  const double end = late.times(99);
+  stage->NoteFrameTime(end - 1.0 - 1e-6);
+  EXPECT_NE(refused(late).find("is after the newest frame seen"), std::string::npos);
+  stage->NoteFrameTime(end - 1.0 + 1e-6);
+  // Just inside every bound: half a frame apart somewhere, error 0.
+  UpdateBatch inside = late;
+  inside.times(10) = inside.times(9) + 0.5 * kDt;
+  inside.error_px = 0;
+  auto v2 = stage->Update(inside, c.commit());
+  ASSERT_TRUE(v2.ok()) << v2.status().ToString();
+  EXPECT_EQ(v2->version, 2u);
+  // A replay of the same request: its base is no longer current.
+  EXPECT_EQ(refused(inside), "base version 1 is not the current version 2 (a stale, replayed or foreign request)");
+  // One update per min_update_interval_s (1 s) of simulation time after the last one's last frame.
+  stage->NoteFrameTime(end + 10);
+  UpdateBatch next = Batch(*motion, 1200, 100, 2);
+  for (int j = 0; j < 100; ++j) next.times(j) = end + 1.0 + j * kDt;
+  UpdateBatch early = next;
+  early.times(0) -= 1e-6;
+  EXPECT_NE(refused(early).find("after the last update's last frame (10.99 s): one update per min_interval_s"),
+            std::string::npos)
+      << refused(early);
+  auto v3 = stage->Update(next, c.commit());
+  ASSERT_TRUE(v3.ok()) << v3.status().ToString();
+  EXPECT_EQ(v3->version, 3u);
+  EXPECT_EQ(c.versions, std::vector<uint32_t>({1, 2, 3}));
+}
+
 TEST(LearnerStageTest, UpdateCommitsTheNextVersionAndAFailedCommitKeepsThePrevious) {
   const auto motion = Motion();
   Committer c;
@@ -269,7 +331,7 @@ TEST(LearnerStageTest, UpdateCommitsTheNextVersionAndAFailedCommitKeepsThePrevio
   // A failing commit: the error is returned and v2 stays current.
   const Eigen::MatrixXd basis = v2.model.subspace.basis;
   c.fail = true;
-  auto failed = stage->Update(Batch(*motion, 1600, 600), c.commit());
+  auto failed = stage->Update(Batch(*motion, 1700, 600, 2), c.commit());
   ASSERT_FALSE(failed.ok());
   EXPECT_EQ(failed.status().message(), "disk full");
   EXPECT_EQ(stage->current()->version, 2u);
@@ -278,7 +340,7 @@ TEST(LearnerStageTest, UpdateCommitsTheNextVersionAndAFailedCommitKeepsThePrevio
 
   // At least min_version (past a store's newest file); the update count goes on.
   c.fail = false;
-  auto r3 = stage->Update(Batch(*motion, 1600, 600), c.commit(), 7);
+  auto r3 = stage->Update(Batch(*motion, 1700, 600, 2), c.commit(), 7);
   ASSERT_TRUE(r3.ok()) << r3.status().ToString();
   EXPECT_EQ(r3->version, 7u);
   EXPECT_EQ(stage->current()->origin, "update 2 from test#1");
@@ -309,7 +371,7 @@ TEST(LearnerStageTest, RestoreGoesOnFromTheStoredStateWithThisRunsForgetting) {
   AddAll(&stage, *motion, 0, kLearnFrames);
   EXPECT_EQ(stage.collected(), 0);
   EXPECT_FALSE(stage.ready_to_learn());
-  auto r = stage.Update(Batch(*motion, 1000, 100), c.commit());
+  auto r = stage.Update(Batch(*motion, 1000, 100, 4), c.commit());
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   EXPECT_EQ(r->version, 5u);
   EXPECT_EQ(stage.current()->learned_frames, 1334u);

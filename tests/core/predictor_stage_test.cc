@@ -291,20 +291,25 @@ TEST(PredictorStageTest, TheNewestModelWinsAndASwapKeepsPredicting) {
   {
     // The old version's model is gone once the new one is in (the address
     // sanitizer sees a predictor left over it).
-    auto swapped = stage->OnModel(Model(3));
+    auto swapped = stage->OnModel(Model(2));
     ASSERT_TRUE(swapped.ok());
     EXPECT_TRUE(swapped->empty());
   }
-  EXPECT_EQ(stage->model_version(), 3u);
+  EXPECT_EQ(stage->model_version(), 2u);
   auto log = stage->TakeLog();
   ASSERT_EQ(log.size(), 1u);
-  EXPECT_NE(log[0].text.find("model v3 (k = "), std::string::npos) << log[0].text;
+  EXPECT_NE(log[0].text.find("model v2 (k = "), std::string::npos) << log[0].text;
   EXPECT_NE(log[0].text.find("phase tracker warmed on 10 recent frames"), std::string::npos) << log[0].text;
-  // Older or repeated versions are ignored.
+  // A repeat is ignored; an older version is refused.
   EXPECT_TRUE(stage->OnModel(Model(2))->empty());
-  EXPECT_TRUE(stage->OnModel(Model(3))->empty());
+  auto older = stage->OnModel(Model(1));
+  ASSERT_FALSE(older.ok());
+  EXPECT_EQ(older.status().message(), "model v1 is older than the current v2 (a replay?)");
   EXPECT_TRUE(stage->TakeLog().empty());
+  EXPECT_EQ(stage->model_version(), 2u);
+  EXPECT_TRUE(stage->OnModel(Model(3))->empty());
   EXPECT_EQ(stage->model_version(), 3u);
+  (void)stage->TakeLog();
 
   // The same model re-warmed on the last frames predicts as the unswapped run does.
   std::vector<Prediction> after = Feed(stage.get(), *motion, kCancelStart + 200, kCancelStart + 300);
@@ -317,6 +322,68 @@ TEST(PredictorStageTest, TheNewestModelWinsAndASwapKeepsPredicting) {
     EXPECT_LT((a.feedforward - b.feedforward).norm(), 0.02 * b.feedforward.norm() + 1e-6) << "frame " << a.frame;
     EXPECT_LT((a.predicted_reference - b.predicted_reference).norm() * 800, 0.05) << "frame " << a.frame;
   }
+}
+
+// The version policy (docs/design.md, "Model update"): after the first model
+// only the next version, or the one a reply names, with what an update keeps;
+// a refused sample changes nothing and never blocks the real next version.
+TEST(PredictorStageTest, OnlyTheNextVersionIsAdoptedAndARefusedOneBlocksNothing) {
+  const auto motion = Motion();
+  auto stage = Running(*motion, Options(), 50);
+  ASSERT_EQ(stage->model_version(), 1u);
+  (void)stage->TakeLog();
+  auto refused = [&](VersionedModel m) {
+    auto r = stage->OnModel(std::move(m));
+    EXPECT_FALSE(r.ok());
+    EXPECT_EQ(stage->model_version(), 1u);
+    return r.ok() ? std::string() : r.status().message();
+  };
+  // A foreign version far ahead (the probe's: it was adopted and then blocked every real version).
+  EXPECT_EQ(refused(Model(100)),
+            "model v100 does not follow the current v1 (expected v2 or one the learner's reply names); kept aside "
+            "until a reply names it");
+  EXPECT_EQ(refused(Model(3)).find("model v3 does not follow the current v1"), 0u);
+  // What an update keeps: the knots and the reference pose.
+  VersionedModel pose = Model(2);
+  pose.reference_pose.translation()(0) += 1e-12;
+  EXPECT_EQ(refused(std::move(pose)), "model v2 has another reference pose than the current v1 (an update keeps it)");
+  const Subspace subspace = Model(2).model.subspace;
+  auto knots = Manifold::FromControlPoints(Eigen::MatrixXd::Zero(subspace.k(), 41), 2.0);
+  ASSERT_TRUE(knots.ok());
+  EXPECT_EQ(refused(VersionedModel{2, Pose::Identity(), AppearanceModel{subspace, *knots}}),
+            "model v2 has 41 knots, the current v1 40 (an update keeps them)");
+  EXPECT_TRUE(stage->TakeLog().empty()) << "nothing was swapped";
+  // The real next version after all that.
+  auto next = stage->OnModel(Model(2));
+  ASSERT_TRUE(next.ok()) << next.status().ToString();
+  EXPECT_EQ(stage->model_version(), 2u);
+  const std::vector<Prediction> after = Feed(stage.get(), *motion, kCancelStart + 50, kCancelStart + 60);
+  ASSERT_EQ(after.size(), 10u);
+  EXPECT_EQ(after.back().model_version, 2u);
+}
+
+// A version the learner skips to (past files its store refused): refused on
+// arrival, kept aside, and adopted when the reply names it; the frames held
+// for the update go.
+TEST(PredictorStageTest, AVersionAheadIsTakenWhenTheReplyNamesIt) {
+  const auto motion = Motion(MotionChange{.at_s = 10.0, .transition_s = 0.5, .amplitude_scale = 1.5});
+  auto stage = Running(*motion, UpdateOptions(true), 0);
+  int64_t k = kCancelStart;
+  std::optional<UpdateRequest> request;
+  for (; k < kCancelStart + 1000 && !request; ++k) {
+    ASSERT_TRUE(stage->OnFeatures(Frame(*motion, k)).ok());
+    request = stage->TakeRequest();
+  }
+  ASSERT_TRUE(request.has_value());
+  EXPECT_TRUE(Feed(stage.get(), *motion, k, k + 3).empty()) << "held";
+  auto early = stage->OnModel(Model(5));
+  ASSERT_FALSE(early.ok());
+  EXPECT_EQ(stage->model_version(), 1u);
+  auto released = stage->OnUpdateOutcome(true, "reply x#1: model v5", 5);
+  ASSERT_TRUE(released.ok()) << released.status().ToString();
+  EXPECT_EQ(stage->model_version(), 5u);
+  ASSERT_EQ(released->size(), 3u) << "the held frames go with v5";
+  EXPECT_EQ(released->front().model_version, 5u);
 }
 
 TEST(PredictorStageTest, AModelOfAnotherDimensionIsRefused) {

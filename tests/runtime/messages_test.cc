@@ -367,6 +367,52 @@ TEST_F(ModelMsgTest, GetsTheModelStoresChecks) {
   }
 }
 
+// ---------------------------------------------------------------- update service
+
+TEST(UpdateRequestMsgTest, RoundTripAndRefusals) {
+  Eigen::MatrixXd a = Eigen::MatrixXd::Constant(8, 3, 0.25);
+  Eigen::VectorXd t(3);
+  t << 1.0, 1.01, 1.02;
+  UpdateRequestMsg good(a, t, 2, 3.5, "test");
+  auto back = FromMsg(*good.msg());
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(back->base_version, 2u);
+  EXPECT_EQ(back->appearances, a);
+  EXPECT_EQ(back->times, t);
+  EXPECT_EQ(back->error_px, 3.5);
+  for (double error : {kNaN, std::numeric_limits<double>::infinity(), -1.0}) {
+    UpdateRequestMsg bad(a, t, 2, error, "test");
+    EXPECT_ERROR_NAMES(FromMsg(*bad.msg()).status(), "update request: error_px = ");
+  }
+  Eigen::MatrixXd small = Eigen::MatrixXd::Constant(4, 3, 0.25);
+  UpdateRequestMsg two_points(small, t, 2, 1.0, "test");
+  EXPECT_ERROR_NAMES(FromMsg(*two_points.msg()).status(), "update request: dim 4 is not an even number in [6, 2000000]");
+}
+
+TEST(UpdateReplyTest, CheckedAgainstTheRequestsBase) {
+  nrmc_model_UpdateReply r{};
+  r.ok = true;
+  r.version = 3;
+  r.k = 2;
+  r.period_s = 1.5;
+  r.elapsed_ms = 12;
+  EXPECT_TRUE(CheckUpdateReply(r, 2).ok());
+  EXPECT_ERROR_NAMES(CheckUpdateReply(r, 3), "update reply: version 3 is not above the request's base v3");
+  r.k = 0;
+  EXPECT_ERROR_NAMES(CheckUpdateReply(r, 2), "update reply: k 0 is not >= 1");
+  r.k = 2;
+  r.period_s = kNaN;
+  EXPECT_ERROR_NAMES(CheckUpdateReply(r, 2), "update reply: period_s");
+  r.period_s = 1.5;
+  r.elapsed_ms = std::numeric_limits<double>::infinity();
+  EXPECT_ERROR_NAMES(CheckUpdateReply(r, 2), "update reply: elapsed_ms is not finite");
+  nrmc_model_UpdateReply refused{};
+  EXPECT_ERROR_NAMES(CheckUpdateReply(refused, 2), "update reply: not ok and no error");
+  char why[] = "dimension 6 does not match the model's 8";
+  refused.error = why;
+  EXPECT_TRUE(CheckUpdateReply(refused, 2).ok()) << "a refusal with its reason is a valid reply";
+}
+
 // ---------------------------------------------------------------- poses
 
 TEST(PoseMsgTest, RoundTripIsExact) {

@@ -2,11 +2,34 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <cstdio>
 #include <utility>
 
 #include "core/camera.h"
 
 namespace nrmc {
+
+namespace {
+
+// How far past the newest frame seen a batch may end: the request and the
+// features travel on different topics, so the learner may not have seen the
+// batch's last frames yet.
+constexpr double kFrameTimeSlackS = 1.0;
+
+std::string Num(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof(buf), "%.6g", v);
+  return buf;
+}
+std::string Seconds(double t) { return Num(t) + " s"; }
+
+// The model check of a version about to be committed.
+Status CheckVersion(const ModelVersion& v, double dt) {
+  return ValidateModel(v.model, {v.learned_frames, dt, v.reference_pose}, "version " + std::to_string(v.version));
+}
+
+}  // namespace
 
 LearnerStage::LearnerStage(LearnerStageOptions options) : options_(std::move(options)) {}
 
@@ -84,6 +107,7 @@ Result<LearnReport> LearnerStage::Learn(const Commit& commit) {
                  .learned_frames = static_cast<uint64_t>(report.frames),
                  .pca = std::move(pca),
                  .origin = "learned from " + frames};
+  NRMC_RETURN_IF_ERROR(CheckVersion(v, dt).WithContext("learning from " + frames));
   NRMC_RETURN_IF_ERROR(commit(v));
   current_.emplace(std::move(v));
   return report;
@@ -102,10 +126,46 @@ Status LearnerStage::CheckUpdate(int64_t dim, int64_t frames) const {
   return Status::Ok();
 }
 
+void LearnerStage::NoteFrameTime(double t) {
+  if (std::isfinite(t) && (!newest_frame_t_ || t > *newest_frame_t_)) newest_frame_t_ = t;
+}
+
+Status LearnerStage::CheckBatch(const UpdateBatch& batch) const {
+  const int64_t m = batch.times.size();
+  NRMC_RETURN_IF_ERROR(CheckUpdate(batch.appearances.rows(), m));
+  if (batch.appearances.cols() != m)
+    return Status::InvalidArgument(std::to_string(batch.appearances.cols()) + " appearances for " + std::to_string(m) +
+                                   " times");
+  if (batch.base_version != current_->version)
+    return Status::InvalidArgument("base version " + std::to_string(batch.base_version) +
+                                   " is not the current version " + std::to_string(current_->version) +
+                                   " (a stale, replayed or foreign request)");
+  if (!(std::isfinite(batch.error_px) && batch.error_px >= 0))
+    return Status::InvalidArgument("error_px = " + Num(batch.error_px) + " is not finite and >= 0");
+  const double half_frame = 0.5 / options_.rate_hz;
+  for (int64_t j = 0; j < m; ++j) {
+    const double t = batch.times(j);
+    if (!(std::isfinite(t) && t >= 0))
+      return Status::InvalidArgument("times[" + std::to_string(j) + "] = " + Seconds(t) + " is not finite and >= 0");
+    if (j > 0 && !(t - batch.times(j - 1) >= half_frame))
+      return Status::InvalidArgument("times[" + std::to_string(j) + "] = " + Seconds(t) +
+                                     " is not half a frame after times[" + std::to_string(j - 1) + "] = " +
+                                     Seconds(batch.times(j - 1)));
+  }
+  if (newest_frame_t_ && batch.times(m - 1) > *newest_frame_t_ + kFrameTimeSlackS)
+    return Status::InvalidArgument("the last frame's time " + Seconds(batch.times(m - 1)) +
+                                   " is after the newest frame seen (" + Seconds(*newest_frame_t_) + ")");
+  if (last_update_end_t_ && !(batch.times(0) >= *last_update_end_t_ + options_.min_update_interval_s))
+    return Status::InvalidArgument("the first frame's time " + Seconds(batch.times(0)) + " is not " +
+                                   Seconds(options_.min_update_interval_s) + " after the last update's last frame (" +
+                                   Seconds(*last_update_end_t_) + "): one update per min_interval_s");
+  return Status::Ok();
+}
+
 Result<UpdateReport> LearnerStage::Update(const UpdateBatch& batch, const Commit& commit, uint32_t min_version) {
   const auto start = std::chrono::steady_clock::now();
   const int64_t m = batch.times.size();
-  NRMC_RETURN_IF_ERROR(CheckUpdate(batch.appearances.rows(), m));
+  NRMC_RETURN_IF_ERROR(CheckBatch(batch));
   ModelUpdateOptions options = options_.update;
   options.pca = current_->pca.options();  // the running state's rank limits, this run's forgetting
   options.pca.forgetting = options_.update.pca.forgetting;
@@ -122,9 +182,11 @@ Result<UpdateReport> LearnerStage::Update(const UpdateBatch& batch, const Commit
                     .learned_frames = current_->learned_frames + static_cast<uint64_t>(m),
                     .pca = std::move(pca),
                     .origin = "update " + std::to_string(updates_ + 1) + " from " + batch.who};
-  // Current only once committed: a failed commit leaves the previous version.
+  // Checked, then current only once committed: a refused or failed commit leaves the previous version.
+  NRMC_RETURN_IF_ERROR(CheckVersion(next, 1.0 / options_.rate_hz).WithContext("the updated model is refused"));
   NRMC_RETURN_IF_ERROR(commit(next));
   current_.emplace(std::move(next));
+  last_update_end_t_ = batch.times(m - 1);
   ++updates_;
   report.version = current_->version;
   report.updates = updates_;

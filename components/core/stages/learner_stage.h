@@ -14,7 +14,13 @@
 // committed. Every new version goes through `commit` (the node stores, then
 // publishes; the in-process driver hands it to the predictor); a failing
 // commit leaves the previous version current. A bad batch is refused with the
-// reason and changes nothing. No transport, no files. Not thread-safe.
+// reason and changes nothing: it must be based on the current version, hold
+// the model's dimension and a configured number of frames whose times are
+// plausible (finite, >= 0, at least half a frame apart, starting
+// min_update_interval_s after the last accepted batch's last frame, ending at
+// most 1 s after the newest frame seen), with a finite error_px >= 0. A new
+// version passes the model check (core/appearance_model.h, ValidateModel)
+// before it is committed. No transport, no files. Not thread-safe.
 #pragma once
 
 #include <cstdint>
@@ -37,6 +43,7 @@ struct LearnerStageOptions {
   LearnOptions learn;
   ModelUpdateOptions update;  // update.pca.forgetting: the running PCA's forgetting
   int min_update_frames = 50, max_update_frames = 100000;  // the schema's defaults
+  double min_update_interval_s = 1;  // simulation time from one accepted update's last frame to the next's first
 };
 
 // One version of the model with what an update needs to go on from it.
@@ -120,11 +127,17 @@ class LearnerStage {
   // Update's cheap checks alone (no model, dimension, frame count), for a
   // caller that can refuse a request before converting its frames.
   Status CheckUpdate(int64_t dim, int64_t frames) const;
+  // The simulation time of a frame seen (any phase): a batch may not end
+  // more than 1 s after the newest (never bounded before the first).
+  void NoteFrameTime(double t);
 
   // The current version (learned, restored or updated), if any.
   const ModelVersion* current() const { return current_ ? &*current_ : nullptr; }
 
  private:
+  // Every check of Update before any work (CheckUpdate and the batch's content).
+  Status CheckBatch(const UpdateBatch& batch) const;
+
   LearnerStageOptions options_;
   std::map<int64_t, Eigen::VectorXd> appearances_;  // by frame
   std::optional<Pose> reference_pose_;
@@ -133,6 +146,8 @@ class LearnerStage {
   std::optional<ModelVersion> current_;
   Eigen::MatrixXd training_;
   int updates_ = 0;
+  std::optional<double> newest_frame_t_;
+  std::optional<double> last_update_end_t_;  // the last accepted batch's last frame time
 };
 
 }  // namespace nrmc

@@ -13,10 +13,11 @@ namespace nrmc {
 // swap never leaves a predictor over a freed model.
 struct PredictorStage::Active {
   Active(AppearanceModel m, const PhaseTrackerOptions& options, const Pose& reference_pose)
-      : model(std::move(m)), predictor(&model, options, reference_pose) {}
+      : model(std::move(m)), reference_pose(reference_pose), predictor(&model, options, reference_pose) {}
   Active(const Active&) = delete;
   Active& operator=(const Active&) = delete;
   AppearanceModel model;
+  Pose reference_pose;
   ViewPredictor predictor;
 };
 
@@ -30,10 +31,33 @@ std::vector<PredictorLogLine> PredictorStage::TakeLog() { return std::exchange(l
 std::optional<UpdateRequest> PredictorStage::TakeRequest() { return std::exchange(request_, std::nullopt); }
 
 Result<std::vector<Prediction>> PredictorStage::OnModel(VersionedModel m) {
-  if (m.version <= model_version_) return std::vector<Prediction>{};  // older or repeated
   const int dim = m.model.subspace.dim();
   if (points_ > 0 && dim != 2 * points_)
     return Status::InvalidArgument("dim " + std::to_string(dim) + " for " + std::to_string(points_) + " points");
+  if (!active_) return Adopt(std::move(m));
+  const std::string v = "model v" + std::to_string(m.version);
+  const std::string current = "the current v" + std::to_string(model_version_);
+  if (m.version == model_version_) return std::vector<Prediction>{};  // a repeat (latched, a restarted learner)
+  if (m.version < model_version_) return Status::InvalidArgument(v + " is older than " + current + " (a replay?)");
+  // An update keeps the dimension, the knots and the reference pose (core/model_update.h).
+  const AppearanceModel& now = active_->model;
+  if (m.model.manifold.knots() != now.manifold.knots())
+    return Status::InvalidArgument(v + " has " + std::to_string(m.model.manifold.knots()) + " knots, " + current +
+                                   " " + std::to_string(now.manifold.knots()) + " (an update keeps them)");
+  if (m.reference_pose.matrix() != active_->reference_pose.matrix())
+    return Status::InvalidArgument(v + " has another reference pose than " + current + " (an update keeps it)");
+  if (m.version != model_version_ + 1 && m.version != announced_version_) {
+    const std::string why = v + " does not follow " + current + " (expected v" + std::to_string(model_version_ + 1) +
+                            " or one the learner's reply names)";
+    if (!ahead_ || m.version >= ahead_->version) ahead_ = std::move(m);
+    return Status::InvalidArgument(why + "; kept aside until a reply names it");
+  }
+  return Adopt(std::move(m));
+}
+
+Result<std::vector<Prediction>> PredictorStage::Adopt(VersionedModel m) {
+  const int dim = m.model.subspace.dim();
+  if (ahead_ && ahead_->version <= m.version) ahead_.reset();
   // The new model and its predictor are built first and replace the old pair
   // at once (between frames).
   auto next = std::make_unique<Active>(std::move(m.model), options_.phase, m.reference_pose);
@@ -186,8 +210,14 @@ Result<std::vector<Prediction>> PredictorStage::OnUpdateOutcome(bool ok, const s
                                                                 uint32_t new_version) {
   if (!trigger_) return Status::FailedPrecondition("no update request in flight");
   if (ok && new_version > 0) awaited_version_ = std::max(awaited_version_, new_version - 1);
+  if (ok) announced_version_ = new_version;
   trigger_->Completed(ok, what);
   Log(true, trigger_->last_decision());
+  if (ok && ahead_ && ahead_->version == new_version && new_version > model_version_) {
+    VersionedModel m = std::move(*ahead_);
+    ahead_.reset();
+    return Adopt(std::move(m));  // lets the frames go (its model is here)
+  }
   // A failed update lets the frames go at once; a good one when its model is here.
   if (holding_ && (!ok || model_version_ > awaited_version_)) {
     holding_ = false;

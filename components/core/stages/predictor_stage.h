@@ -89,9 +89,18 @@ class PredictorStage {
   explicit PredictorStage(PredictorStageOptions options);
   ~PredictorStage();
 
-  // A model. The newest version wins (older or repeated ones are ignored);
-  // returns the predictions of the frames that waited for it. Errors: a
-  // model whose dimension does not fit the frames seen.
+  // A model; returns the predictions of the frames that waited for it.
+  // Version policy (docs/design.md, "Model update"): the first model is
+  // taken whatever its version; after it only the next version (current + 1)
+  // or the one the learner's reply to this predictor's request named
+  // (OnUpdateOutcome), with the current model's dimension, knots and
+  // reference pose. A repeat of the current version is ignored (Ok). Errors
+  // (the sample is refused and nothing changes, so a refused sample never
+  // blocks a later real version): an older version, one that skips ahead,
+  // one that changes what an update keeps, a dimension that does not fit
+  // the frames seen. A version ahead is kept aside (the newest one) and taken
+  // if the reply then names it (the learner skips versions past files its
+  // store refused).
   Result<std::vector<Prediction>> OnModel(VersionedModel m);
   // A feature frame: learning frames fill the warm-up window; cancelling
   // frames are predicted (or wait). Returns the predictions made. Errors: a
@@ -113,6 +122,7 @@ class PredictorStage {
   struct Active;  // a model and the view predictor over it, replaced together
   Result<std::optional<Prediction>> Process(const FeatureFrame& f);
   Result<std::vector<Prediction>> Drain();
+  Result<std::vector<Prediction>> Adopt(VersionedModel m);
   void CheckPrediction(const FeatureFrame& f);
   void Log(bool trigger, std::string text);
 
@@ -126,6 +136,8 @@ class PredictorStage {
   std::optional<UpdateRequest> request_;
   bool holding_ = false;
   uint32_t awaited_version_ = 0;
+  uint32_t announced_version_ = 0;      // named by the last good reply
+  std::optional<VersionedModel> ahead_;  // a version ahead of the next, until a reply names it
   Eigen::VectorXd predicted_next_;
   int64_t predicted_frame_ = -1;
   int64_t last_frame_ = -1;

@@ -46,6 +46,7 @@ LearnerStageOptions LearnerOptionsFor(const SimulationConfig& c) {
   l.update.manifold = c.learn.manifold;
   l.min_update_frames = c.min_update_frames;
   l.max_update_frames = c.max_update_frames;
+  l.min_update_interval_s = c.min_update_interval_s;
   return l;
 }
 
@@ -99,6 +100,8 @@ Status ValidateSimulationConfig(const SimulationConfig& c) {
     NRMC_RETURN_IF_ERROR(ValidateUpdateTriggerOptions(trigger));
     if (c.min_update_frames < 1 || c.max_update_frames < c.min_update_frames)
       return Status::InvalidArgument("update frames: need 1 <= min_update_frames <= max_update_frames");
+    if (!(c.min_update_interval_s >= 0 && std::isfinite(c.min_update_interval_s)))
+      return Status::InvalidArgument("min_update_interval_s must be finite and >= 0");
   }
   return ValidateControlOptions(c.control);
 }

@@ -57,6 +57,7 @@ struct SimulationConfig {
   UpdateTriggerOptions trigger{3.0, 1.5, 2.5, 0, 600, 5.0};
   ModelUpdateOptions model_update;              // rank and manifold: taken from `learn`
   int min_update_frames = 50, max_update_frames = 100000;
+  double min_update_interval_s = 1;  // manifold_learner.update.min_interval_s
   bool record_trace = false;
 };
 
