@@ -12,6 +12,10 @@ list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 
 option(NRMC_BUILD_TESTS "Build unit and integration tests" ON)
 option(NRMC_BUILD_BENCHMARKS "Build Google Benchmark programs" ON)
+# libFuzzer harnesses (tests/fuzz, run by deploy/fuzz.sh): clang only, in a
+# build directory of their own; every library is then built with ASan, UBSan
+# and coverage instrumentation. Build the target nrmc-fuzzers alone.
+option(NRMC_BUILD_FUZZERS "Build the libFuzzer harnesses (clang)" OFF)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 # Debian's split OpenCV packages ship no CMake config; cmake/FindNrmcOpenCV.cmake
@@ -22,6 +26,15 @@ find_package(CycloneDDS REQUIRED)   # C API and idlc (Debian cyclonedds-dev)
 find_package(Protobuf REQUIRED)     # configuration and compose files
 
 add_compile_options(-Wall -Wextra -Wpedantic)
+if(NRMC_BUILD_FUZZERS)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang" OR NOT CMAKE_C_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "NRMC_BUILD_FUZZERS needs clang (-DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++)")
+  endif()
+  # Any UB stops the run (no recovery); asserts stay on (Eigen's bounds checks).
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all
+                      -fno-omit-frame-pointer -O1 -gline-tables-only)
+  add_link_options(-fsanitize=address,undefined)
+endif()
 
 add_subdirectory(idl)
 
@@ -39,6 +52,10 @@ add_subdirectory(components/experiment)
 add_subdirectory(components/launcher)
 add_subdirectory(components/monitor)
 add_subdirectory(components/recorder)
+
+if(NRMC_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
+endif()
 
 if(NRMC_BUILD_TESTS)
   enable_testing()

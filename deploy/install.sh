@@ -12,6 +12,7 @@ packages=(
   cyclonedds-dev cyclonedds-tools   # DDS transport (C API, idlc) and ddsperf
   libprotobuf-dev protobuf-compiler # configuration, compose files, persisted data
   iproute2 procps                   # ip netns for multi-host tests; pgrep/ps in tests
+  clang libclang-rt-14-dev          # the libFuzzer harnesses (deploy/fuzz.sh): clang, libFuzzer, sanitizers
 )
 
 missing=()
