@@ -29,6 +29,7 @@ runtime::NodeInfo CameraSimNode::Info() {
            {"in", topics::kTwist},
            {"in", topics::kModel},
            {"in", topics::kPrediction},
+           {"in", topics::kStatus, "(start gate)"},
            {"out", topics::kStatus}}};
 }
 

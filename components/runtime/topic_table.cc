@@ -1,5 +1,7 @@
 #include "runtime/topic_table.h"
 
+#include <algorithm>
+
 #include "runtime/types.h"
 
 namespace nrmc::runtime {
@@ -33,18 +35,20 @@ std::vector<TopicInfo> MakeTopics() {
   const Port twist_realtime{topics::kTwist, QosProfile::kCommand, stale};
   const Port status{topics::kStatus, QosProfile::kStatus};
   return {
-      {topics::kImage, Desc<nrmc_camera_Image>(), image_lockstep, image_realtime, "camera-sim", true},
-      {topics::kCameraState, Desc<nrmc_common_CameraState>(), state, state, "camera-sim", true},
-      {topics::kGroundTruth, Desc<nrmc_camera_GroundTruth>(), truth, truth, "camera-sim", true},
-      {topics::kObjectModel, Desc<nrmc_camera_ObjectModel>(), object, object, "camera-sim", false},
-      {topics::kFeatures, Desc<nrmc_vision_Features>(), features, features, "feature-tracker", true},
-      {topics::kDesiredFeatures, Desc<nrmc_vision_Features>(), desired, desired, "feature-tracker", false},
-      {topics::kModel, Desc<nrmc_model_AppearanceModel>(), model, model, "manifold-learner", false},
-      {topics::kUpdateRequest, Desc<nrmc_model_UpdateRequest>(), request, request, "predictor", false},
-      {topics::kUpdateReply, Desc<nrmc_model_UpdateReply>(), reply, reply, "manifold-learner", false},
-      {topics::kPrediction, Desc<nrmc_control_Prediction>(), prediction, prediction, "predictor", true},
-      {topics::kTwist, Desc<nrmc_control_Twist>(), twist_lockstep, twist_realtime, "servo-controller", true},
-      {topics::kStatus, Desc<nrmc_system_ComponentStatus>(), status, status, "every component", false},
+      {topics::kImage, Desc<nrmc_camera_Image>(), image_lockstep, image_realtime, "camera-sim", "feature-tracker", true},
+      {topics::kCameraState, Desc<nrmc_common_CameraState>(), state, state, "camera-sim", "", true},
+      {topics::kGroundTruth, Desc<nrmc_camera_GroundTruth>(), truth, truth, "camera-sim", "servo-controller", true},
+      {topics::kObjectModel, Desc<nrmc_camera_ObjectModel>(), object, object, "camera-sim", "feature-tracker", false},
+      {topics::kFeatures, Desc<nrmc_vision_Features>(), features, features, "feature-tracker",
+       "manifold-learner, predictor, servo-controller", true},
+      {topics::kDesiredFeatures, Desc<nrmc_vision_Features>(), desired, desired, "feature-tracker", "servo-controller", false},
+      {topics::kModel, Desc<nrmc_model_AppearanceModel>(), model, model, "manifold-learner", "predictor, camera-sim", false},
+      {topics::kUpdateRequest, Desc<nrmc_model_UpdateRequest>(), request, request, "predictor", "manifold-learner", false},
+      {topics::kUpdateReply, Desc<nrmc_model_UpdateReply>(), reply, reply, "manifold-learner", "predictor", false},
+      {topics::kPrediction, Desc<nrmc_control_Prediction>(), prediction, prediction, "predictor",
+       "servo-controller, camera-sim", true},
+      {topics::kTwist, Desc<nrmc_control_Twist>(), twist_lockstep, twist_realtime, "servo-controller", "camera-sim", true},
+      {topics::kStatus, Desc<nrmc_system_ComponentStatus>(), status, status, "every component", "camera-sim", false},
   };
 }
 
@@ -70,6 +74,22 @@ std::string KnownTopicNames() {
   for (const TopicInfo& t : KnownTopics()) out += (out.empty() ? "" : ", ") + std::string(t.name);
   return out;
 }
+
+namespace {
+bool InList(std::string_view list, std::string_view name) {
+  for (size_t at = 0; at <= list.size();) {
+    const size_t comma = std::min(list.find(", ", at), list.size());
+    if (list.substr(at, comma - at) == name) return true;
+    at = comma + 2;
+  }
+  return false;
+}
+}  // namespace
+
+bool WrittenBy(const TopicInfo& t, std::string_view component) {
+  return std::string_view(t.written_by) == "every component" || InList(t.written_by, component);
+}
+bool ReadBy(const TopicInfo& t, std::string_view component) { return InList(t.read_by, component); }
 
 Result<Port> PortFor(std::string_view topic, const RunQos& run) {
   const TopicInfo* t = FindTopic(topic);

@@ -40,6 +40,10 @@ struct TopicInfo {
   Port lockstep;                             // the port in a lockstep run
   Port realtime;                             // ... in a realtime run (differs for the image and the twist)
   const char* written_by;                    // the only writer the nodes' readers admit (runtime/writer_identity.h)
+  // The components that read it, ", "-separated (each one's --help lists it
+  // "in"); tools read every topic. The security permissions grant exactly
+  // these (docs/design.md, "Security").
+  const char* read_by;
   bool periodic;                             // one sample per frame (rates and deadlines make sense)
   // The IDL type name as discovery shows it ("nrmc::camera::Image").
   const char* type_name() const { return descriptor->m_typename; }
@@ -51,6 +55,10 @@ const std::vector<TopicInfo>& KnownTopics();
 const TopicInfo* FindTopic(std::string_view name);
 // "nrmc/camera/image, nrmc/camera/state, ..." (for error messages).
 std::string KnownTopicNames();
+// Whether `component` ("camera-sim", ...) writes / reads `topic` by the table
+// ("every component" writes the status).
+bool WrittenBy(const TopicInfo& topic, std::string_view component);
+bool ReadBy(const TopicInfo& topic, std::string_view component);
 
 // The clock-dependent choices of a run (config Run: clock, stale_twist_s).
 struct RunQos {

@@ -57,6 +57,23 @@ TEST(RecorderTopicTableTest, MatchesEveryNodesPorts) {
     EXPECT_EQ(written.count(t.name), 1u) << t.name << " is in the table but no node writes it";
 }
 
+// The table's writer and readers (the source of the security permissions,
+// docs/design.md "Security") are exactly each node's "out" and "in" ports.
+TEST(RecorderTopicTableTest, WritersAndReadersAreTheNodesPorts) {
+  for (const std::string& node : ComponentNames()) {
+    std::set<std::string> in, out, table_in, table_out;
+    for (const HelpPort& p : Ports(node)) (p.direction == "in" ? in : out).insert(p.topic);
+    for (const runtime::TopicInfo& t : runtime::KnownTopics()) {
+      if (runtime::ReadBy(t, node)) table_in.insert(t.name);
+      if (runtime::WrittenBy(t, node)) table_out.insert(t.name);
+    }
+    EXPECT_EQ(in, table_in) << node << ": --help \"in\" ports against the table's read_by";
+    EXPECT_EQ(out, table_out) << node << ": --help \"out\" ports against the table's written_by";
+  }
+  EXPECT_FALSE(runtime::ReadBy(*runtime::FindTopic(runtime::topics::kTwist), "servo-controller"));
+  EXPECT_TRUE(runtime::ReadBy(*runtime::FindTopic(runtime::topics::kFeatures), "predictor"));
+}
+
 // The twist is the one topic whose QoS depends on the run beyond the clock:
 // its realtime deadline is the run's stale_twist_s; every other realtime
 // port is the table's as it stands.
@@ -95,6 +112,11 @@ TEST(RecorderTopicTableTest, TheDocsShowTheTable) {
           << doc << ": " << row << "\nexpected the QoS | " << runtime::DescribeTopicQos(t) << " |";
       EXPECT_NE(row.find(std::string("| ") + t.written_by + " |"), std::string::npos)
           << doc << ": " << row << "\nexpected the writer " << t.written_by;
+      const std::string writer_cell = std::string("| ") + t.written_by + " |";
+      const std::string readers = row.substr(row.find(writer_cell) + writer_cell.size() - 1);
+      for (const std::string& node : ComponentNames())
+        EXPECT_EQ(readers.find(node) != std::string::npos, runtime::ReadBy(t, node))
+            << doc << ": " << row << "\nthe readers column against the table's read_by for " << node;
     }
   }
 }
