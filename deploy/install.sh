@@ -13,6 +13,8 @@ packages=(
   libprotobuf-dev protobuf-compiler # configuration, compose files, persisted data
   iproute2 procps                   # ip netns for multi-host tests; pgrep/ps in tests
   clang libclang-rt-14-dev          # the libFuzzer harnesses (deploy/fuzz.sh): clang, libFuzzer, sanitizers
+  openssl libssl-dev                # DDS Security: deploy/security-pki.sh, the credential check
+  tshark                            # tests/security: no plaintext on the wire (deploy/tshark-capture.sh)
 )
 
 missing=()

@@ -10,7 +10,8 @@
 #
 # `netns:N` creates N namespace hosts for this run (deploy/netns-hosts.sh,
 # root), runs on them with the inventory the script writes (camera-sim on h1,
-# the other components spread over h2..hN) and removes them at the end,
+# the other components spread over h2..hN; with `security: true`, as every
+# multi-host example) and removes them at the end,
 # Ctrl-C and failures included. Extra arguments go to nrmc-launch (--domain N,
 # --out DIR, --quiet, --timeout S; build/components/launcher/nrmc-launch --help).
 set -euo pipefail
@@ -48,6 +49,8 @@ if [[ "$inventory" =~ ^netns:([0-9]+)$ ]]; then
   trap 'bash deploy/netns-hosts.sh down '"$tag" EXIT
   inventory=/tmp/nrmc-netns-$tag.pbtxt
   bash deploy/netns-hosts.sh up "$tag" "${BASH_REMATCH[1]}" "$inventory" >/dev/null
+  # Secured, as every multi-host example (docs/design.md, "Security").
+  echo "security: true" >>"$inventory"
   rc=0
   "$launch" "$compose" --inventory "$inventory" "$@" || rc=$?
   rm -f "$inventory"

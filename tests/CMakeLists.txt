@@ -52,7 +52,9 @@ nrmc_add_tests(config LIBS nrmc_config DEFINES NRMC_SOURCE_DIR="${PROJECT_SOURCE
 # tests/launcher: the supervisor (sh children) and nrmc-launch end to end
 # (stand-in shell executables); the tests find nrmc-launch via NRMC_LAUNCH_BINARY.
 nrmc_add_tests(launcher LIBS nrmc_launcher TIMEOUT 120
-  DEFINES NRMC_LAUNCH_BINARY="$<TARGET_FILE:nrmc-launch>" DEPENDS nrmc-launch)
+  DEFINES NRMC_LAUNCH_BINARY="$<TARGET_FILE:nrmc-launch>" NRMC_SECURITY_BINARY="$<TARGET_FILE:nrmc-security>"
+          NRMC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+  DEPENDS nrmc-launch nrmc-security)
 # tests/runtime: the DDS runtime (message checks, QoS profiles, the loopback
 # configuration, real endpoints on loopback; each endpoint test has its own domain).
 nrmc_add_tests(runtime LIBS nrmc_runtime TIMEOUT 120 DEFINES NRMC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
@@ -94,6 +96,17 @@ nrmc_add_tests(recorder PREFIX recorder_ LIBS nrmc_recorder nrmc_runtime nrmc_st
   LABEL integration SERIAL
   DEFINES ${NRMC_GRAPH_DEFINES} NRMC_RECORD_BINARY="$<TARGET_FILE:nrmc-record>" NRMC_REPLAY_BINARY="$<TARGET_FILE:nrmc-replay>"
   DEPENDS ${NRMC_GRAPH_BINARIES} nrmc-record nrmc-replay)
+
+# tests/security: DDS Security (deploy/security-pki.sh credentials, an intruder of
+# another CA, a writer without permission, the read-only monitor, tshark finding
+# no plaintext, the launcher's credential check). DDS domains 200..209.
+add_executable(security_probe security/security_probe.cc)
+target_link_libraries(security_probe PRIVATE nrmc_runtime)
+nrmc_add_tests(security PREFIX security_ LIBS nrmc_runtime nrmc_config nrmc_core TIMEOUT 400
+  LABEL integration SERIAL
+  DEFINES ${NRMC_GRAPH_DEFINES} NRMC_SECURITY_BINARY="$<TARGET_FILE:nrmc-security>"
+          NRMC_SECURITY_PROBE_BINARY="$<TARGET_FILE:security_probe>"
+  DEPENDS ${NRMC_GRAPH_BINARIES} nrmc-security security_probe)
 
 # deploy/ddsperf.sh: the transport baseline on the project's configuration
 # (the DDS tools); domain 176; it must print a one-way latency.

@@ -2,9 +2,11 @@
 # policies, signal-driven stop) and the multi-host deploy pieces (inventory
 # loading and placement, per-host Cyclone configuration, per-host command
 # lines); no DDS. nrmc-launch runs a compose file's process graph with it.
-add_library(nrmc_launcher STATIC supervisor.cc inventory.cc cyclone_config.cc host_exec.cc host_watch.cc)
+add_library(nrmc_launcher STATIC supervisor.cc inventory.cc cyclone_config.cc host_exec.cc host_watch.cc
+  security_setup.cc)  # DDS Security: credentials (deploy/security-pki.sh), their check, per-process <Security>
 target_include_directories(nrmc_launcher PUBLIC ${PROJECT_SOURCE_DIR}/components)
-target_link_libraries(nrmc_launcher PUBLIC nrmc_config)
+target_compile_definitions(nrmc_launcher PRIVATE NRMC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(nrmc_launcher PUBLIC nrmc_config nrmc_security)
 
 add_executable(nrmc-launch main.cc launcher.cc)
 target_link_libraries(nrmc-launch PRIVATE nrmc_launcher nrmc_config)

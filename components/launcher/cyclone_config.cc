@@ -5,23 +5,14 @@
 #include <cassert>
 #include <cmath>
 
+#include "security/policy.h"
+
 namespace nrmc::launcher {
 namespace {
 
 // Attribute values come from a validated inventory (names and dotted quads),
 // but escaping keeps the XML well formed whatever the input.
-std::string XmlEscape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    if (c == '&') out += "&amp;";
-    else if (c == '<') out += "&lt;";
-    else if (c == '>') out += "&gt;";
-    else if (c == '"') out += "&quot;";
-    else if (c == '\'') out += "&apos;";
-    else out += c;
-  }
-  return out;
-}
+using security::XmlEscape;
 
 // XML comments may not contain "--".
 std::string CommentSafe(std::string s) {

@@ -10,6 +10,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cctype>
 #include <cerrno>
 #include <cmath>
@@ -27,6 +28,7 @@
 #include "launcher/host_exec.h"
 #include "launcher/host_watch.h"
 #include "launcher/inventory.h"
+#include "launcher/security_setup.h"
 #include "launcher/supervisor.h"
 #include "runtime/exit_codes.h"
 
@@ -51,7 +53,11 @@ Runs the components of a compose file on this machine (or across the hosts of
                          <component>.pbtxt, <component>.log, summary.json, summary.txt
   --bin-dir DIR          where the executables are (default: next to nrmc-launch,
                          or <DIR>/../<folder>/ as in the build tree)
-  --cyclone-config FILE  Cyclone DDS configuration, exported as CYCLONEDDS_URI (not with --inventory)
+  --cyclone-config FILE  Cyclone DDS configuration, exported as CYCLONEDDS_URI (not with --inventory
+                         or security)
+  --security             DDS Security (as `security: true` in the compose file): credentials generated
+                         in <out>/security (deploy/security-pki.sh), checked, each process given its own
+  --security-dir DIR     DDS Security with the credentials in DIR (deploy/security-pki.sh DIR)
   --timeout S            fail the run after S seconds (default 0: no timeout)
   --quiet                do not echo the components' output (still in the logs)
   --help                 this text
@@ -250,14 +256,15 @@ std::string RemoteDir(const deploy::Host& host, const fs::path& out) {
 // Makes `spec` run `argv` on `host` (see host_exec.h): directly with the host's Cyclone
 // configuration and name in its environment, through `ip netns exec`, or over ssh
 // (`remote_argv`, with the paths of the files copied there).
-void OnHost(const HostPlan& hosts, const deploy::Host& host, const fs::path& out, const std::vector<std::string>& argv,
-            const std::vector<std::string>& remote_argv, ChildSpec* spec) {
-  const std::string xml = (out / CycloneConfigFileName(host)).string();
+// `config_name`: its Cyclone configuration in <out> (the host's, or with security the process's own).
+void OnHost(const HostPlan& hosts, const deploy::Host& host, const fs::path& out, const std::string& config_name,
+            const std::vector<std::string>& argv, const std::vector<std::string>& remote_argv, ChildSpec* spec) {
+  const std::string xml = (out / config_name).string();
   if (!host.netns().empty()) {
     spec->argv = NetnsArgv(hosts.ip, host.netns(), HostEnv(FileUri(xml), host.name()), argv);
   } else if (!host.ssh().empty()) {
     spec->argv = SshArgv(hosts.ssh, host.ssh(),
-                         HostEnv(FileUri(RemoteDir(host, out) + "/" + CycloneConfigFileName(host)), host.name()),
+                         HostEnv(FileUri(RemoteDir(host, out) + "/" + config_name), host.name()),
                          remote_argv);
   } else {
     spec->argv = argv;
@@ -347,6 +354,39 @@ Result<Plan> MakePlan(const LaunchOptions& options, const config::Compose& loade
     }
   }
 
+  // DDS Security (docs/design.md, "Security"): the credentials checked for every process before any starts.
+  std::string security_dir;
+  const bool secured = SecurityWanted(options.security, options.security_dir, compose, inventory ? &*inventory : nullptr);
+  if (secured) {
+    if (!options.cyclone_config.empty())
+      return Status::InvalidArgument("--cyclone-config and security exclude each other (each secured process gets "
+                                     "its own generated configuration)");
+    security_dir = !options.security_dir.empty() ? options.security_dir : compose.security_dir();
+    if (security_dir.empty()) {
+      security_dir = (out / "security").string();
+      NRMC_ASSIGN_OR_RETURN(std::vector<std::string> argv, GenerateCredentialsArgv(bin_dir, security_dir));
+      NRMC_RETURN_IF_ERROR(RunStep({"generating the run's credentials", std::move(argv)}));
+    }
+    security_dir = fs::absolute(security_dir, ec).lexically_normal().string();
+    std::vector<std::string> identities = enabled_names;
+    if (inventory && inventory->watch_hosts()) identities.push_back("monitor");  // the host watchers
+    NRMC_RETURN_IF_ERROR(CheckRunCredentials(security_dir, identities));
+    plan.notes.push_back("security: on, credentials " + security_dir);
+  }
+  // The configuration a process uses in <out>: its host's, or with security its own (its host's, a
+  // local run's loopback, with its <Security>; an ssh host's paths are its copies').
+  auto config_for = [&](const deploy::Host* host, int index, const std::string& identity) -> Result<std::string> {
+    if (!secured) return host ? CycloneConfigFileName(*host) : std::string();
+    const std::string dir = host && !host->ssh().empty() ? RemoteDir(*host, out) : security_dir;
+    const std::string file = SecuredConfigFileName(host ? host->name() : "local", identity);
+    const std::string xml = CycloneConfigXml(host ? *inventory : LoopbackInventory(), index, domain);
+    NRMC_RETURN_IF_ERROR(WriteText((out / file).string(), security::WithSecurity(xml, security::FilesFor(dir, identity))));
+    return file;
+  };
+  auto add_file = [](std::vector<std::string>* files, const std::string& f) {
+    if (std::find(files->begin(), files->end(), f) == files->end()) files->push_back(f);
+  };
+
   std::string names, commands;
   std::map<int, std::vector<std::string>> host_files, host_components;  // multi-host: per host index
   for (const auto& [component, exe] : enabled) {
@@ -357,15 +397,21 @@ Result<Plan> MakePlan(const LaunchOptions& options, const config::Compose& loade
     spec.name = component.name();
     spec.argv = ComponentArgv(exe, config_path, domain);
     spec.env = env;
-    if (const deploy::Host* host = hosts.HostOf(component.name()); host != nullptr) {
+    const deploy::Host* host = hosts.HostOf(component.name());
+    NRMC_ASSIGN_OR_RETURN(const std::string dds_config,
+                          config_for(host, host ? hosts.placement.at(component.name()) : 0, component.name()));
+    if (host == nullptr && secured) spec.env = {{"CYCLONEDDS_URI", FileUri((out / dds_config).string())}};
+    if (host != nullptr) {
       const int index = hosts.placement.at(component.name());
-      const std::string xml = (out / CycloneConfigFileName(*host)).string();
       spec.label = host->name() + "/" + component.name();
       const std::vector<std::string> remote_argv =
           ComponentArgv(exe, RemoteDir(*host, out) + "/" + component.name() + ".pbtxt", domain);
-      OnHost(hosts, *host, out, spec.argv, remote_argv, &spec);
+      OnHost(hosts, *host, out, dds_config, spec.argv, remote_argv, &spec);
       if (!host->ssh().empty()) {
-        if (host_files[index].empty()) host_files[index].push_back(xml);
+        add_file(&host_files[index], (out / dds_config).string());
+        if (secured)
+          for (const std::string& f : CredentialFileList(security::FilesFor(security_dir, component.name())))
+            add_file(&host_files[index], f);
         host_files[index].push_back(config_path);
       }
       host_components[index].push_back(component.name());
@@ -407,7 +453,13 @@ Result<Plan> MakePlan(const LaunchOptions& options, const config::Compose& loade
       // one more copy of every 307 kB image onto the wire per host.
       const std::vector<std::string> argv = {exe, "watch", "--domain", std::to_string(domain), "--deadline-topics",
                                              "none"};
-      OnHost(hosts, host, out, argv, argv, &w);
+      NRMC_ASSIGN_OR_RETURN(const std::string dds_config, config_for(&host, index, "monitor"));
+      OnHost(hosts, host, out, dds_config, argv, argv, &w);
+      if (secured && !host.ssh().empty()) {
+        add_file(&host_files[index], (out / dds_config).string());
+        for (const std::string& f : CredentialFileList(security::FilesFor(security_dir, "monitor")))
+          add_file(&host_files[index], f);
+      }
       for (const auto& [key, value] : w.env) watch_commands += ShellQuote(key + "=" + value) + " ";
       watch_commands += ShellJoin(w.argv) + "\n";
       plan.watched_hosts.push_back(host.name());
@@ -487,19 +539,23 @@ Result<LaunchOptions> ParseLaunchArgs(const std::vector<std::string>& args) {
       o.help = true;
     } else if (flag == "--quiet") {
       o.quiet = true;
+    } else if (flag == "--security") {
+      o.security = true;
     } else if (flag == "--domain") {
       NRMC_ASSIGN_OR_RETURN(const std::string v, take());
       NRMC_ASSIGN_OR_RETURN(o.domain, ParseDomain(v));
     } else if (flag == "--timeout") {
       NRMC_ASSIGN_OR_RETURN(const std::string v, take());
       NRMC_ASSIGN_OR_RETURN(o.timeout_s, ParseSeconds(flag, v));
-    } else if (flag == "--out" || flag == "--bin-dir" || flag == "--cyclone-config" || flag == "--inventory") {
+    } else if (flag == "--out" || flag == "--bin-dir" || flag == "--cyclone-config" || flag == "--inventory" ||
+               flag == "--security-dir") {
       NRMC_ASSIGN_OR_RETURN(std::string v, take());
       if (v.empty()) return Status::InvalidArgument(flag + " needs a non-empty value");
       (flag == "--out"              ? o.out_dir
        : flag == "--bin-dir"        ? o.bin_dir
        : flag == "--cyclone-config" ? o.cyclone_config
-                                    : o.inventory_path) = std::move(v);
+       : flag == "--inventory"      ? o.inventory_path
+                                    : o.security_dir) = std::move(v);
     } else if (flag.size() > 1 && flag[0] == '-') {
       return Status::InvalidArgument("unknown option '" + args[i] + "'");
     } else if (o.compose_path.empty()) {

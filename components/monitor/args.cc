@@ -90,7 +90,7 @@ Result<Args> ParseArgs(const std::vector<std::string>& argv) {
       args.topics.push_back(a);
       continue;
     }
-    if (a != "--domain" && !spec->options.count(a))
+    if (a != "--domain" && a != "--security" && !spec->options.count(a))
       return Status::InvalidArgument("'" + a + "' is not an option of '" + cmd + "' (see --help)");
     if (a == "--verbose") {
       args.verbose = true;
@@ -101,6 +101,9 @@ Result<Args> ParseArgs(const std::vector<std::string>& argv) {
     if (a == "--domain") {
       NRMC_ASSIGN_OR_RETURN(int64_t d, Integer(a, v, 0, runtime::kMaxDomainId));
       args.domain = static_cast<uint32_t>(d);
+    } else if (a == "--security") {
+      if (v.empty()) return Status::InvalidArgument("--security needs a directory");
+      args.security_dir = v;
     } else if (a == "--wait") {
       NRMC_ASSIGN_OR_RETURN(args.wait_s, Seconds(a, v, 0, false, 3600));
     } else if (a == "--window") {
@@ -142,7 +145,7 @@ Result<Args> ParseArgs(const std::vector<std::string>& argv) {
 }
 
 std::string Usage() {
-  return "usage: nrmc-monitor SUBCOMMAND [ARGS] [--domain N]\n"
+  return "usage: nrmc-monitor SUBCOMMAND [ARGS] [--domain N] [--security DIR]\n"
          "\n"
          "Watches a running nrmc graph from any host of its DDS domain (loopback unless\n"
          "CYCLONEDDS_URI names another Cyclone configuration; NRMC_HOST names this host).\n"
@@ -167,6 +170,8 @@ std::string Usage() {
          "                                 prediction, twist; not the image), incompatible QoS\n"
          "\n"
          "  --domain N   DDS domain id, 0..230 (default 0)\n"
+         "  --security DIR  DDS Security with the credentials of identity \"monitor\" in DIR\n"
+         "               (deploy/security-pki.sh; read-only: it may subscribe, not publish)\n"
          "\n"
          "Exit codes: 0 done, 1 DDS error or no data, 2 bad usage.\n";
 }

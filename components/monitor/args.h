@@ -16,6 +16,7 @@ enum class Command { kHelp, kPs, kTopics, kHz, kEcho, kLatency, kWatch };
 struct Args {
   Command command = Command::kHelp;
   uint32_t domain = 0;
+  std::string security_dir;                  // --security DIR: DDS Security as identity "monitor" (read-only)
   double wait_s = 2;                         // ps, topics: discovery time
   bool verbose = false;                      // topics
   std::vector<std::string> topics;           // hz, echo: one; latency: any (empty: the periodic ones)

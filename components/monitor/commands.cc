@@ -338,6 +338,13 @@ Status RunWatch(const Args& args) {
 }
 
 int RunCommand(const Args& args) {
+  // Credentials first: a bad file is a usage error, named (docs/design.md, "Security").
+  if (args.command != Command::kHelp && !args.security_dir.empty()) {
+    if (Status bad = runtime::UseSecurity(args.security_dir, "monitor"); !bad.ok()) {
+      std::fprintf(stderr, "nrmc-monitor: %s\n", bad.message().c_str());
+      return 2;
+    }
+  }
   Status s;
   switch (args.command) {
     case Command::kHelp: Print(Usage()); return 0;

@@ -61,4 +61,10 @@ inline Status AddTopic(const std::string& flag, const std::string& name, std::ve
   return Status::Ok();
 }
 
+// DDS Security for this process's participants when `dir` is given (--security DIR):
+// the credentials of `identity` in it, checked (runtime::UseSecurity). Error: the bad file.
+inline Status Security(const std::string& dir, const std::string& identity) {
+  return dir.empty() ? Status::Ok() : runtime::UseSecurity(dir, identity);
+}
+
 }  // namespace nrmc::recorder::cli

@@ -34,6 +34,8 @@ and prints a summary line.
 
   --out FILE      the recording (replaced if it exists)
   --domain N      DDS domain id, 0..230 (default 0)
+  --security DIR  DDS Security with the credentials of identity "recorder" in DIR
+                  (deploy/security-pki.sh; read-only)
   --topic NAME    record this topic (repeatable); default: every topic of the graph
   --all           every topic of the graph (the default without --topic)
   --duration S    stop after S seconds
@@ -245,6 +247,8 @@ Result<RecordOptions> ParseRecordArgs(const std::vector<std::string>& args) {
       NRMC_ASSIGN_OR_RETURN(o.duration_s, cli::Seconds("--duration", v));
     } else if (a == "--realtime") {
       o.realtime = true;
+    } else if (a == "--security") {
+      NRMC_ASSIGN_OR_RETURN(o.security_dir, cli::Value(args, &i));
     } else {
       return Status::InvalidArgument("unknown argument '" + a + "'");
     }
@@ -257,6 +261,10 @@ Result<RecordOptions> ParseRecordArgs(const std::vector<std::string>& args) {
 
 int RunRecord(const RecordOptions& options) {
   runtime::BlockShutdownSignals();
+  if (Status s = cli::Security(options.security_dir, "recorder"); !s.ok()) {
+    std::fprintf(stderr, "nrmc-record: %s\n", s.message().c_str());
+    return 2;
+  }
   auto participant = runtime::Participant::Create(options.domain, "nrmc-record");
   if (!participant.ok()) {
     std::fprintf(stderr, "nrmc-record: %s\n", participant.status().message().c_str());

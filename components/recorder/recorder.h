@@ -35,6 +35,7 @@ namespace nrmc::recorder {
 
 struct RecordOptions {
   uint32_t domain = 0;
+  std::string security_dir;  // --security DIR: DDS Security as identity "recorder" (read-only)
   std::string out;
   std::vector<std::string> topics;  // empty: all of runtime::KnownTopics()
   double duration_s = 0;            // 0: until a signal

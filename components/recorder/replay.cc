@@ -31,6 +31,9 @@ Republishes the samples of a recording (nrmc-record) in file order on the same
 topics, types and QoS.
 
   --domain N          DDS domain id, 0..230 (required)
+  --security DIR      DDS Security with the credentials of --identity in DIR (deploy/security-pki.sh)
+  --identity NAME     default bridge (read-only: it may not publish); to replay into a secured
+                      graph, the identity of the topics' writer (e.g. camera-sim)
   --topic NAME        replay this recorded topic (repeatable); default: every
                       recorded topic except the --wait-for topics
   --rate original     keep the recorded gaps between samples (default)
@@ -534,6 +537,10 @@ Result<ReplayOptions> ParseReplayArgs(const std::vector<std::string>& args) {
     } else if (a == "--settle") {
       NRMC_ASSIGN_OR_RETURN(const std::string v, cli::Value(args, &i));
       NRMC_ASSIGN_OR_RETURN(o.settle_s, cli::Seconds("--settle", v, true));
+    } else if (a == "--security") {
+      NRMC_ASSIGN_OR_RETURN(o.security_dir, cli::Value(args, &i));
+    } else if (a == "--identity") {
+      NRMC_ASSIGN_OR_RETURN(o.identity, cli::Value(args, &i));
     } else if (a == "--match-timeout") {
       NRMC_ASSIGN_OR_RETURN(const std::string v, cli::Value(args, &i));
       NRMC_ASSIGN_OR_RETURN(o.match_timeout_s, cli::Seconds("--match-timeout", v));
@@ -561,6 +568,10 @@ int RunReplay(const ReplayOptions& options) {
     return 1;
   }
   runtime::BlockShutdownSignals();
+  if (Status s = cli::Security(options.security_dir, options.identity); !s.ok()) {
+    std::fprintf(stderr, "nrmc-replay: %s\n", s.message().c_str());
+    return 2;
+  }
   auto participant = runtime::Participant::Create(options.domain, "nrmc-replay");
   if (!participant.ok()) {
     std::fprintf(stderr, "nrmc-replay: %s\n", participant.status().message().c_str());

@@ -78,6 +78,8 @@ namespace nrmc::recorder {
 struct ReplayOptions {
   std::string file;
   uint32_t domain = 0;
+  std::string security_dir;        // --security DIR: DDS Security as `identity`
+  std::string identity = "bridge"; // --identity NAME: a tool's (read-only) or the recorded writer's
   std::vector<std::string> topics;  // empty: every recorded topic except the --wait-for topics
   bool max_rate = false;            // --rate max (default original)
   std::string step_after;           // lockstep when not empty

@@ -6,5 +6,5 @@ add_library(nrmc_runtime STATIC
   raw_topic.cc)  # serialized samples: take and write CDR (nrmc-record, nrmc-replay)
 target_include_directories(nrmc_runtime PUBLIC ${PROJECT_SOURCE_DIR}/components)
 target_link_libraries(nrmc_runtime PUBLIC
-  nrmc_core nrmc_config CycloneDDS::ddsc
+  nrmc_core nrmc_config nrmc_security CycloneDDS::ddsc
   nrmc_idl_common nrmc_idl_camera nrmc_idl_vision nrmc_idl_model nrmc_idl_control nrmc_idl_system)

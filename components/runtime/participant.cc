@@ -15,6 +15,7 @@
 #include "runtime/builtin.h"
 #include "runtime/dds_error.h"
 #include "runtime/qos.h"
+#include "security/credentials.h"
 
 namespace nrmc::runtime {
 
@@ -32,16 +33,29 @@ const std::string& LoopbackConfigXml() {
 
 namespace {
 
+// The <Security> section set by UseSecurity (empty: none).
+std::string& SecuritySection() {
+  static std::string* xml = new std::string;
+  return *xml;
+}
+
 // Creates the domain with the loopback configuration once per process and
 // domain id (the domain entity lives until the process exits).
 Status EnsureDomain(uint32_t domain_id) {
   const char* uri = std::getenv("CYCLONEDDS_URI");
-  if (uri != nullptr && *uri != '\0') return Status::Ok();  // the user's configuration
+  const bool user = uri != nullptr && *uri != '\0';
+  if (user && SecuritySection().empty()) return Status::Ok();  // the user's configuration
   static std::mutex mu;
   static std::set<uint32_t> created;
   std::lock_guard<std::mutex> lock(mu);
   if (created.count(domain_id)) return Status::Ok();
-  const dds_entity_t d = dds_create_domain(domain_id, LoopbackConfigXml().c_str());
+  // With security, the user's configuration and then a fragment with the
+  // <Security> section (Cyclone merges a comma-separated list in order).
+  const std::string secured = "<CycloneDDS><Domain id=\"any\">" + SecuritySection() + "</Domain></CycloneDDS>";
+  const std::string config = SecuritySection().empty() ? LoopbackConfigXml()
+                             : user                    ? std::string(uri) + "," + secured
+                                                       : LoopbackConfigXml() + "," + secured;
+  const dds_entity_t d = dds_create_domain(domain_id, config.c_str());
   if (d < 0 && d != DDS_RETCODE_PRECONDITION_NOT_MET) return DdsCheck(d, "dds_create_domain");
   created.insert(domain_id);
   return Status::Ok();
@@ -62,6 +76,13 @@ void AddDiscoveryProperties(dds_qos_t* qos, const std::string& component) {
 }
 
 }  // namespace
+
+Status UseSecurity(const std::string& dir, const std::string& identity) {
+  const security::CredentialFiles files = security::FilesFor(dir, identity);
+  NRMC_RETURN_IF_ERROR(security::CheckCredentials(files));
+  SecuritySection() = security::SecurityXml(files);
+  return Status::Ok();
+}
 
 Result<Participant> Participant::Create(uint32_t domain_id, const std::string& name) {
   if (domain_id > kMaxDomainId)

@@ -19,6 +19,13 @@ namespace nrmc::runtime {
 // The embedded loopback configuration (Cyclone XML).
 const std::string& LoopbackConfigXml();
 
+// DDS Security for every participant this process creates from now on (the
+// tools' --security DIR; docs/design.md, "Security"): the credentials of
+// `identity` in directory `dir` are checked first (the bad file named) and
+// their <Security> section joins the configuration, the embedded loopback
+// one or CYCLONEDDS_URI's. Call before the first Participant::Create.
+Status UseSecurity(const std::string& dir, const std::string& identity);
+
 // Largest domain id whose ports fit (7400 + 250 d + 10 + 2 * 60 <= 65535).
 constexpr uint32_t kMaxDomainId = 230;
 

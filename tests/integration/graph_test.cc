@@ -9,9 +9,14 @@
 // numbers of each scenario must be is asserted on the in-process runs
 // (tests/scenarios), which this test ties to the graph.
 //
+// The default run once more with DDS Security on (docs/design.md,
+// "Security"): authenticated, access-controlled and encrypted, the same
+// digits.
+//
 // DDS domains (one per case; every integration test has its own, 100..229):
 //   101 oscillatory  103 working-pose  104 oscillatory-oracle
 //   107 oscillatory-delay  106 oscillatory-windowed  170 oscillatory-change
+//   200 oscillatory with --security (the security tests' range)
 #include <algorithm>
 #include <cstdio>
 #include <functional>
@@ -33,7 +38,24 @@ struct Case {
   double timeout_s;
   // What only the graph shows (logs, files), checked after the comparison.
   std::function<void(const LaunchResult&, const TempDir&)> also = nullptr;
+  std::vector<std::string> extra = {};  // more nrmc-launch arguments
 };
+
+// Security on: the credentials were generated for the run and checked, and
+// each process's configuration names its own identity's files, no other's.
+void Secured(const LaunchResult& r, const TempDir& tmp) {
+  EXPECT_GE(FindLine(r.lines, "launcher: security: on, credentials " + tmp / "out/security"), 0) << Tail(r.lines);
+  for (const std::string& c : ComponentNames()) {
+    const std::string xml = ReadFile(tmp / ("out/cyclonedds-local-" + c + ".xml"));
+    EXPECT_NE(xml.find("<Security>"), std::string::npos) << c << ": " << xml;
+    EXPECT_NE(xml.find("/" + c + ".key.pem</PrivateKey>"), std::string::npos) << c << ": " << xml;
+    for (const std::string& other : ComponentNames()) {
+      if (other != c) {
+        EXPECT_EQ(xml.find("/" + other + "."), std::string::npos) << c << " names " << other << ": " << xml;
+      }
+    }
+  }
+}
 
 // The update over DDS: the predictor's log shows the request, the learner's
 // the new version, the model store holds every published version, and the
@@ -62,7 +84,9 @@ TEST_P(GraphEqualsInProcessTest, EveryKeyOfTheSummaryIsIdentical) {
   TempDir tmp;
   ASSERT_TRUE(tmp.ok());
   const auto start = Clock::now();
-  const LaunchResult r = Launch(c.compose, c.domain, tmp / "out", c.timeout_s, {"--quiet"});
+  std::vector<std::string> args = {"--quiet"};
+  args.insert(args.end(), c.extra.begin(), c.extra.end());
+  const LaunchResult r = Launch(c.compose, c.domain, tmp / "out", c.timeout_s, args);
   std::printf("[integration] %s: nrmc-launch exit %d after %.1f s\n", c.name, r.run.exit_code, SecondsSince(start));
   ASSERT_FALSE(r.run.timed_out) << Tail(r.lines);
   ASSERT_EQ(r.run.exit_code, 0) << Tail(r.lines);
@@ -96,7 +120,8 @@ INSTANTIATE_TEST_SUITE_P(
                     Case{"oracle", ComposeFile("oscillatory-oracle.pbtxt"), 104, 120},
                     Case{"windowed", DataFile("oscillatory-windowed.pbtxt"), 106, 120},
                     Case{"delay", ComposeFile("oscillatory-delay.pbtxt"), 107, 120},
-                    Case{"change_with_update", ComposeFile("oscillatory-change.pbtxt"), 170, 240, UpdatedOverDds}),
+                    Case{"change_with_update", ComposeFile("oscillatory-change.pbtxt"), 170, 240, UpdatedOverDds},
+                    Case{"oscillatory_secured", ComposeFile("oscillatory.pbtxt"), 200, 150, Secured, {"--security"}}),
     [](const testing::TestParamInfo<Case>& info) { return std::string(info.param.name); });
 
 }  // namespace

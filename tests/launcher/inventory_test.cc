@@ -239,6 +239,8 @@ TEST(InventoryTest, ExamplesInDeployAreValid) {
     ++examples;
     const Result<deploy::Inventory> r = LoadInventory(entry.path().string());
     EXPECT_TRUE(r.ok()) << r.status().message();
+    // Every multi-host example runs secured (docs/design.md, "Security").
+    EXPECT_TRUE(r.ok() && r->security()) << name << " has no security: true";
   }
   EXPECT_GE(examples, 2) << "no deploy/inventory-*.pbtxt in " << dir;
   const Result<deploy::Inventory> two = LoadInventory((dir / "inventory-two-machines.pbtxt").string());

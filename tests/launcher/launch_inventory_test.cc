@@ -201,6 +201,38 @@ TEST_F(LaunchInventoryTest, RunsEachComponentOnItsHost) {
   EXPECT_EQ(commands.find("nrmc-monitor"), std::string::npos) << commands;
 }
 
+// Security across hosts (docs/design.md, "Security"): each process has its
+// own configuration naming only its credentials, and an ssh host is sent
+// exactly its process's files (never a CA key) and uses them at their copies.
+TEST_F(LaunchInventoryTest, SecuredSshHostGetsOnlyItsProcessesCredentials) {
+  const std::string pki = (root_ / "pki").string();
+  ASSERT_EQ(std::system(("bash " NRMC_SOURCE_DIR "/deploy/security-pki.sh " + pki + " --tool " NRMC_SECURITY_BINARY
+                         " >/dev/null")
+                            .c_str()),
+            0);
+  const Launched r = Launch(Args({"--security-dir", pki, "--quiet"}));
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  EXPECT_NE(r.out.find("launcher: security: on, credentials " + pki + "\n"), std::string::npos) << r.out;
+  const std::string remote = (root_ / "remote").string();
+  const std::string ssh_log = ReadFile(root_ / "ssh.log");
+  const size_t copy = ssh_log.find(" me@m3:" + remote + "/\n");
+  ASSERT_NE(copy, std::string::npos) << ssh_log;
+  const std::string files = ssh_log.substr(ssh_log.rfind("scp ", copy), copy - ssh_log.rfind("scp ", copy));
+  for (const std::string f : {(out() / "cyclonedds-m3-camera-sim.xml").string(), pki + "/identity_ca.pem",
+                              pki + "/permissions_ca.pem", pki + "/governance.p7s", pki + "/camera-sim.cert.pem",
+                              pki + "/camera-sim.key.pem", pki + "/camera-sim.permissions.p7s"})
+    EXPECT_NE(files.find(f), std::string::npos) << f << " not copied: " << files;
+  EXPECT_EQ(files.find("_key.pem"), std::string::npos) << "a CA key copied: " << files;
+  EXPECT_EQ(files.find("predictor."), std::string::npos) << "another identity's file copied: " << files;
+  const std::string xml = ReadFile(fs::path(remote) / "cyclonedds-m3-camera-sim.xml");
+  EXPECT_NE(xml.find("<PrivateKey>file:" + remote + "/camera-sim.key.pem</PrivateKey>"), std::string::npos) << xml;
+  EXPECT_NE(ReadFile(fs::path(remote) / "camera-sim.args").find("uri=file://" + remote + "/cyclonedds-m3-camera-sim.xml\n"),
+            std::string::npos);
+  const std::string local = ReadFile(out() / "cyclonedds-h1-servo-controller.xml");
+  EXPECT_NE(local.find("<PrivateKey>file:" + pki + "/servo-controller.key.pem</PrivateKey>"), std::string::npos) << local;
+  EXPECT_NE(local.find("<NetworkInterface address=\"127.0.0.1\" name=\"lo\"/>"), std::string::npos) << local;
+}
+
 TEST_F(LaunchInventoryTest, DomainFlagOverridesTheInventory) {
   const Launched r = Launch(Args({"--domain", "12", "--quiet"}));
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;

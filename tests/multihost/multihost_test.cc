@@ -27,6 +27,9 @@
 //   163 the loopback run of LockstepOscillatoryAcrossThreeHostsMatchesLoopback
 //   164 CutLinkIsReportedByHostAndDiscoveryRecovers
 //   165 TsharkSeesTheTopicNamesOnAHostInterface
+// and two of the security tests' range (200..209):
+//   206 SecuredLockstepAcrossThreeHostsMatchesLoopback (inventory security: true)
+//   207 its unsecured loopback run
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/stat.h>
@@ -51,6 +54,8 @@ constexpr unsigned kDomainKill = 162;
 constexpr unsigned kDomainLocal = 163;  // the loopback run the lockstep test compares with
 constexpr unsigned kDomainCut = 164;
 constexpr unsigned kDomainTshark = 165;
+constexpr unsigned kDomainSecured = 206;
+constexpr unsigned kDomainSecuredLocal = 207;
 
 // The in-process value of record for compose/oscillatory.pbtxt (seed 1, README), for the log.
 constexpr double kKnownOscillatoryRho = 0.01744949759;
@@ -170,7 +175,9 @@ bool SameFile(const std::string& a, const std::string& b) {
 // exec'd it (its /proc/<pid>/exe is the component), it runs in the host's
 // namespace with the host's Cyclone configuration. Keeps reading the
 // launcher's output meanwhile so the launcher never blocks on its pipe.
-void ExpectInNamespace(Process* launcher, const Started& s, const NetnsHosts& hosts, const std::string& out_dir) {
+// With security each process has its own configuration, cyclonedds-<host>-<identity>.xml.
+void ExpectInNamespace(Process* launcher, const Started& s, const NetnsHosts& hosts, const std::string& out_dir,
+                       bool secured) {
   const std::string host = s.name.substr(0, s.name.find('/'));
   const std::string component = s.name.substr(s.name.find('/') + 1);
   const std::string proc = "/proc/" + std::to_string(s.pid);
@@ -189,7 +196,9 @@ void ExpectInNamespace(Process* launcher, const Started& s, const NetnsHosts& ho
   EXPECT_FALSE(SameFile(proc + "/ns/net", "/proc/self/ns/net")) << s.name << " runs in the test's namespace";
   std::string environ_text = "\n" + ReadFile(proc + "/environ");
   for (char& c : environ_text) c = c == '\0' ? '\n' : c;
-  EXPECT_NE(environ_text.find("\nCYCLONEDDS_URI=file://" + out_dir + "/cyclonedds-" + host + ".xml\n"),
+  const std::string identity = component == "watch" ? "monitor" : component;
+  EXPECT_NE(environ_text.find("\nCYCLONEDDS_URI=file://" + out_dir + "/cyclonedds-" + host +
+                              (secured ? "-" + identity : "") + ".xml\n"),
             std::string::npos)
       << s.name << " environment:\n"
       << environ_text;
@@ -208,7 +217,7 @@ struct CheckedRun {
 };
 CheckedRun StartChecked(const std::string& compose, const std::string& inventory, unsigned domain,
                         const std::string& out, const NetnsHosts& hosts, bool quiet, const std::string& stop_at,
-                        double timeout_s) {
+                        double timeout_s, bool secured = false) {
   CheckedRun run;
   std::vector<std::string> argv = {LaunchBinary(),         compose, "--inventory", inventory,   "--domain",
                                    std::to_string(domain), "--out", out,           "--timeout", "240"};
@@ -225,7 +234,7 @@ CheckedRun StartChecked(const std::string& compose, const std::string& inventory
     if (!s.empty()) {
       const bool watcher = s[0].name.size() > 6 && s[0].name.substr(s[0].name.size() - 6) == "/watch";
       (watcher ? run.watchers : run.started).push_back(s[0]);
-      ExpectInNamespace(run.launcher.get(), s[0], hosts, out);
+      ExpectInNamespace(run.launcher.get(), s[0], hosts, out, secured);
       if (!watcher) ++run.checked;
     }
     if (!stop_at.empty() && line->find(stop_at) != std::string::npos) break;
@@ -237,6 +246,22 @@ std::string TenDigits(double v) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.10g", v);
   return buf;
+}
+
+// Every result of a run across hosts as the loopback run's, not only rho
+// (timing and latency fields aside), to the digits summary.json keeps.
+void ExpectSameResults(const std::string& summary, const std::string& local) {
+  for (const char* key : {"frames", "learn_frames", "cancel_frames", "k", "energy_kept", "period_estimated_s",
+                          "manifold_fit_rms", "residual_rms_px", "passive_rms_px", "ratio", "ratio_db",
+                          "prediction_rms_px", "max_residual_px", "rho_late", "model_version", "model_updates",
+                          "twists_received", "frames_without_twist", "frames_dropped", "dropped_samples"}) {
+    const std::optional<double> a = JsonNumber(summary, key), b = JsonNumber(local, key);
+    if (!b) continue;  // a field this build's camera-sim does not write
+    ASSERT_TRUE(a.has_value()) << key << " missing across hosts";
+    EXPECT_EQ(TenDigits(*a), TenDigits(*b)) << key;
+  }
+  EXPECT_EQ(JsonNumber(summary, "frames").value_or(-1), 3000);
+  EXPECT_EQ(JsonNumber(summary, "twists_received").value_or(-1), 3000);  // lockstep: one twist per frame
 }
 
 TEST(MultihostTest, LockstepOscillatoryAcrossThreeHostsMatchesLoopback) {
@@ -317,18 +342,7 @@ TEST(MultihostTest, LockstepOscillatoryAcrossThreeHostsMatchesLoopback) {
   EXPECT_EQ(TenDigits(*rho), TenDigits(*local_rho));
   EXPECT_LE(std::abs(*rho - *local_rho), 1e-9 * *local_rho);
   EXPECT_LT(*rho, 0.05);
-  // Every result of the run, not only rho (timing and latency fields aside).
-  for (const char* key : {"frames", "learn_frames", "cancel_frames", "k", "energy_kept", "period_estimated_s",
-                          "manifold_fit_rms", "residual_rms_px", "passive_rms_px", "ratio_db", "prediction_rms_px",
-                          "max_residual_px", "rho_late", "model_version", "model_updates", "twists_received",
-                          "frames_without_twist", "frames_dropped", "dropped_samples"}) {
-    const std::optional<double> a = JsonNumber(summary, key), b = JsonNumber(local.summary, key);
-    if (!b) continue;  // a field this build's camera-sim does not write
-    ASSERT_TRUE(a.has_value()) << key << " missing across hosts";
-    EXPECT_EQ(TenDigits(*a), TenDigits(*b)) << key;
-  }
-  EXPECT_EQ(JsonNumber(summary, "frames").value_or(-1), 3000);
-  EXPECT_EQ(JsonNumber(summary, "twists_received").value_or(-1), 3000);  // lockstep: one twist per frame
+  ExpectSameResults(summary, local.summary);
 
   // The traffic went over the veths: every 307 kB image leaves h1 (the
   // bridge's port veth-h1 receives it) and reaches the tracker on h2 (veth-h2
@@ -347,6 +361,42 @@ TEST(MultihostTest, LockstepOscillatoryAcrossThreeHostsMatchesLoopback) {
   // host watchers subscribe to no periodic topic; one that did tripled this).
   EXPECT_LT(h1_out, image_bytes * 3 / 2);
   EXPECT_GT(h3_out, 3000LL * 100);  // at least 100 bytes of twist and prediction per frame
+}
+
+// DDS Security across the three namespace hosts (the inventory's
+// `security: true`; docs/design.md, "Security"): every process, the host
+// watchers included, runs with its own generated configuration and
+// credentials, and the run equals the unsecured loopback run digit for digit.
+TEST(MultihostTest, SecuredLockstepAcrossThreeHostsMatchesLoopback) {
+  NRMC_REQUIRE_NETNS();
+  TempDir tmp("nrmc-multihost");
+  ASSERT_TRUE(tmp.ok());
+  const std::string inventory = tmp / "inventory.pbtxt";
+  NetnsHosts hosts('s', 3, inventory);
+  ASSERT_TRUE(hosts.ok()) << hosts.output();
+  WriteFile(inventory, ReadFile(inventory) + "\nsecurity: true\n");
+  const std::string compose = ComposeFile("oscillatory.pbtxt");
+  const std::string out = tmp / "out";
+  CheckedRun run = StartChecked(compose, inventory, kDomainSecured, out, hosts, /*quiet=*/true, "", 270, true);
+  ASSERT_TRUE(run.launcher);
+  ASSERT_TRUE(run.launcher->Wait(30)) << Tail(run.launcher->lines());
+  const std::vector<std::string>& lines = run.launcher->lines();
+  ASSERT_EQ(run.launcher->exit_code(), 0) << Tail(lines);
+  EXPECT_EQ(run.checked, 5);
+  EXPECT_EQ(run.watchers.size(), 3u) << Tail(lines);
+  EXPECT_GE(FindLine(lines, "launcher: security: on, credentials " + out + "/security"), 0) << Tail(lines);
+  EXPECT_LT(FindLine(lines, " is gone"), 0) << Tail(lines);
+  const std::string xml = ReadFile(out + "/cyclonedds-h3-servo-controller.xml");
+  EXPECT_NE(xml.find("<NetworkInterface address=\"10.213.0.13\" name=\"eth0\"/>"), std::string::npos) << xml;
+  EXPECT_NE(xml.find("/servo-controller.key.pem</PrivateKey>"), std::string::npos) << xml;
+  const std::string summary = ReadFile(out + "/summary.json");
+  ASSERT_FALSE(summary.empty()) << "no summary.json in " << out;
+  const LaunchResult local = Launch(compose, kDomainSecuredLocal, tmp / "local", 240, {"--quiet"});
+  ASSERT_EQ(local.run.exit_code, 0) << Tail(local.lines);
+  std::printf("[multihost] secured across hosts rho %s, loopback without security %s\n",
+              TenDigits(JsonNumber(summary, "ratio").value_or(-1)).c_str(),
+              TenDigits(JsonNumber(local.summary, "ratio").value_or(-1)).c_str());
+  ExpectSameResults(summary, local.summary);
 }
 
 // Ctrl-C: the launcher SIGTERMs its children, which are the components
