@@ -105,8 +105,8 @@ target_link_libraries(security_probe PRIVATE nrmc_runtime)
 nrmc_add_tests(security PREFIX security_ LIBS nrmc_runtime nrmc_config nrmc_core TIMEOUT 400
   LABEL integration SERIAL
   DEFINES ${NRMC_GRAPH_DEFINES} NRMC_SECURITY_BINARY="$<TARGET_FILE:nrmc-security>"
-          NRMC_SECURITY_PROBE_BINARY="$<TARGET_FILE:security_probe>"
-  DEPENDS ${NRMC_GRAPH_BINARIES} nrmc-security security_probe)
+          NRMC_SECURITY_PROBE_BINARY="$<TARGET_FILE:security_probe>" NRMC_RECORD_BINARY="$<TARGET_FILE:nrmc-record>"
+  DEPENDS ${NRMC_GRAPH_BINARIES} nrmc-security security_probe nrmc-record)
 
 # deploy/ddsperf.sh: the transport baseline on the project's configuration
 # (the DDS tools); domain 176; it must print a one-way latency.

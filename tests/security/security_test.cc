@@ -11,6 +11,7 @@
 //   203 ReadOnlyMonitorListsTheSecuredGraph
 //   204 NoPlaintextMarkerOnTheWireWithSecurity (and 208: the same without)
 //   205 BadCredentialsAreNamedBeforeAnythingStarts
+//   (200: graph_test's oscillatory_secured; 206, 207: the secured multihost test)
 #include <cmath>
 #include <regex>
 #include <cstdio>
@@ -156,8 +157,9 @@ TEST_F(SecurityTest, AValidIdentityWithoutPublishPermissionCannotCreateATwistWri
 }
 
 // nrmc-monitor with the read-only "monitor" identity lists the secured
-// graph's participants with their status and the topics; without
-// credentials it sees the participants' plain announcements but no status.
+// graph's participants with their status and the topics, and nrmc-record as
+// "recorder" records its features; without credentials the monitor sees the
+// participants' plain announcements but no status.
 TEST_F(SecurityTest, ReadOnlyMonitorListsTheSecuredGraph) {
   constexpr unsigned kDomain = 203;
   TempDir tmp;
@@ -175,6 +177,11 @@ TEST_F(SecurityTest, ReadOnlyMonitorListsTheSecuredGraph) {
   const RunResult topics = RunCommand({monitor, "topics", "--domain", d, "--security", ours_, "--wait", "3"}, 30);
   launcher->Pump(0.01);
   const RunResult blind = RunCommand({monitor, "ps", "--domain", d, "--wait", "3"}, 30);
+  launcher->Pump(0.01);
+  // nrmc-record as the read-only "recorder" identity gets the features.
+  const RunResult record = RunCommand({NRMC_RECORD_BINARY, "--domain", d, "--security", ours_, "--topic",
+                                       "nrmc/vision/features", "--duration", "2", "--out", tmp / "features.nrec"},
+                                      30);
   std::printf("[security] nrmc-monitor ps --security:\n%s\nwithout credentials:\n%s\n", ps.output.c_str(),
               blind.output.c_str());
   EXPECT_EQ(ps.exit_code, 0) << ps.output;
@@ -190,6 +197,8 @@ TEST_F(SecurityTest, ReadOnlyMonitorListsTheSecuredGraph) {
   EXPECT_EQ(topics.exit_code, 0) << topics.output;
   EXPECT_NE(topics.output.find("nrmc/control/twist"), std::string::npos) << topics.output;
   EXPECT_NE(topics.output.find("nrmc::control::Twist"), std::string::npos) << topics.output;
+  EXPECT_EQ(record.exit_code, 0) << record.output;
+  EXPECT_TRUE(std::regex_search(record.output, std::regex(": [1-9][0-9]* samples"))) << record.output;
   ASSERT_TRUE(launcher->Wait(180)) << Tail(launcher->lines());
   EXPECT_EQ(launcher->exit_code(), 0) << Tail(launcher->lines());
 }
