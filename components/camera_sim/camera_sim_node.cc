@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <fstream>
 #include <string>
@@ -9,6 +10,7 @@
 #include <vector>
 
 #include "config/config.h"
+#include "core/control.h"
 
 namespace nrmc::camera_sim {
 namespace {
@@ -72,7 +74,12 @@ Status CameraSimNode::Init() {
   NRMC_RETURN_IF_ERROR(In(&twist_r_, topics::kTwist, [this] { return OnTwist(); }));
   NRMC_RETURN_IF_ERROR(In(&model_r_, topics::kModel, [this] { return OnModel(); }));
   NRMC_RETURN_IF_ERROR(In(&prediction_r_, topics::kPrediction, [this] { return OnPrediction(); }));
-  NRMC_RETURN_IF_ERROR(In(&status_r_, topics::kStatus, nullptr));  // the start gate's, polled
+  // The start gate's, and every component's counts for the summary: taken as they come, so a
+  // burst of refused samples cannot push a component's latest status out of the history.
+  NRMC_RETURN_IF_ERROR(In(&status_r_, topics::kStatus, [this] {
+    TakeStatuses();
+    return Status::Ok();
+  }));
 
   // The partial 3-D model, latched for the tracker.
   const Eigen::Matrix3Xd& shape = world_->object_model();
@@ -114,6 +121,32 @@ Status CameraSimNode::PublishFrame() {
   return Emit(image_w_, img, !f.first_render);  // a lockstep resend is not counted twice
 }
 
+std::optional<CameraSimNode::TwistRefusal> CameraSimNode::CheckTwist(const nrmc_control_Twist& t, int64_t f) const {
+  using runtime::Refusal;
+  Vector6d v;
+  for (int i = 0; i < 6; ++i) v[i] = t.velocity[i];
+  const Status envelope =
+      CheckTwistEnvelope(v, config_.twist_limits().max_linear_mps(), config_.twist_limits().max_angular_radps());
+  if (!envelope.ok()) return TwistRefusal{Refusal::kEnvelope, envelope.message()};
+  if (f == last_twist_frame_) return std::nullopt;  // a resend's duplicate (the caller skips it)
+  const int64_t k = world_->frame();
+  // No twist can answer a frame that was not published yet (a flood from frame 1e9 once locked
+  // the servo out: its twists all looked older).
+  if (f > k)
+    return TwistRefusal{Refusal::kFrame,
+                        "a twist for a frame not yet published (the camera is at frame " + std::to_string(k) + ")"};
+  if (f < last_twist_frame_)
+    return TwistRefusal{Refusal::kFrame, "older than the last twist's frame " + std::to_string(last_twist_frame_) +
+                                             " (replayed or out of order)"};
+  // Realtime: a command for a frame twice stale_twist_s behind is stale by construction.
+  const int64_t max_lag = std::max<int64_t>(
+      2, 2 * static_cast<int64_t>(std::ceil(config_.run().stale_twist_s() * config_.run().rate_hz())));
+  if (!Lockstep() && f < k - max_lag)
+    return TwistRefusal{Refusal::kFrame, "more than " + std::to_string(max_lag) + " frames behind the camera's " +
+                                             std::to_string(k)};
+  return std::nullopt;
+}
+
 Status CameraSimNode::OnTwist() {
   const int64_t now = dds_time();
   NRMC_ASSIGN_OR_RETURN(std::vector<nrmc_control_Twist> twists,
@@ -126,8 +159,13 @@ Status CameraSimNode::OnTwist() {
                           return Result<nrmc_control_Twist>(t);
                         }));
   for (const nrmc_control_Twist& t : twists) {
-    const int64_t f = static_cast<int64_t>(t.frame);
-    if (f <= last_twist_frame_) continue;  // a resend's duplicate, or out of order
+    const int64_t f = static_cast<int64_t>(std::min<uint64_t>(t.frame, INT64_MAX));
+    // The safety envelope (docs/design.md, "Safety envelope"): refused and counted, never applied.
+    if (const std::optional<TwistRefusal> refused = CheckTwist(t, f)) {
+      (void)status().Refuse(refused->reason, topics::kTwist, "twist: frame " + std::to_string(t.frame) + ": " + refused->why);
+      continue;
+    }
+    if (f == last_twist_frame_) continue;  // a resend's duplicate
     last_twist_frame_ = f;
     ++twists_received_;
     counters_.limited_frames = static_cast<int>(t.limited_frames);
@@ -224,11 +262,23 @@ Status CameraSimNode::OnResend() {
   const double since_last = (dds_time() - last_send_ns_) * 1e-9;
   const int64_t k = world_->frame();
   if (!waiting_for_model_ && last_twist_frame_ < k) {
-    if (since > config_.run().lockstep_timeout_s())
-      return Status::FailedPrecondition("lockstep: no twist for frame " + std::to_string(k) + " after " +
-                                        std::to_string(config_.run().lockstep_timeout_s()) + " s");
+    if (since > config_.run().lockstep_timeout_s()) {
+      // Who waited for what, and what the others said last (docs/design.md, "Clocks").
+      TakeStatuses();
+      std::string peers;
+      for (const auto& [name, state] : peers_) peers += (peers.empty() ? "" : ", ") + name + " " + runtime::StateName(state);
+      char what[320];
+      std::snprintf(what, sizeof(what),
+                    "lockstep: camera-sim waited %.1f s (lockstep_timeout_s) for the twist of frame %lld from %s "
+                    "(the frame was sent %lld more times; last twist: frame %lld); components: ",
+                    since, static_cast<long long>(k), runtime::FindTopic(topics::kTwist)->written_by,
+                    static_cast<long long>(resends_for_frame_), static_cast<long long>(last_twist_frame_));
+      return Status::FailedPrecondition(what + (peers.empty() ? std::string("none reported") : peers));
+    }
     if (since_last > config_.run().lockstep_resend_s()) {
       ++resends_;
+      resends_for_frame_ = published_ns_ == resent_of_ns_ ? resends_for_frame_ + 1 : 1;
+      resent_of_ns_ = published_ns_;
       std::printf("lockstep: no twist for frame %lld after %.1f s; sending it again\n", static_cast<long long>(k),
                   since);
       std::fflush(stdout);
@@ -310,7 +360,12 @@ Status CameraSimNode::WriteSummary() {
   j.Add("stale_twist_s", config_.run().stale_twist_s());
   j.Add("lockstep_resends", static_cast<double>(resends_));
   j.Add("deadline_missed", static_cast<double>(twist_r_.DeadlinesMissed()));
-  j.Add("dropped_samples", static_cast<double>(status().dropped()));
+  // Every component's drops, from its latest status (docs/design.md, "Metric").
+  TakeStatuses();
+  std::vector<runtime::ComponentDrops> drops = {runtime::DropsOf(status())};
+  for (const auto& [peer, d] : peer_drops_) drops.push_back(d);
+  std::string drops_text;
+  runtime::AddDropsToSummary(drops, &j, &drops_text);
   JsonObject lat;
   std::string lat_text;
   for (const auto& [hop, q] : latency_.ms) {
@@ -331,7 +386,7 @@ Status CameraSimNode::WriteSummary() {
                 Lockstep() ? "lockstep" : "realtime", config_.run().rate_hz(), static_cast<long long>(twists_received_),
                 static_cast<long long>(dropped), static_cast<long long>(frames_without_twist_),
                 static_cast<long long>(stale_stops_), static_cast<long long>(resends_));
-  const std::string text = SummaryText(r) + extra + lat_text;
+  const std::string text = SummaryText(r) + extra + lat_text + drops_text;
   std::fputs(text.c_str(), stdout);
   std::fflush(stdout);
   if (!config_.summary_path().empty()) {
@@ -359,10 +414,16 @@ Status CameraSimNode::WriteSummary() {
   return Status::Ok();
 }
 
-bool CameraSimNode::GraphReady() {
+void CameraSimNode::TakeStatuses() {
   (void)status_r_.Take([&](const nrmc_system_ComponentStatus& s, const dds_sample_info_t&) {
-    if (s.component != nullptr) peers_[s.component] = s.state;
+    if (s.component == nullptr) return;
+    peers_[s.component] = s.state;
+    if (s.component != name()) peer_drops_[s.component] = runtime::DropsOf(s);
   });
+}
+
+bool CameraSimNode::GraphReady() {
+  TakeStatuses();
   for (const std::string& name : config_.await_components()) {
     auto it = peers_.find(name);
     if (it == peers_.end() || it->second == nrmc_system_STATE_STARTING || it->second == nrmc_system_STATE_FAILED)

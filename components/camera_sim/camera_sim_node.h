@@ -31,6 +31,7 @@
 #include "core/stages/judge.h"
 #include "runtime/component.h"
 #include "runtime/messages.h"
+#include "runtime/status_reporter.h"
 
 namespace nrmc::camera_sim {
 
@@ -61,6 +62,14 @@ class CameraSimNode : public runtime::Component {
   Status AfterLoop(Status loop_status) override;
   Status PublishFrame();        // renders and publishes frame k_
   Status OnTwist();
+  // Why twist `t` (for frame f) is refused (docs/design.md, "Safety envelope"): kEnvelope
+  // (any frame), then, unless it repeats the last twist's frame, kFrame (a future frame,
+  // older than the last, realtime: too far behind); none: applied (or a repeat).
+  struct TwistRefusal {
+    runtime::Refusal reason;
+    std::string why;
+  };
+  std::optional<TwistRefusal> CheckTwist(const nrmc_control_Twist& t, int64_t f) const;
   Status OnModel();
   Status OnPrediction();
   Status OnTick();              // realtime timer
@@ -79,8 +88,10 @@ class CameraSimNode : public runtime::Component {
   runtime::Reader<nrmc_control_Twist> twist_r_;
   runtime::Reader<nrmc_model_AppearanceModel> model_r_;
   runtime::Reader<nrmc_control_Prediction> prediction_r_;
-  runtime::Reader<nrmc_system_ComponentStatus> status_r_;  // the start gate's (not watched)
+  runtime::Reader<nrmc_system_ComponentStatus> status_r_;  // the start gate's, the summary's counts
   std::map<std::string, nrmc_system_ComponentState> peers_;
+  std::map<std::string, runtime::ComponentDrops> peer_drops_;  // the other components' latest counts
+  void TakeStatuses();  // into peers_ and peer_drops_
   bool GraphReady();
   Status StartRun();  // the first frame, then the resend or tick timer
   runtime::Loop::Timer start_timer_, resend_timer_, tick_timer_, summary_timer_;
@@ -96,6 +107,7 @@ class CameraSimNode : public runtime::Component {
   int64_t twists_received_ = 0,
           frames_without_twist_ = 0,  // realtime: ticks at which the twist for the frame had not come yet
           stale_stops_ = 0, resends_ = 0;
+  int64_t resends_for_frame_ = 0, resent_of_ns_ = 0;  // lockstep: resends of the frame first sent at resent_of_ns_
   int64_t next_tick_ns_ = 0;      // realtime: when the next frame is due (fixed-rate schedule)
   int64_t stopped_since_k_ = -1;  // realtime: the camera has been stopped (stale twist) since this frame, or -1
   int64_t last_twist_frame_ = -1;

@@ -534,6 +534,11 @@ Result<std::string> ComponentConfigText(const Compose& compose, const std::strin
   if (component == "camera-sim") {
     CameraSimConfig c = compose.camera_sim();
     if (compose.servo_controller().control().mode() == ORACLE) c.set_publish_oracle(true);
+    // The envelope of the twists it accepts: the servo's own limits (docs/design.md, "Safety envelope").
+    if (!c.has_twist_limits()) {
+      c.mutable_twist_limits()->set_max_linear_mps(compose.servo_controller().control().max_linear_mps());
+      c.mutable_twist_limits()->set_max_angular_radps(compose.servo_controller().control().max_angular_radps());
+    }
     // Frame 0 waits for the components that start with it (a delayed one joins late by design).
     if (c.await_components_size() == 0) {
       for (const Component& comp : compose.component())

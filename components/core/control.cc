@@ -1,6 +1,7 @@
 #include "core/control.h"
 
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include <Eigen/SVD>
@@ -94,6 +95,21 @@ Vector6d LimitTwist(const Vector6d& twist, double max_linear, double max_angular
   if (w > max_angular) scale = std::min(scale, max_angular / w);
   if (limited != nullptr) *limited = scale < 1.0;
   return twist * scale;
+}
+
+Status CheckTwistEnvelope(const Vector6d& twist, double max_linear, double max_angular) {
+  if (!twist.allFinite()) return Status::InvalidArgument("twist: not finite");
+  const double v = twist.head<3>().norm(), w = twist.tail<3>().norm();
+  char what[160];
+  if (v > max_linear * (1 + 1e-9)) {
+    std::snprintf(what, sizeof(what), "twist: |v| %.6g m/s exceeds the limit %.6g m/s", v, max_linear);
+    return Status::InvalidArgument(what);
+  }
+  if (w > max_angular * (1 + 1e-9)) {
+    std::snprintf(what, sizeof(what), "twist: |w| %.6g rad/s exceeds the limit %.6g rad/s", w, max_angular);
+    return Status::InvalidArgument(what);
+  }
+  return Status::Ok();
 }
 
 Result<ControlOutput> ComputeTwist(const ControlInput& in, const ControlOptions& options) {

@@ -78,4 +78,9 @@ Result<ControlOutput> ComputeTwist(const ControlInput& input, const ControlOptio
 // Scales the twist as a whole (keeping its direction) so |v| and |w| respect the limits.
 Vector6d LimitTwist(const Vector6d& twist, double max_linear, double max_angular, bool* limited = nullptr);
 
+// The safety envelope (docs/design.md, "Safety envelope"): an error naming the
+// value when the twist is not finite or faster than the limits. LimitTwist's
+// output always passes (a relative tolerance of 1e-9 for its rounding).
+Status CheckTwistEnvelope(const Vector6d& twist, double max_linear, double max_angular);
+
 }  // namespace nrmc

@@ -81,6 +81,8 @@ Status FeatureTrackerNode::OnImage() {
             cv::Mat(static_cast<int>(m.height), static_cast<int>(m.width), CV_8UC1, m.pixels._buffer).clone();
         return f;
       }));
+  frames = runtime::KeepInOrder(std::move(frames), &image_order_, now, status(), image_r_.topic(), "image",
+                                [](const Frame& f) { return f.second.camera.frame; });
   for (Frame& f : frames) {
     const uint64_t k = f.second.camera.frame;
     // A resend keeps the stamps of the frame's first pass.

@@ -46,6 +46,8 @@ class FeatureTrackerNode : public runtime::Component {
   TrackerStage stage_;
   // The stamps of the frames given to the stage (a pending one, the last one).
   std::map<uint64_t, nrmc_common_Stamps> stamps_;
+  // Images that cannot be the next frame are refused (runtime/frame_order.h).
+  runtime::FrameOrder image_order_{run_qos().realtime, run_qos().rate_hz};
   // The last output as a message, kept for resends.
   std::optional<runtime::CameraStateMsg> out_state_;
   std::vector<nrmc_vision_Feature> out_points_;

@@ -168,7 +168,7 @@ void ManifoldLearnerNode::HandleUpdate(const nrmc_model_UpdateRequest& req, nrmc
 
 Status ManifoldLearnerNode::OnFeatures() {
   NRMC_ASSIGN_OR_RETURN(std::vector<runtime::FeatureFrame> frames,
-                        runtime::TakeFeatureFrames(features_r_, status(), &points_, nullptr));
+                        runtime::TakeFeatureFrames(features_r_, status(), &points_, nullptr, &features_order_));
   for (const runtime::FeatureFrame& f : frames) {
     stage_.NoteFrameTime(f.camera.t);  // bounds an update request's times
     const int64_t before = stage_.collected();

@@ -64,6 +64,8 @@ class ManifoldLearnerNode : public runtime::Component {
   LearnerStage stage_;
   double dt_;
   int points_ = -1;  // set by the first valid frame
+  // Features that cannot be the next frame are refused (runtime/frame_order.h).
+  runtime::FrameOrder features_order_{run_qos().realtime, run_qos().rate_hz};
   int next_progress_decile_ = 1;
   std::string reply_error_;  // the storage behind the reply being written
 };

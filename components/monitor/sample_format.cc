@@ -79,18 +79,6 @@ const char* PhaseName(nrmc_common_RunPhase phase) {
   return "?";
 }
 
-const char* StateName(nrmc_system_ComponentState state) {
-  switch (state) {
-    case nrmc_system_STATE_STARTING: return "STARTING";
-    case nrmc_system_STATE_READY: return "READY";
-    case nrmc_system_STATE_RUNNING: return "RUNNING";
-    case nrmc_system_STATE_DEGRADED: return "DEGRADED";
-    case nrmc_system_STATE_STOPPING: return "STOPPING";
-    case nrmc_system_STATE_FAILED: return "FAILED";
-  }
-  return "?";
-}
-
 std::string FormatWallTime(int64_t ns) {
   const time_t secs = static_cast<time_t>(ns / 1000000000);
   struct tm tm {};
@@ -191,9 +179,13 @@ std::string FormatBody(const nrmc_control_Twist& m) {
 }
 
 std::string FormatBody(const nrmc_system_ComponentStatus& m) {
+  std::string refused;
+  for (const auto& [key, count] : runtime::DropsOf(m).refused)
+    refused += (refused.empty() ? "" : ", ") + key + " " + std::to_string(count);
   return Line("component", Str(m.component)) + Printf("  pid: %d  host: %s\n", m.pid, Str(m.host).c_str()) +
          Printf("  state: %s  progress: %.3g\n", StateName(m.state), m.progress) + Line("detail", Str(m.detail)) +
          Printf("  frames: %" PRIu64 "  dropped: %" PRIu64 "\n", m.frames, m.dropped) +
+         (refused.empty() ? "" : Line("refused", refused)) +
          Line("last_warning", Str(m.last_warning)) + Line("stamp", FormatWallTime(m.stamp_ns));
 }
 

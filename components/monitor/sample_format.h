@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <string>
 
+#include "runtime/status_reporter.h"
 #include "runtime/types.h"
 
 namespace nrmc::monitor {
@@ -38,7 +39,7 @@ std::string FormatBody(const nrmc_system_ComponentStatus& m);
 // "learning", "waiting", "cancelling", "done".
 const char* PhaseName(nrmc_common_RunPhase phase);
 // "STARTING", "READY", "RUNNING", "DEGRADED", "STOPPING", "FAILED".
-const char* StateName(nrmc_system_ComponentState state);
+using runtime::StateName;  // runtime/status_reporter.h
 // "2024-05-01 12:00:00.123456" (UTC) for a CLOCK_REALTIME time in ns.
 std::string FormatWallTime(int64_t ns);
 

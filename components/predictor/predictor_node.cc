@@ -158,7 +158,8 @@ Status PredictorNode::OnModel() {
 
 Status PredictorNode::OnFeatures() {
   NRMC_ASSIGN_OR_RETURN(std::vector<runtime::FeatureFrame> frames,
-                        runtime::TakeFeatureFrames(features_r_, status(), &points_, &nrmc_common_Stamps::predictor_in_ns));
+                        runtime::TakeFeatureFrames(features_r_, status(), &points_, &nrmc_common_Stamps::predictor_in_ns,
+                                                   &features_order_));
   for (const runtime::FeatureFrame& f : frames) {
     if (f.camera.phase == RunPhase::kCancelling) stamps_.emplace(f.camera.frame, f.stamps);
     NRMC_RETURN_IF_ERROR(Handle(stage_.OnFeatures(f)));

@@ -63,6 +63,8 @@ class PredictorNode : public runtime::Component {
   uint32_t request_base_version_ = 0;  // of the request in flight (one at a time)
   int points_ = -1;
   std::map<uint64_t, nrmc_common_Stamps> stamps_;  // of the cancelling frames not yet answered
+  // Features that cannot be the next frame are refused (runtime/frame_order.h).
+  runtime::FrameOrder features_order_{run_qos().realtime, run_qos().rate_hz};
   nrmc_common_Stamps last_stamps_{};               // of the last answer (a resend repeats it)
   // The outgoing message's buffers.
   std::vector<double> out_ff_, out_lead_, out_ref_;

@@ -2,7 +2,9 @@
 
 namespace nrmc::runtime {
 
-RunQos RunQosOf(const config::Run& run) { return {run.clock() == config::REALTIME, run.stale_twist_s()}; }
+RunQos RunQosOf(const config::Run& run) {
+  return {run.clock() == config::REALTIME, run.stale_twist_s(), run.rate_hz()};
+}
 
 Component::Component(const Participant& participant, std::string name, RunQos run)
     : participant_(participant), loop_(participant), name_(std::move(name)), run_(run) {}

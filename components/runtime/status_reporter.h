@@ -11,7 +11,9 @@
 #include <utility>
 #include <vector>
 
+#include "core/json.h"
 #include "core/status.h"
+#include "runtime/frame_order.h"
 #include "runtime/messages.h"
 #include "runtime/types.h"
 
@@ -26,6 +28,8 @@ enum class Refusal {
   kOther,      // a stage refused what the sample asked for
 };
 const char* RefusalName(Refusal r);  // "malformed", "writer", "frame", "envelope", "other"
+// "STARTING", "READY", "RUNNING", "DEGRADED", "STOPPING", "FAILED".
+const char* StateName(nrmc_system_ComponentState state);
 
 class StatusReporter {
  public:
@@ -62,6 +66,19 @@ class StatusReporter {
 // The status topic's port (used by writers and by tools that read it).
 Port StatusPort();
 
+// What one component refused, as its status says (docs/design.md, "Metric": the summary).
+struct ComponentDrops {
+  std::string component;
+  uint64_t dropped = 0;
+  std::map<std::string, uint64_t> refused;  // "<topic> <reason>" ("<reason>" without a topic) -> count
+};
+ComponentDrops DropsOf(const nrmc_system_ComponentStatus& s);
+ComponentDrops DropsOf(const StatusReporter& r);
+// Adds to a run summary "dropped_samples" (the sum over `drops`) and
+// "dropped_by_component" (each component's total and refusals), and to
+// `text` a line naming who dropped what.
+void AddDropsToSummary(const std::vector<ComponentDrops>& drops, JsonObject* json, std::string* text);
+
 // Counts the samples `admission` (may be null) refuses on `status` (kWriter).
 void CountRefusedWriters(WriterAdmission* admission, StatusReporter& status);
 template <typename T>
@@ -90,11 +107,30 @@ auto TakeChecked(Reader<T>& reader, StatusReporter& status, const std::string& w
   return out;
 }
 
+// The frames of `frames` that can be the next (`order`); the others are
+// refused (kFrame on `topic`, "<what>: <why>"). frame_of(const F&) -> uint64_t.
+template <typename F, typename FrameOf>
+std::vector<F> KeepInOrder(std::vector<F> frames, FrameOrder* order, int64_t now_ns, StatusReporter& status,
+                           const std::string& topic, const char* what, FrameOf&& frame_of) {
+  std::vector<F> kept;
+  kept.reserve(frames.size());
+  for (F& f : frames) {
+    if (std::optional<std::string> why = order->Check(frame_of(f), now_ns)) {
+      (void)status.Refuse(Refusal::kFrame, topic, std::string(what) + ": " + *why);
+      continue;
+    }
+    kept.push_back(std::move(f));
+  }
+  return kept;
+}
+
 // Feature frames from `reader` with their `stamp` (e.g. &Stamps::predictor_in_ns)
 // (if not null) set to the time they were taken. *points > 0 requires that many
 // points; *points <= 0 is set by the first valid sample, so the rest of the
-// same batch is already held to it.
+// same batch is already held to it. With an `order`, a frame that cannot be
+// the next is refused (kFrame).
 Result<std::vector<FeatureFrame>> TakeFeatureFrames(Reader<nrmc_vision_Features>& reader, StatusReporter& status,
-                                                    int* points, int64_t nrmc_common_Stamps::*stamp);
+                                                    int* points, int64_t nrmc_common_Stamps::*stamp,
+                                                    FrameOrder* order = nullptr);
 
 }  // namespace nrmc::runtime

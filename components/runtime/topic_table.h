@@ -64,6 +64,7 @@ bool ReadBy(const TopicInfo& topic, std::string_view component);
 struct RunQos {
   bool realtime = false;
   double stale_twist_s = 0.05;  // realtime: the twist's deadline
+  double rate_hz = 100;         // the frame rate (runtime/frame_order.h)
 };
 // The port of `topic` in such a run: the table's, with a realtime deadline
 // set to the run's stale_twist_s. Unknown topics are a programming error

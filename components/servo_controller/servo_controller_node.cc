@@ -29,6 +29,7 @@ runtime::NodeInfo ServoControllerNode::Info() {
 ServoControllerNode::ServoControllerNode(const Config& config, const runtime::Participant& participant,
                                          ServoStageOptions options)
     : Component(participant, "servo-controller", runtime::RunQosOf(config.run())), mode_(options.control.mode),
+      max_linear_mps_(options.control.max_linear_mps), max_angular_radps_(options.control.max_angular_radps),
       stage_(std::move(options)),
       prediction_wait_ns_(static_cast<dds_duration_t>(0.5e9 / config.run().rate_hz())),
       prediction_timeout_(loop_.NewTimer()) {}
@@ -51,7 +52,8 @@ Status ServoControllerNode::Init() {
 
 Status ServoControllerNode::OnFeatures() {
   NRMC_ASSIGN_OR_RETURN(std::vector<runtime::FeatureFrame> frames,
-                        runtime::TakeFeatureFrames(features_r_, status(), &points_, &nrmc_common_Stamps::servo_in_ns));
+                        runtime::TakeFeatureFrames(features_r_, status(), &points_, &nrmc_common_Stamps::servo_in_ns,
+                                                   &features_order_));
   for (const runtime::FeatureFrame& f : frames) {
     const int64_t k = static_cast<int64_t>(f.camera.frame);
     // s_d latched by the tracker may be waiting unread: take it before the stage needs it.
@@ -159,6 +161,10 @@ Status ServoControllerNode::Handle(Result<std::vector<TwistCommand>> twists) {
     out_.t = c.t;
     out_.phase = static_cast<nrmc_common_RunPhase>(c.phase);
     out_.mode = c.cancelling ? runtime::TwistModeCode(mode_) : 0;
+    // The safety envelope (docs/design.md, "Safety envelope"): the law limits its twist, and a
+    // twist outside the limits is never published (camera-sim would refuse it).
+    NRMC_RETURN_IF_ERROR(CheckTwistEnvelope(c.velocity, max_linear_mps_, max_angular_radps_)
+                             .WithContext("frame " + std::to_string(c.frame)));
     for (int i = 0; i < 6; ++i) out_.velocity[i] = c.velocity[i];
     out_.limited = c.limited;
     out_.feedforward_used = c.feedforward_used;

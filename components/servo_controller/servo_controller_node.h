@@ -52,11 +52,14 @@ class ServoControllerNode : public runtime::Component {
   runtime::Reader<nrmc_camera_GroundTruth> truth_r_;
   runtime::Writer<nrmc_control_Twist> twist_w_;
   ControlMode mode_;
+  double max_linear_mps_, max_angular_radps_;  // the envelope every published twist is inside
   ServoStage stage_;
   // Realtime: how long a frame waits for its prediction (half a frame; lockstep waits for it).
   dds_duration_t prediction_wait_ns_;
   runtime::Loop::Timer prediction_timeout_;
   int points_ = -1;
+  // Features that cannot be the next frame are refused (runtime/frame_order.h).
+  runtime::FrameOrder features_order_{run_qos().realtime, run_qos().rate_hz};
   // The hop stamps by frame: of the features given to the stage, of the predictions.
   std::map<int64_t, nrmc_common_Stamps> stamps_, prediction_stamps_;
   nrmc_control_Twist out_{};  // the last twist, kept for resends

@@ -438,6 +438,20 @@ TEST(ComponentConfigTextTest, OracleModePublishesTheOracle) {
   EXPECT_TRUE(sim.publish_oracle());
 }
 
+// camera-sim refuses twists faster than the servo's limits (docs/design.md, "Safety envelope").
+TEST(ComponentConfigTextTest, CameraSimGetsTheServoLimitsAsItsEnvelope) {
+  auto compose = ParseCompose("servo_controller { control { max_linear_mps: 0.5 max_angular_radps: 1.5 } }", "c.pbtxt");
+  ASSERT_TRUE(compose.ok()) << compose.status().message();
+  CameraSimConfig sim;
+  ASSERT_TRUE(ParseTextConfig(*ComponentConfigText(*compose, "camera-sim"), "s", &sim).ok());
+  EXPECT_EQ(sim.twist_limits().max_linear_mps(), 0.5);
+  EXPECT_EQ(sim.twist_limits().max_angular_radps(), 1.5);
+  Compose defaults;
+  ASSERT_TRUE(ParseTextConfig(*ComponentConfigText(defaults, "camera-sim"), "s", &sim).ok());
+  EXPECT_EQ(sim.twist_limits().max_linear_mps(), 2);
+  EXPECT_EQ(sim.twist_limits().max_angular_radps(), 4);
+}
+
 TEST(ComponentConfigTextTest, RunIsSetEvenWhenTheComposeHasNone) {
   Compose compose;
   auto text = ComponentConfigText(compose, "predictor");

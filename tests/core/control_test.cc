@@ -2,6 +2,7 @@
 #include "core/control.h"
 
 #include <cmath>
+#include <limits>
 
 #include <gtest/gtest.h>
 
@@ -139,6 +140,26 @@ TEST(ControlTest, VelocityLimitsKeepTheDirection) {
   EXPECT_NEAR(out(5), 0.2, 1e-12);
   EXPECT_EQ(LimitTwist(v, 10, 10, &limited), v);
   EXPECT_FALSE(limited);
+}
+
+// The safety envelope (docs/design.md, "Safety envelope"): whatever LimitTwist
+// gives passes; faster or non-finite twists are refused with the value.
+TEST(ControlTest, TwistEnvelopeAdmitsLimitedTwistsOnly) {
+  Vector6d v;
+  v << 3, 0, 4, 0.3, 0, 0.4;
+  EXPECT_TRUE(CheckTwistEnvelope(LimitTwist(v, 2.0, 4.0), 2.0, 4.0).ok());
+  EXPECT_TRUE(CheckTwistEnvelope(LimitTwist(v * 1e6, 2.0, 4.0), 2.0, 4.0).ok());
+  EXPECT_TRUE(CheckTwistEnvelope(Vector6d::Zero(), 2.0, 4.0).ok());
+  const Status fast = CheckTwistEnvelope(v, 2.0, 4.0);  // |v| 5
+  ASSERT_FALSE(fast.ok());
+  EXPECT_NE(fast.message().find("|v| 5 m/s exceeds the limit 2 m/s"), std::string::npos) << fast.message();
+  Vector6d spin = Vector6d::Zero();
+  spin(4) = 4.5;
+  const Status spinning = CheckTwistEnvelope(spin, 2.0, 4.0);
+  ASSERT_FALSE(spinning.ok());
+  EXPECT_NE(spinning.message().find("|w| 4.5 rad/s exceeds the limit 4 rad/s"), std::string::npos);
+  spin(4) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_NE(CheckTwistEnvelope(spin, 2.0, 4.0).message().find("not finite"), std::string::npos);
 }
 
 TEST(ControlTest, BadInputGivesClearErrors) {

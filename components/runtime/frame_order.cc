@@ -1,0 +1,45 @@
+#include "runtime/frame_order.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+namespace nrmc::runtime {
+
+std::optional<std::string> FrameOrder::Check(uint64_t frame, int64_t now_ns) {
+  if (!last_) {
+    last_ = anchor_frame_ = frame;
+    anchor_ns_ = now_ns;
+    return std::nullopt;
+  }
+  if (frame == *last_) return std::nullopt;  // a repeat (a resend): the stage answers it from its cache
+  if (frame < *last_)
+    return "frame " + std::to_string(frame) + " is older than the last frame " + std::to_string(*last_) +
+           " (replayed or out of order)";
+  if (!realtime_) {
+    if (frame == *last_ + 1) {
+      last_ = frame;
+      return std::nullopt;
+    }
+    return "frame " + std::to_string(frame) + " cannot be the next after frame " + std::to_string(*last_) +
+           " (lockstep frames are contiguous)";
+  }
+  const double elapsed_s = std::max(0.0, (now_ns - anchor_ns_) * 1e-9);
+  const double slack = std::max(2.0, 0.1 * rate_hz_);
+  const double reachable = static_cast<double>(anchor_frame_) + elapsed_s * rate_hz_ * 1.01 + slack;
+  if (static_cast<double>(frame) > reachable) {
+    char why[200];
+    std::snprintf(why, sizeof(why), "frame %llu is ahead of the clock (at most frame %.0f by now at %g Hz)",
+                  static_cast<unsigned long long>(frame), std::floor(reachable), rate_hz_);
+    return std::string(why);
+  }
+  // Behind the clock by more than the slack (a stall): the reference moves back to it.
+  if (static_cast<double>(frame) + 2 * slack < reachable) {
+    anchor_frame_ = frame;
+    anchor_ns_ = now_ns;
+  }
+  last_ = frame;
+  return std::nullopt;
+}
+
+}  // namespace nrmc::runtime

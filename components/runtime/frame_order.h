@@ -1,0 +1,39 @@
+// The frame order of one periodic input (docs/design.md, "Clocks"): a sample
+// for a frame that cannot be the next is refused, so one forged sample for a
+// later frame cannot make a stage take the real frames for old ones (it once
+// stalled a lockstep run for ever).
+// - Lockstep: frames are contiguous (frame k + 1 is rendered after the twist
+//   for k), so after frame L only L + 1 can come, or L again (a resend, which
+//   the stage answers from its cache). Older frames are refused (replayed or
+//   out of order) in both clocks.
+// - Realtime: frames may be skipped, never faster than the clock. A frame
+//   more than slack (max(2, 0.1 s of frames)) ahead of where the clock could
+//   have brought the frames since the first sample (rate_hz + 1 %) is refused;
+//   after a stall the reference moves back to the late frame.
+// The first sample (a node that starts or restarts) sets the reference.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+
+namespace nrmc::runtime {
+
+class FrameOrder {
+ public:
+  FrameOrder(bool realtime, double rate_hz) : realtime_(realtime), rate_hz_(rate_hz) {}
+  // Why `frame`, received at `now_ns`, cannot be the next one; nothing when it can
+  // (and it becomes the last frame when it is newer).
+  std::optional<std::string> Check(uint64_t frame, int64_t now_ns);
+  // The newest frame accepted, if any.
+  std::optional<uint64_t> last() const { return last_; }
+
+ private:
+  bool realtime_;
+  double rate_hz_;
+  std::optional<uint64_t> last_;
+  uint64_t anchor_frame_ = 0;  // realtime: a frame and when it came
+  int64_t anchor_ns_ = 0;
+};
+
+}  // namespace nrmc::runtime
