@@ -8,8 +8,13 @@
 // The sertypes are Cyclone's, made by dds_create_topic: Debian's 0.10.2 has
 // no public way to get one without a participant, so the harness creates one
 // participant in a domain of its own that talks to nobody (no peers, no
-// multicast, ephemeral ports on 127.0.0.1) and takes each topic's sertype
-// from a sample written to and taken from its own reader.
+// multicast, 127.0.0.1) and takes each topic's sertype from a sample written
+// to and taken from its own reader. Its ports are the domain's fixed ones
+// (ParticipantIndex auto), which no test's participant sends to: with
+// ephemeral ports (ParticipantIndex none) a socket can land on a port of
+// another test's domain and receive its traffic in Cyclone's receive threads
+// (a heap-corruption CHECK in one of them was seen once while other tests
+// ran, and did not come back when the inputs were replayed).
 #pragma once
 
 #include <dds/dds.h>
@@ -27,13 +32,13 @@
 
 namespace nrmc::fuzz {
 
-// Above every test's domain (tests use 60..229); nothing is sent anyway.
+// Above every test's domain (tests use 60..229; domain ids go to 230).
 inline constexpr dds_domainid_t kFuzzDomain = 230;
 
 inline const char* IsolatedDomainXml() {
   return "<CycloneDDS><Domain id=\"any\"><General><Interfaces><NetworkInterface address=\"127.0.0.1\"/></Interfaces>"
          "<AllowMulticast>false</AllowMulticast></General>"
-         "<Discovery><ParticipantIndex>none</ParticipantIndex><Peers/></Discovery>"
+         "<Discovery><ParticipantIndex>auto</ParticipantIndex><Peers/></Discovery>"
          "<Tracing><Verbosity>none</Verbosity></Tracing></Domain></CycloneDDS>";
 }
 

@@ -11,6 +11,8 @@
 #include <string_view>
 #include <vector>
 
+#include <google/protobuf/stubs/logging.h>
+
 #include "storage/record_io.h"
 
 namespace nrmc::fuzz {
@@ -80,5 +82,9 @@ inline const std::string& WriteRecordInput(InputFile* file, std::string_view for
   if (!writer->Close().ok()) std::abort();
   return file->path();
 }
+
+// Silences protobuf's own log lines (an invalid UTF-8 string field is logged
+// on every parse and parsed anyway): they would flood the fuzzer's output.
+inline void QuietProtobuf() { google::protobuf::SetLogHandler(nullptr); }
 
 }  // namespace nrmc::fuzz

@@ -14,6 +14,7 @@
 #include "core/motion.h"
 #include "core/stages/learner_stage.h"
 #include "core/stages/run_config.h"
+#include "storage/model_store.h"
 
 namespace nrmc::fuzz {
 
@@ -36,6 +37,20 @@ struct LearnedRun {
     return f;
   }
 };
+
+// A version as the learner's StoreAndPublish hands it to the model store
+// (manifold_learner_node.cc).
+inline StoredModel Stored(const ModelVersion& v, double dt) {
+  return StoredModel{.version = v.version,
+                     .created_unix_ns = 1700000000000000000,
+                     .origin = v.origin,
+                     .learned_frames = v.learned_frames,
+                     .dt = dt,
+                     .model = v.model,
+                     .reference_pose = v.reference_pose,
+                     .pca = v.pca.state(),
+                     .pca_options = v.pca.options()};
+}
 
 inline LearnedRun Learn() {
   LearnedRun run;

@@ -179,7 +179,9 @@ std::vector<std::string> TopicSeeds(const nrmc::fuzz::LearnedRun& run, const std
   } else if (topic == topics::kModel) {
     const nrmc::ModelVersion& v = *run.stage->current();
     const rt::ModelMsg msg(v.model, v.version, v.learned_frames, 1.0 / run.sim.frame_rate_hz, v.reference_pose);
-    encode(&msg.msg());
+    nrmc_model_AppearanceModel m = msg.msg();
+    m.created_ns = 1700000000000000000;  // ModelMsg stamps dds_time(): the seeds stay the same bytes
+    encode(&m);
   } else if (topic == topics::kUpdateRequest) {
     const int frames = 60;  // within the learner's [min_update_frames, max_update_frames]
     Eigen::MatrixXd a(2 * n, frames);
@@ -248,19 +250,6 @@ std::vector<std::string> TopicSeeds(const nrmc::fuzz::LearnedRun& run, const std
 }
 
 std::string Prefixed(size_t index, const std::string& bytes) { return std::string(1, static_cast<char>(index)) + bytes; }
-
-nrmc::StoredModel Stored(const nrmc::fuzz::LearnedRun& run) {
-  const nrmc::ModelVersion& v = *run.stage->current();
-  return nrmc::StoredModel{.version = v.version,
-                           .created_unix_ns = 1700000000000000000,
-                           .origin = v.origin,
-                           .learned_frames = v.learned_frames,
-                           .dt = 1.0 / run.sim.frame_rate_hz,
-                           .model = v.model,
-                           .reference_pose = v.reference_pose,
-                           .pca = v.pca.state(),
-                           .pca_options = v.pca.options()};
-}
 
 // Both input modes of a record-file harness (fuzz_input.h): the file, and its payloads.
 void WriteRecordSeeds(const fs::path& dir, const std::string& name, const std::string& file,
@@ -368,7 +357,7 @@ int main(int argc, char** argv) {
   {
     auto store = nrmc::ModelStore::Open((tmp / "store").string());
     if (!store.ok()) Die(store.status().ToString());
-    const nrmc::StoredModel stored = Stored(run);
+    const nrmc::StoredModel stored = nrmc::fuzz::Stored(*run.stage->current(), 1.0 / run.sim.frame_rate_hz);
     if (nrmc::Status st = store->Save(stored); !st.ok()) Die(st.ToString());
     WriteRecordSeeds(corpus / "model_store_fuzz", "model", ReadFile(store->PathOf(stored.version)),
                      {nrmc::ToProto(stored).SerializeAsString()});

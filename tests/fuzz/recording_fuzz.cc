@@ -16,6 +16,8 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   static nrmc::fuzz::InputFile file;
+  static const bool quiet = (nrmc::fuzz::QuietProtobuf(), true);
+  (void)quiet;
   const std::string& path = nrmc::fuzz::WriteRecordInput(&file, nrmc::recorder::kRecordingFormat, data, size);
   auto summary = nrmc::recorder::Summarize(path);
   if (summary.ok()) (void)nrmc::recorder::FormatSummary(*summary);

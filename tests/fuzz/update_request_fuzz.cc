@@ -29,16 +29,7 @@ size_t UpdateRequestTopic() {
 
 // The node's StoreAndPublish, without the disk and the writer.
 nrmc::Status Commit(const nrmc::ModelVersion& v, double dt) {
-  const nrmc::StoredModel stored{.version = v.version,
-                                 .created_unix_ns = 1,
-                                 .origin = v.origin,
-                                 .learned_frames = v.learned_frames,
-                                 .dt = dt,
-                                 .model = v.model,
-                                 .reference_pose = v.reference_pose,
-                                 .pca = v.pca.state(),
-                                 .pca_options = v.pca.options()};
-  NRMC_RETURN_IF_ERROR(nrmc::FromProto(nrmc::ToProto(stored), "update").status());
+  NRMC_RETURN_IF_ERROR(nrmc::FromProto(nrmc::ToProto(nrmc::fuzz::Stored(v, dt)), "update").status());
   const nrmc::runtime::ModelMsg msg(v.model, v.version, v.learned_frames, dt, v.reference_pose);
   (void)nrmc::runtime::FromModelMsg(msg.msg());
   return nrmc::Status::Ok();
