@@ -169,17 +169,20 @@ Result<DecodedSample> DecodeCdr(const dds_topic_descriptor_t* descriptor, std::s
   // Encapsulation header: representation id (big-endian u16), options (u16;
   // the low 2 bits count the padding Cyclone appends to reach a multiple of 4).
   const unsigned id = (unsigned{static_cast<unsigned char>(cdr[0])} << 8) | static_cast<unsigned char>(cdr[1]);
-  uint32_t xcdr;
+  const uint32_t xcdr = 1;
   switch (id) {
     case 0x0000: case 0x0001:  // CDR_BE, CDR_LE
     case 0x0002: case 0x0003:  // PL_CDR_BE, PL_CDR_LE
-      xcdr = 1;
       break;
     case 0x0006: case 0x0007:  // CDR2_BE, CDR2_LE
     case 0x0008: case 0x0009:  // D_CDR2_BE, D_CDR2_LE
     case 0x000a: case 0x000b:  // PL_CDR2_BE, PL_CDR2_LE
-      xcdr = 2;
-      break;
+      // Refused: Cyclone 0.10.2's normaliser checks an XCDR2 sequence or array
+      // of 8-byte values against half its length, then byte-swaps and reads
+      // all of it (past the buffer; found by tests/fuzz/cdr_fuzz). Cyclone
+      // writes these types as XCDR1, so recordings hold XCDR1.
+      return Status::InvalidArgument("serialized " + type +
+                                     ": XCDR2 representation (only XCDR1, as Cyclone writes these types, is read)");
     default: {
       char hex[8];
       std::snprintf(hex, sizeof(hex), "0x%04x", id);

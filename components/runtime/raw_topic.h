@@ -154,9 +154,11 @@ class DecodedSample {
   void* sample_;
 };
 
-// Checks serialized bytes (header + payload, any byte order, XCDR1 or 2) and
-// decodes them into a sample of `descriptor`'s type. Errors (InvalidArgument):
-// too short, unknown representation, bytes that do not hold a valid sample.
+// Checks serialized bytes (header + payload, any byte order, XCDR1 as Cyclone
+// writes these types) and decodes them into a sample of `descriptor`'s type.
+// Errors (InvalidArgument): too short, unknown representation, XCDR2 (Cyclone
+// 0.10.2 mis-checks its sequences of 8-byte values), bytes that do not hold a
+// valid sample.
 Result<DecodedSample> DecodeCdr(const dds_topic_descriptor_t* descriptor, std::string_view cdr);
 enum class CdrByteOrder { kNative, kBig, kLittle };
 // Serializes a sample as Cyclone writes it (XCDR1, 4-byte encapsulation

@@ -394,6 +394,26 @@ TEST(RawTopicTest, MalformedBytesAreErrorsNotCrashes) {
   // A RawWriter refuses what does not decode and names the topic (no DDS traffic needed).
 }
 
+// XCDR2 is refused: Cyclone 0.10.2's normaliser checks an XCDR2 sequence of
+// doubles against half its length, so these bytes (12 doubles announced, room
+// for 8) passed it and the decode read (and, big-endian, byte-swapped) past the
+// buffer (found by tests/fuzz/cdr_fuzz under ASan). The same bytes as XCDR1
+// are refused by the length check.
+TEST(RawTopicTest, Xcdr2IsRefusedBeforeCycloneNormalisesIt) {
+  const TopicInfo* om = FindTopic(topics::kObjectModel);
+  std::string bytes("\x00\x06\x00\x00", 4);             // CDR2_BE, no padding
+  bytes += std::string("\x00\x00\x00\x00", 4);          // camera_id
+  bytes += std::string("\x00\x00\x00\x0c", 4);          // points_w: 12 doubles (96 bytes) ...
+  bytes += std::string(64, '\x3f');                       // ... of which 64 bytes are there
+  auto xcdr2 = DecodeCdr(om->descriptor, bytes);
+  ASSERT_FALSE(xcdr2.ok());
+  EXPECT_NE(xcdr2.status().message().find("XCDR2"), std::string::npos) << xcdr2.status().message();
+  bytes[1] = 0x00;  // CDR_BE: XCDR1
+  EXPECT_FALSE(DecodeCdr(om->descriptor, bytes).ok());
+  bytes[1] = 0x07;  // CDR2_LE
+  EXPECT_FALSE(DecodeCdr(om->descriptor, bytes).ok());
+}
+
 // The recorder's reader matches every writer port of the table (lockstep and
 // realtime variants), and a reliable reader does not match a best-effort
 // writer (the mismatch the recorder warns about).
