@@ -88,6 +88,14 @@ class ReceivedSample {
     // from_ser_iov reads the 4-byte encapsulation header without checking
     // the length (Cyclone's precondition): shorter inputs are not fed.
     if (cdr.size() < 4) return;
+    // Nor XCDR2 (representation ids 0x0006..0x000b): Cyclone 0.10.2 checks an
+    // XCDR2 sequence or array of 8-byte values against half its length, then
+    // byte-swaps and reads all of it, past its buffer (found here; the
+    // project's own decoder refuses XCDR2, runtime/raw_topic.h). Inside the
+    // uninstrumented library that corrupts the heap and fails the fuzzer at
+    // random later; it is Cyclone's to fix, so the harness does not feed it.
+    const unsigned id = (unsigned{static_cast<unsigned char>(cdr[0])} << 8) | static_cast<unsigned char>(cdr[1]);
+    if (id >= 0x0006 && id <= 0x000b) return;
     ddsrt_iovec_t iov;
     iov.iov_base = const_cast<char*>(cdr.data());
     iov.iov_len = cdr.size();
