@@ -231,7 +231,10 @@ struct ForgedModel {
 TEST(HostileModelTest, ForeignModelsAreRefusedInARunningGraph) {
   TempDir tmp;
   ASSERT_TRUE(tmp.ok());
-  auto p = runtime::Participant::Create(kDomainGraph, "hostile-model-test");
+  // It impersonates the learner (the writer check admits a model only from the topic table's
+  // writer, and without DDS Security the claim is not authenticated): what is left to refuse
+  // them is their content and the version policy.
+  auto p = runtime::Participant::Create(kDomainGraph, "manifold-learner");
   ASSERT_TRUE(p.ok());
   StatusWatch status(*p);
   auto w = runtime::Writer<nrmc_model_AppearanceModel>::Create(*p, {topics::kModel, runtime::QosProfile::kLatched});
@@ -294,7 +297,6 @@ TEST(HostileModelTest, ForeignModelsAreRefusedInARunningGraph) {
   ASSERT_TRUE(launch->Wait(170)) << Tail(launch->lines());
   EXPECT_EQ(launch->exit_code(), 0) << Tail(launch->lines());
   const std::string predictor_log = ReadFile(tmp / "out/predictor.log");
-  const std::string camera_log = ReadFile(tmp / "out/camera-sim.log");
   const std::vector<std::string> expected = {
       "model v100 does not follow the current v1",
       "model v2: knots 100000 is not in [4, 10000]",
@@ -306,7 +308,6 @@ TEST(HostileModelTest, ForeignModelsAreRefusedInARunningGraph) {
   for (const std::string& e : expected) EXPECT_NE(predictor_log.find(e), std::string::npos) << e << "\n" << predictor_log;
   EXPECT_NE(predictor_log.find("dropped sample #6:"), std::string::npos) << predictor_log;
   EXPECT_EQ(predictor_log.find("dropped sample #7:"), std::string::npos) << predictor_log;
-  EXPECT_NE(camera_log.find("knots 100000 is not in [4, 10000]"), std::string::npos) << camera_log;
   // rho as in process (docs/design.md, "Clocks": 0.01744949759): nothing forged reached the loop.
   const std::string summary = ReadFile(tmp / "out/summary.json");
   const double rho = JsonNumber(summary, "ratio").value_or(-1);

@@ -79,6 +79,8 @@ inline std::unique_ptr<Process> StartLearner(const std::string& config, unsigned
 class Peer {
  public:
   explicit Peer(unsigned domain) {
+    // Named as the service's client component: its request writer carries that
+    // identity, which the learner admits (docs/design.md, "Writer identity").
     auto p = runtime::Participant::Create(domain, "predictor");
     EXPECT_TRUE(p.ok()) << p.status().ToString();
     participant_.emplace(std::move(p).value());
