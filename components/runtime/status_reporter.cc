@@ -31,7 +31,7 @@ Status StatusReporter::Set(nrmc_system_ComponentState state, const std::string& 
 
 Status StatusReporter::CountFrame() {
   ++frames_;
-  if (!unpublished_refusals_ && dds_time() - last_publish_ns_ < DDS_MSECS(500)) return Status::Ok();
+  if (dds_time() - last_publish_ns_ < DDS_MSECS(500)) return Status::Ok();
   return Publish();
 }
 
@@ -65,13 +65,6 @@ Status StatusReporter::Refuse(Refusal reason, const std::string& topic, const st
   if (always_log || dropped_ <= 10 || dropped_ % 100 == 0)
     std::fprintf(stderr, "warning: dropped sample #%llu: %s\n", static_cast<unsigned long long>(dropped_),
                  warning.c_str());
-  // A flood must not become a flood of status samples: at most one per
-  // kRefusalPublishPeriod from refusals; the rest go out with the next
-  // frame's (CountFrame) or state's publication.
-  if (dds_time() - last_publish_ns_ < kRefusalPublishPeriod) {
-    unpublished_refusals_ = true;
-    return Status::Ok();
-  }
   return Publish();
 }
 
@@ -93,7 +86,6 @@ Status StatusReporter::Publish() {
     refused.push_back({const_cast<char*>(RefusalName(key.first)), const_cast<char*>(key.second.c_str()), count});
   Borrow(&s.refused, refused);
   last_publish_ns_ = s.stamp_ns;
-  unpublished_refusals_ = false;
   return writer_.Write(s);
 }
 

@@ -37,13 +37,11 @@ class StatusReporter {
 
   // Sets the state and a human-readable detail; published at once.
   Status Set(nrmc_system_ComponentState state, const std::string& detail, double progress = -1);
-  // One processed frame; publishes at most every 0.5 s, or at once when
-  // refusals are not yet published.
+  // One processed frame; publishes at most every 0.5 s.
   Status CountFrame();
   // A refused sample of `topic` (empty: none in particular): counted per
   // reason and topic, logged (the first 10, then every 100th, or always when
-  // `always_log`: a new writer is named once), published (at most once per
-  // kRefusalPublishPeriod; later ones with the next frame or state).
+  // `always_log`: a new writer is named once), published.
   Status Refuse(Refusal reason, const std::string& topic, const std::string& warning, bool always_log = false);
   // Refuse(kOther, "", warning).
   Status Drop(const std::string& warning) { return Refuse(Refusal::kOther, "", warning); }
@@ -63,8 +61,6 @@ class StatusReporter {
   uint64_t frames_ = 0, dropped_ = 0;
   std::map<std::pair<Refusal, std::string>, uint64_t> refusals_;
   int64_t last_publish_ns_ = 0;
-  bool unpublished_refusals_ = false;
-  static constexpr int64_t kRefusalPublishPeriod = DDS_MSECS(20);
 };
 
 // The status topic's port (used by writers and by tools that read it).

@@ -90,9 +90,7 @@ TEST(CycloneConfigTest, LoopbackHostMatchesTheLoopbackFile) {
   // The inventory's discovery timing (lease, SPDP interval) is what a
   // multi-host run adds; the loopback default keeps Cyclone's.
   generated = std::regex_replace(generated, std::regex("<LeaseDuration>[^<]*</LeaseDuration><SPDPInterval>[^<]*</SPDPInterval>"), "");
-  // tests/launcher/ → the source tree (CMake compiles with absolute paths).
-  const std::filesystem::path file =
-      std::filesystem::path(__FILE__).parent_path().parent_path().parent_path() / "deploy/cyclonedds-loopback.xml";
+  const std::filesystem::path file = std::filesystem::path(NRMC_SOURCE_DIR) / "deploy/cyclonedds-loopback.xml";
   std::ifstream in(file);
   ASSERT_TRUE(in) << file;
   std::stringstream ss;

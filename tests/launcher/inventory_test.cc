@@ -231,7 +231,7 @@ TEST(InventoryTest, AHostNamedLocalIsAHost) {
 // The example inventories in deploy/ are valid (tests/launcher/ → the source tree).
 TEST(InventoryTest, ExamplesInDeployAreValid) {
   namespace fs = std::filesystem;
-  const fs::path dir = fs::path(__FILE__).parent_path().parent_path().parent_path() / "deploy";
+  const fs::path dir = fs::path(NRMC_SOURCE_DIR) / "deploy";
   int examples = 0;
   for (const auto& entry : fs::directory_iterator(dir)) {
     const std::string name = entry.path().filename().string();

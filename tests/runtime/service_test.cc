@@ -45,8 +45,9 @@ bool WaitFor(const std::function<bool()>& done, dds_duration_t timeout = DDS_SEC
   return true;
 }
 
+// Six rows: the smallest dimension a request may have (three points).
 UpdateRequestMsg MakeRequest(int frames, double first_value) {
-  Eigen::MatrixXd a(4, frames);
+  Eigen::MatrixXd a(6, frames);
   Eigen::VectorXd t(frames);
   for (int j = 0; j < frames; ++j) {
     a.col(j).setConstant(first_value + j);
@@ -151,7 +152,7 @@ TEST(UpdateRequestMsgTest, RoundTripAndHostileRequests) {
   UpdateRequestMsg m = MakeRequest(5, 2);
   auto ok = FromMsg(*m.msg());
   ASSERT_TRUE(ok.ok()) << ok.status().message();
-  EXPECT_EQ(ok->appearances.rows(), 4);
+  EXPECT_EQ(ok->appearances.rows(), 6);
   EXPECT_EQ(ok->appearances.cols(), 5);
   EXPECT_EQ(ok->appearances(0, 4), 6.0);
   EXPECT_EQ(ok->base_version, 3u);
@@ -165,8 +166,8 @@ TEST(UpdateRequestMsgTest, RoundTripAndHostileRequests) {
   r.dim = 3;
   expect_error(r, "dim 3");
   r = *m.msg();
-  r.dim = 6;  // 6 x 5 != 20 values
-  expect_error(r, "20 appearance values for dim 6 x 5 frames");
+  r.dim = 8;  // 8 x 5 != 30 values
+  expect_error(r, "30 appearance values for dim 8 x 5 frames");
   r = *m.msg();
   r.dim = 2000000;  // huge dim x frames must not wrap around
   expect_error(r, "for dim 2000000");
@@ -177,7 +178,7 @@ TEST(UpdateRequestMsgTest, RoundTripAndHostileRequests) {
   r = *m.msg();
   r.times._buffer = times.data();
   expect_error(r, "times[2]");
-  std::vector<double> bad(20, 1.0);
+  std::vector<double> bad(30, 1.0);
   bad[7] = std::numeric_limits<double>::quiet_NaN();
   r = *m.msg();
   r.appearances._buffer = bad.data();
