@@ -61,7 +61,12 @@ int main(int argc, char** argv) {
   if (mode.empty()) return Fail(Status::InvalidArgument("no mode"), 2);
   if (!dir.empty())
     if (Status s = runtime::UseSecurity(dir, identity); !s.ok()) return Fail(s, 2);
-  auto participant = runtime::Participant::Create(domain, "security-probe");
+  // The probe speaks as the component whose topic it writes (writer identity,
+  // docs/design.md): what keeps it out is security, not the identity check.
+  const char* as = mode == "--flood-twists"   ? "servo-controller"
+                   : mode == "--send-marker"  ? "predictor"
+                                              : "security-probe";
+  auto participant = runtime::Participant::Create(domain, as);
   if (!participant.ok()) return Fail(participant.status(), 1);
   const runtime::RunQos run;
 

@@ -172,16 +172,28 @@ TEST_F(SecurityTest, ReadOnlyMonitorListsTheSecuredGraph) {
   ASSERT_TRUE(launcher->WaitForLine("graph ready", 60)) << Tail(launcher->lines());
   const std::string d = std::to_string(kDomain);
   const std::string monitor = ComponentBinary("nrmc-monitor");
-  const RunResult ps = RunCommand({monitor, "ps", "--domain", d, "--security", ours_, "--wait", "3"}, 30);
-  launcher->Pump(0.01);
-  const RunResult topics = RunCommand({monitor, "topics", "--domain", d, "--security", ours_, "--wait", "3"}, 30);
-  launcher->Pump(0.01);
-  const RunResult blind = RunCommand({monitor, "ps", "--domain", d, "--wait", "3"}, 30);
-  launcher->Pump(0.01);
+  // All four at once: the lockstep run lasts seconds, and each tool watches for
+  // a few; one after another they would see a graph that has already ended.
   // nrmc-record as the read-only "recorder" identity gets the features.
-  const RunResult record = RunCommand({NRMC_RECORD_BINARY, "--domain", d, "--security", ours_, "--topic",
-                                       "nrmc/vision/features", "--duration", "2", "--out", tmp / "features.nrec"},
-                                      30);
+  const std::vector<std::vector<std::string>> argvs = {
+      {monitor, "ps", "--domain", d, "--security", ours_, "--wait", "3"},
+      {monitor, "topics", "--domain", d, "--security", ours_, "--wait", "3"},
+      {monitor, "ps", "--domain", d, "--wait", "3"},
+      {NRMC_RECORD_BINARY, "--domain", d, "--security", ours_, "--topic", "nrmc/vision/features", "--duration", "2",
+       "--out", tmp / "features.nrec"}};
+  std::vector<std::unique_ptr<Process>> tools;
+  for (const auto& argv : argvs) {
+    tools.push_back(Process::Start(argv, &error));
+    ASSERT_TRUE(tools.back()) << error;
+  }
+  std::vector<RunResult> results(tools.size());
+  for (size_t i = 0; i < tools.size(); ++i) {
+    for (int waited = 0; waited < 3000 && !tools[i]->Wait(0.01); ++waited) launcher->Pump(0.0);
+    results[i].started = true;
+    results[i].exit_code = tools[i]->exit_code();
+    results[i].output = tools[i]->output();
+  }
+  const RunResult &ps = results[0], &topics = results[1], &blind = results[2], &record = results[3];
   std::printf("[security] nrmc-monitor ps --security:\n%s\nwithout credentials:\n%s\n", ps.output.c_str(),
               blind.output.c_str());
   EXPECT_EQ(ps.exit_code, 0) << ps.output;
@@ -192,7 +204,9 @@ TEST_F(SecurityTest, ReadOnlyMonitorListsTheSecuredGraph) {
     EXPECT_TRUE(std::regex_search(ps.output, with_status)) << c << " not listed with its status:\n" << ps.output;
     EXPECT_FALSE(std::regex_search(blind.output, with_status)) << c << "'s status without credentials:\n" << blind.output;
   }
-  EXPECT_EQ(Occurrences(blind.output, "(no status)"), 5) << blind.output;
+  // (The tools running beside it are listed too, without status.)
+  for (const std::string& c : ComponentNames())
+    EXPECT_TRUE(std::regex_search(blind.output, std::regex(" " + c + " .*\\(no status\\)"))) << c << ":\n" << blind.output;
   EXPECT_EQ(blind.output.find("READY"), std::string::npos) << blind.output;
   EXPECT_EQ(topics.exit_code, 0) << topics.output;
   EXPECT_NE(topics.output.find("nrmc/control/twist"), std::string::npos) << topics.output;
