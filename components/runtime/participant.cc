@@ -94,6 +94,14 @@ Result<Participant> Participant::Create(uint32_t domain_id, const std::string& n
   AddDiscoveryProperties(qos.get(), name);
   const dds_entity_t p = dds_create_participant(domain_id, qos.get(), nullptr);
   if (p < 0) return DdsCheck(p, "dds_create_participant");
+  // Cyclone's threads must be gone before exit() runs OpenSSL's cleanup
+  // (registered when the credentials were checked or the security plugins
+  // loaded, so earlier than this, and atexit runs last-in first-out): a domain
+  // created above outlives every participant, and its threads (gc, handshakes)
+  // used the freed crypto locks at exit (SIGSEGV in nrmc-monitor, found by
+  // tests/security). Deleting everything at exit stops them first.
+  static const bool registered = std::atexit([] { (void)dds_delete(DDS_CYCLONEDDS_HANDLE); }) == 0;
+  (void)registered;
   return Participant(Entity(p), domain_id, name);
 }
 
