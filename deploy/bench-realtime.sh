@@ -2,18 +2,31 @@
 # Realtime benchmark of the process graph: runs the oscillatory
 # graph with the realtime clock at each rate (default 200 and 1000 Hz) and
 # prints frames without a twist, capture-to-twist latency and the per-hop
-# latencies (p50/p99, ms), then measures ddsperf's one-way latency (half the
-# round trip) for the same payload sizes at the same rate, on the same Cyclone
-# configuration (deploy/cyclonedds-loopback.xml) in the same run.
+# latencies (p50/p99, ms), then the transport baseline for each hop's payload
+# measured in the same run on the same configuration: ddsperf's one-way latency
+# (half the round trip) over UDP, both with its default listener (delivery in
+# Cyclone's receive thread) and with a waitset (the application thread woken,
+# as the nodes are: the like-for-like baseline), and each hop's p50 as a ratio
+# of the waitset baseline.
 #   bash deploy/bench-realtime.sh [RATE_HZ...]      (env: CANCEL_S=10 LEARN_S=5 DOMAIN=150 WINDOW_PX=0
-#                                                     SECURITY=off RUNS=1)
-# SECURITY=on runs the graph with DDS Security (nrmc-launch --security: credentials
-# generated per run, everything authenticated and encrypted; docs/design.md,
-# "Security"), SECURITY=both runs off and on alternately; RUNS=N repeats each
-# and prints the medians over the runs of the per-hop p50/p99 and of the
-# discovery time: launcher "started camera-sim" to camera-sim's "graph ready"
-# (every component started, discovered, matched and READY; with security the
-# handshakes too), minus the run's start_settle_s.
+#                                                     VARIANTS=plain RUNS=1)
+# VARIANTS: a space-separated list of variants run alternately, each "plain" or
+# tokens joined by "+":
+#   secured  DDS Security (nrmc-launch --security: credentials generated per run,
+#            everything authenticated and encrypted; docs/design.md, "Security")
+#   rt       SCHED_FIFO priorities (docs/design.md, "Real-time scheduling"), higher
+#            downstream so a frame in flight finishes before new work starts:
+#            camera-sim 81, feature-tracker 82, predictor 83, servo-controller 84
+#            (the learner stays on the normal scheduler); ddsperf runs at 84 too. Root only.
+#   pin      each process pinned to a CPU: camera-sim and servo-controller on CPU 0,
+#            feature-tracker, predictor and manifold-learner on CPU 1 (2-core layout;
+#            CPU n modulo the machine's count)
+# e.g. VARIANTS="plain rt rt+pin". SECURITY=on|both (the old switch) means
+# VARIANTS=secured | "plain secured". RUNS=N repeats each variant and prints the
+# medians over the runs of the per-hop p50/p99 and of the discovery time:
+# launcher "started camera-sim" to camera-sim's "graph ready" (every component
+# started, discovered, matched and READY; with security the handshakes too),
+# minus the run's start_settle_s.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 rates=("$@")
@@ -32,14 +45,38 @@ echo "cyclone: $(dpkg-query -W -f='${Version}' cyclonedds-dev 2>/dev/null), conf
 source deploy/ddsperf.sh
 
 window=${WINDOW_PX:-0}
-case ${SECURITY:-off} in off) modes=(off) ;; on) modes=(on) ;; both) modes=(off on) ;;
-  *) echo "bench-realtime: SECURITY must be off, on or both" >&2; exit 2 ;; esac
+case ${SECURITY:-} in '') read -r -a modes <<<"${VARIANTS:-plain}" ;; off) modes=(plain) ;; on) modes=(secured) ;;
+  both) modes=(plain secured) ;; *) echo "bench-realtime: SECURITY must be off, on or both" >&2; exit 2 ;; esac
+ncpu=$(nproc)
+for mode in "${modes[@]}"; do
+  for token in ${mode//+/ }; do
+    case $token in plain|secured|pin) ;;
+      rt) [ "$(id -u)" -eq 0 ] || { echo "bench-realtime: variant $mode needs root (SCHED_FIFO)" >&2; exit 2; } ;;
+      *) echo "bench-realtime: unknown variant token '$token' in '$mode' (plain, secured, rt, pin)" >&2; exit 2 ;;
+    esac
+  done
+done
+has() { [[ "+$1+" == *"+$2+"* ]]; }
+# variant_compose MODE IN OUT: the compose file with the variant's scheduling.
+variant_compose() {
+  local mode=$1 in=$2 out=$3 args=()
+  declare -A prio=([camera-sim]=81 [feature-tracker]=82 [predictor]=83 [servo-controller]=84 [manifold-learner]=0)
+  declare -A cpu=([camera-sim]=0 [servo-controller]=0 [feature-tracker]=1 [predictor]=1 [manifold-learner]=1)
+  cp "$in" "$out"
+  for c in "${!prio[@]}"; do
+    local sched=""
+    has "$mode" rt && [ "${prio[$c]}" -gt 0 ] && sched+="rt_priority: ${prio[$c]} "
+    has "$mode" pin && sched+="cpus: $(( ${cpu[$c]} % ncpu )) "
+    [ -n "$sched" ] && sed -i "s/^component { name: \"$c\"/component { name: \"$c\" scheduling { $sched}/" "$out"
+  done
+  return 0
+}
 runs=${RUNS:-1}
 
 # median of the numbers on stdin
 median() { sort -g | awk '{v[NR]=$1} END {if (NR==0) print "n/a"; else if (NR%2) printf "%.4g\n", v[(NR+1)/2]; else printf "%.4g\n", (v[NR/2]+v[NR/2+1])/2}'; }
-# hop_field JSON HOP FIELD -> the number
-hop_field() { awk -v hop="\"$2\"" -v f="\"$3\":" '$1==hop":" {in_hop=1} in_hop && $1==f {gsub(",","",$2); print $2; exit}' "$1"; }
+# hop_field JSON HOP FIELD -> the number (in the summary's latency_ms section)
+hop_field() { awk -v hop="\"$2\"" -v f="\"$3\":" '$1=="\"latency_ms\":" {in_lat=1} in_lat && $1==hop":" {in_hop=1} in_hop && $1==f {gsub(",","",$2); print $2; exit}' "$1"; }
 hops=(camera_to_tracker tracker tracker_to_predictor predictor predictor_to_servo tracker_to_servo servo servo_to_camera capture_to_twist)
 
 for rate in "${rates[@]}"; do
@@ -51,14 +88,15 @@ for rate in "${rates[@]}"; do
   [ "$window" -gt 0 ] && printf 'feature_tracker { detect { window_px: %d } }\n' "$window" >> "$compose"
   for i in $(seq 1 "$runs"); do
     for mode in "${modes[@]}"; do
-      run="$out/run-${rate}hz-security-$mode-$i"
+      run="$out/run-${rate}hz-$mode-$i"
       rm -rf "$run"
       echo
-      echo "== realtime ${rate} Hz, security $mode, run $i of $runs: learn ${learn_s} s, cancel ${cancel_s} s, detection window ${window} px (0: whole image) =="
+      echo "== realtime ${rate} Hz, variant $mode, run $i of $runs: learn ${learn_s} s, cancel ${cancel_s} s, detection window ${window} px (0: whole image) =="
       flags=()
-      [ "$mode" = on ] && flags=(--security)
+      has "$mode" secured && flags=(--security)
+      variant_compose "$mode" "$compose" "$run.pbtxt"
       # Each output line stamped with the wall time (for the discovery time).
-      if ! build/components/launcher/nrmc-launch "$compose" --domain "$domain" --out "$run" "${flags[@]}" 2>&1 |
+      if ! build/components/launcher/nrmc-launch "$run.pbtxt" --domain "$domain" --out "$run" "${flags[@]}" 2>&1 |
           while IFS= read -r line; do printf '%s %s\n' "$(date +%s.%N)" "$line"; done >"$run.log" ||
           [ ! -s "$run/summary.json" ]; then
         echo "run failed; see $run.log"; tail -5 "$run.log"; continue
@@ -82,7 +120,7 @@ for rate in "${rates[@]}"; do
   printf "    %-22s" "completed runs"
   for mode in "${modes[@]}"; do printf "  %-22s" "$(cat "$out/discovery-${rate}hz-$mode.txt.$$" 2>/dev/null | grep -c . || true)"; done
   echo
-  printf "    %-22s" "hop"; for mode in "${modes[@]}"; do printf "  %-22s" "security $mode p50 / p99"; done; echo
+  printf "    %-22s" "hop"; for mode in "${modes[@]}"; do printf "  %-22s" "$mode p50 / p99"; done; echo
   for hop in "${hops[@]}"; do
     printf "    %-22s" "$hop"
     for mode in "${modes[@]}"; do
@@ -94,11 +132,21 @@ for rate in "${rates[@]}"; do
   printf "    %-22s" "discovery"
   for mode in "${modes[@]}"; do printf "  %-22s" "$(median <"$out/discovery-${rate}hz-$mode.txt.$$")"; done
   echo
-  rm -f "$out"/*.txt.$$
-  echo "  ddsperf one-way latency at ${rate} Hz, same configuration (p50 / p99, us):"
-  for spec in "image:307400" "features:400" "prediction:300" "twist:200"; do
-    name=${spec%%:*}; size=${spec##*:}
-    read -r p50 p99 <<<"$(ddsperf_oneway "$((domain + 1))" "$rate" "$size" 8)"
-    printf "    %-10s %7s B   p50 %8s   p99 %8s\n" "$name" "$size" "${p50:-n/a}" "${p99:-n/a}"
+  # The transport baseline per variant (rt: ddsperf at the servo's priority too), and each
+  # hop's p50 over the waitset baseline of its payload.
+  for mode in "${modes[@]}"; do
+    chrt=()
+    has "$mode" rt && chrt=(chrt -f 84)
+    echo "  transport baseline at ${rate} Hz, variant $mode, same configuration: ddsperf one-way (p50 / p99, us)"
+    printf "    %-22s %8s   %-20s %-20s %s\n" "hop" "bytes" "listener" "waitset" "hop p50 / waitset p50"
+    for spec in "camera_to_tracker:307400" "tracker_to_predictor:400" "predictor_to_servo:300" "tracker_to_servo:400" "servo_to_camera:200"; do
+      hop=${spec%%:*}; size=${spec##*:}
+      read -r l50 l99 <<<"$(DDSPERF_PREFIX="${chrt[*]}" DDSPERF_TRIGGER=listener ddsperf_oneway "$((domain + 1))" "$rate" "$size" 6)"
+      read -r w50 w99 <<<"$(DDSPERF_PREFIX="${chrt[*]}" DDSPERF_TRIGGER=waitset ddsperf_oneway "$((domain + 1))" "$rate" "$size" 6)"
+      hop50=$(cut -d' ' -f1 "$out/hops-${rate}hz-$mode-$hop.txt.$$" 2>/dev/null | median)
+      ratio=$(awk -v h="$hop50" -v w="${w50:-}" 'BEGIN { if (h != "n/a" && w + 0 > 0) printf "%.2f", h * 1000 / w; else print "n/a" }')
+      printf "    %-22s %8s   %7s / %-10s %7s / %-10s %s\n" "$hop" "$size" "${l50:-n/a}" "${l99:-n/a}" "${w50:-n/a}" "${w99:-n/a}" "$ratio"
+    done
   done
+  rm -f "$out"/*.txt.$$
 done

@@ -6,16 +6,20 @@
 #   bash deploy/ddsperf.sh [--domain N] [--rate HZ] [--seconds S] [SIZE_BYTES...]
 # Defaults: domain 200, 200 Hz, 6 s per size, sizes 200 400 307400 (twist,
 # features, a 640x480 mono8 image). Sourced (`source deploy/ddsperf.sh`), it
-# only defines ddsperf_oneway DOMAIN RATE SIZE SECONDS -> "p50 p99" in us.
+# only defines ddsperf_oneway DOMAIN RATE SIZE SECONDS -> "p50 p99" in us
+# (env: DDSPERF_TRIGGER=listener|waitset, how ping and pong take their samples,
+# ddsperf's default listener; DDSPERF_PREFIX, a command to run both under, e.g.
+# "chrt -f 84").
 set -euo pipefail
 
 ddsperf_oneway() {
-  local domain=$1 rate=$2 size=$3 seconds=$4
-  timeout $((seconds + 4)) ddsperf -i "$domain" pong >/dev/null 2>&1 &
+  local domain=$1 rate=$2 size=$3 seconds=$4 trigger=${DDSPERF_TRIGGER:-listener} prefix=()
+  read -r -a prefix <<<"${DDSPERF_PREFIX:-}"
+  "${prefix[@]}" timeout $((seconds + 4)) ddsperf -i "$domain" pong "$trigger" >/dev/null 2>&1 &
   local pong=$!
   sleep 0.5
   # ddsperf prints one line per second; the last full second's percentiles are kept.
-  timeout "$seconds" ddsperf -i "$domain" -D "$((seconds - 1))" ping "${rate}Hz" size "$size" 2>/dev/null |
+  "${prefix[@]}" timeout "$seconds" ddsperf -i "$domain" -D "$((seconds - 1))" ping "${rate}Hz" size "$size" "$trigger" 2>/dev/null |
     awk '/ size / && / 50% / { for (i = 1; i <= NF; i++) { if ($i == "50%") p50 = $(i+1); if ($i == "99%") p99 = $(i+1) } }
          END { gsub("us", "", p50); gsub("us", "", p99); printf "%s %s", p50, p99 }' || true
   kill "$pong" 2>/dev/null || true

@@ -39,6 +39,18 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// A component's scheduling as its node's flags (runtime/scheduling.h).
+std::vector<std::string> SchedulingFlags(const config::Scheduling& s) {
+  std::vector<std::string> flags;
+  if (s.cpus_size() > 0) {
+    std::string list;
+    for (uint32_t c : s.cpus()) list += (list.empty() ? "" : ",") + std::to_string(c);
+    flags.insert(flags.end(), {"--cpus", list});
+  }
+  if (s.rt_priority() > 0) flags.insert(flags.end(), {"--rt-priority", std::to_string(s.rt_priority())});
+  return flags;
+}
+
 constexpr const char* kUsage = R"(usage: nrmc-launch COMPOSE.pbtxt [options]
 
 Runs the components of a compose file on this machine (or across the hosts of
@@ -396,6 +408,8 @@ Result<Plan> MakePlan(const LaunchOptions& options, const config::Compose& loade
     ChildSpec spec;
     spec.name = component.name();
     spec.argv = ComponentArgv(exe, config_path, domain);
+    const std::vector<std::string> scheduling = SchedulingFlags(component.scheduling());
+    spec.argv.insert(spec.argv.end(), scheduling.begin(), scheduling.end());
     spec.env = env;
     const deploy::Host* host = hosts.HostOf(component.name());
     NRMC_ASSIGN_OR_RETURN(const std::string dds_config,
@@ -404,8 +418,9 @@ Result<Plan> MakePlan(const LaunchOptions& options, const config::Compose& loade
     if (host != nullptr) {
       const int index = hosts.placement.at(component.name());
       spec.label = host->name() + "/" + component.name();
-      const std::vector<std::string> remote_argv =
+      std::vector<std::string> remote_argv =
           ComponentArgv(exe, RemoteDir(*host, out) + "/" + component.name() + ".pbtxt", domain);
+      remote_argv.insert(remote_argv.end(), scheduling.begin(), scheduling.end());
       OnHost(hosts, *host, out, dds_config, spec.argv, remote_argv, &spec);
       if (!host->ssh().empty()) {
         add_file(&host_files[index], (out / dds_config).string());

@@ -6,10 +6,14 @@ namespace nrmc::runtime {
 namespace {
 
 void PrintHelp(const NodeInfo& info) {
-  std::printf("usage: %s [--config FILE] [--domain N] [--print-config] [--help]\n\n%s\n\n", info.name, info.summary);
+  std::printf("usage: %s [--config FILE] [--domain N] [--cpus LIST] [--rt-priority N] [--print-config] [--help]\n\n%s\n\n",
+              info.name, info.summary);
   std::printf("  --config FILE   configuration, protobuf text format (message nrmc.config.%s,\n"
               "                  idl/config.proto); every field has a default\n"
               "  --domain N      DDS domain id, 0..%u (default 0)\n"
+              "  --cpus LIST     pin the process (and every thread it starts) to these CPUs, e.g. 1 or 0,2-3\n"
+              "  --rt-priority N SCHED_FIFO priority 1..99 for the process and its threads (root or\n"
+              "                  CAP_SYS_NICE; docs/design.md, \"Real-time scheduling\")\n"
               "  --print-config  print the effective configuration and exit\n\n",
               info.config_type, kMaxDomainId);
   std::printf("DDS: loopback only unless CYCLONEDDS_URI names another Cyclone configuration.\nPorts:\n");
@@ -52,6 +56,23 @@ int ParseNodeArgs(int argc, char** argv, const NodeInfo& info, NodeArgs* args, b
         return 2;
       }
       args->domain = static_cast<uint32_t>(d);
+    } else if (a == "--cpus") {
+      const char* v = value("--cpus");
+      if (!v) return 2;
+      if (Status s = ParseCpuList(v, &args->scheduling.cpus); !s.ok()) {
+        std::fprintf(stderr, "%s: --cpus: %s\n", info.name, s.message().c_str());
+        return 2;
+      }
+    } else if (a == "--rt-priority") {
+      const char* v = value("--rt-priority");
+      if (!v) return 2;
+      char* end = nullptr;
+      const long p = std::strtol(v, &end, 10);
+      if (*v == '\0' || *end != '\0' || p < 0 || p > 99) {
+        std::fprintf(stderr, "%s: --rt-priority %s: not an integer in [0, 99] (0: the normal scheduler)\n", info.name, v);
+        return 2;
+      }
+      args->scheduling.rt_priority = static_cast<int>(p);
     } else if (a == "--print-config") {
       *print_config = true;
     } else {

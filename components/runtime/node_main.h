@@ -4,7 +4,8 @@
 //   return nrmc::runtime::NodeMain<CameraSimConfig>(argc, argv, kInfo, Validate, Run);
 //
 // Flags: --config FILE (protobuf text; defaults when absent), --domain N,
-// --print-config, --help (prints the ports and the exit codes). Exit codes
+// --cpus LIST and --rt-priority N (runtime/scheduling.h), --print-config,
+// --help (prints the ports and the exit codes). Exit codes
 // (runtime/exit_codes.h): 0 done (also after SIGINT/SIGTERM), 1 the node
 // failed (Run's error, printed last as "<name>: failed: <cause>"), 2 bad
 // flags or configuration. 1 and 2 mean the run cannot work: the launcher
@@ -27,6 +28,7 @@
 #include "runtime/loop.h"
 #include "runtime/participant.h"
 #include "runtime/qos.h"
+#include "runtime/scheduling.h"
 
 namespace nrmc::runtime {
 
@@ -48,6 +50,7 @@ struct NodeInfo {
 struct NodeArgs {
   std::string config_path;
   uint32_t domain = 0;
+  Scheduling scheduling;
 };
 
 // Parses the flags; returns the exit code to use now (help, error) or -1 to go on.
@@ -78,6 +81,14 @@ int NodeMain(int argc, char** argv, const NodeInfo& info,
     google::protobuf::TextFormat::PrintToString(config, &text);
     std::fputs(text.c_str(), stdout);
     return kExitDone;
+  }
+  // Before the participant: Cyclone's threads inherit the CPUs and the priority.
+  if (!args.scheduling.cpus.empty() || args.scheduling.rt_priority != 0) {
+    if (Status s = ApplyScheduling(args.scheduling); !s.ok()) {
+      std::fprintf(stderr, "%s: %s\n", info.name, s.message().c_str());
+      return kExitUsage;
+    }
+    std::fprintf(stderr, "%s: scheduling: %s\n", info.name, DescribeScheduling().c_str());
   }
   auto participant = Participant::Create(args.domain, info.name);
   if (!participant.ok()) {

@@ -335,3 +335,30 @@ TEST_F(LaunchTest, UsageAndHelp) {
 }
 
 }  // namespace
+
+// A component's scheduling reaches its node as --cpus / --rt-priority (docs/design.md,
+// "Real-time scheduling"); components without one get neither flag.
+TEST_F(LaunchTest, SchedulingBecomesTheNodesFlags) {
+  std::string compose = ReadFile(root_ / "compose.pbtxt");
+  const std::string predictor = "component { name: \"predictor\" ";
+  compose.replace(compose.find(predictor), predictor.size(),
+                  predictor + "scheduling { cpus: 1 cpus: 0 rt_priority: 20 } ");
+  WriteFile(root_ / "compose.pbtxt", compose);
+  const Launched r = Launch(Args());
+  ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+  const std::string args = ReadFile(out() / "predictor.args");
+  EXPECT_NE(args.find("--domain 3 --cpus 1,0 --rt-priority 20\n"), std::string::npos) << args;
+  EXPECT_EQ(ReadFile(out() / "servo-controller.args").find("--cpus"), std::string::npos);
+  EXPECT_EQ(ReadFile(out() / "servo-controller.args").find("--rt-priority"), std::string::npos);
+}
+
+TEST_F(LaunchTest, SchedulingOutOfRangeIsRefusedWithItsField) {
+  std::string compose = ReadFile(root_ / "compose.pbtxt");
+  const std::string predictor = "component { name: \"predictor\" ";
+  compose.replace(compose.find(predictor), predictor.size(), predictor + "scheduling { rt_priority: 100 } ");
+  WriteFile(root_ / "compose.pbtxt", compose);
+  const Launched r = Launch(Args());
+  EXPECT_EQ(r.exit_code, 2) << r.out << r.err;
+  EXPECT_NE(r.err.find("component[2].scheduling.rt_priority = 100 is out of range"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(out() / "pids"));
+}

@@ -1,0 +1,94 @@
+#include "runtime/scheduling.h"
+
+#include <errno.h>
+#include <sched.h>
+#include <string.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdlib>
+
+namespace nrmc::runtime {
+
+Status ParseCpuList(const std::string& text, std::vector<unsigned>* cpus) {
+  cpus->clear();
+  auto bad = [&](const std::string& why) {
+    return Status::InvalidArgument("CPU list '" + text + "': " + why + " (expected e.g. 0 or 0,2-3)");
+  };
+  if (text.empty()) return bad("empty");
+  size_t pos = 0;
+  while (pos <= text.size()) {
+    const size_t comma = std::min(text.find(',', pos), text.size());
+    const std::string item = text.substr(pos, comma - pos);
+    const size_t dash = item.find('-');
+    auto number = [&](const std::string& s, unsigned* v) {
+      if (s.empty() || s.size() > 4 || s.find_first_not_of("0123456789") != std::string::npos) return false;
+      *v = static_cast<unsigned>(std::strtoul(s.c_str(), nullptr, 10));
+      return *v < CPU_SETSIZE;
+    };
+    unsigned lo = 0, hi = 0;
+    if (dash == std::string::npos) {
+      if (!number(item, &lo)) return bad("'" + item + "' is not a CPU number below " + std::to_string(CPU_SETSIZE));
+      hi = lo;
+    } else if (!number(item.substr(0, dash), &lo) || !number(item.substr(dash + 1), &hi) || hi < lo) {
+      return bad("'" + item + "' is not a range a-b with a <= b");
+    }
+    for (unsigned c = lo; c <= hi; ++c)
+      if (std::find(cpus->begin(), cpus->end(), c) == cpus->end()) cpus->push_back(c);
+    pos = comma + 1;
+  }
+  return Status::Ok();
+}
+
+std::string FormatCpuList(const std::vector<unsigned>& cpus) {
+  std::string out;
+  for (unsigned c : cpus) out += (out.empty() ? "" : ",") + std::to_string(c);
+  return out;
+}
+
+Status ApplyScheduling(const Scheduling& s) {
+  if (!s.cpus.empty()) {
+    const long online = sysconf(_SC_NPROCESSORS_CONF);
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    for (unsigned c : s.cpus) {
+      if (online > 0 && c >= static_cast<unsigned long>(online))
+        return Status::InvalidArgument("--cpus " + FormatCpuList(s.cpus) + ": this machine has CPUs 0.." +
+                                       std::to_string(online - 1));
+      CPU_SET(c, &set);
+    }
+    if (sched_setaffinity(0, sizeof(set), &set) != 0)
+      return Status::InvalidArgument("--cpus " + FormatCpuList(s.cpus) + ": sched_setaffinity: " + strerror(errno) +
+                                     " (a CPU outside this process's cpuset?)");
+  }
+  if (s.rt_priority != 0) {
+    const int lo = sched_get_priority_min(SCHED_FIFO), hi = sched_get_priority_max(SCHED_FIFO);
+    if (s.rt_priority < lo || s.rt_priority > hi)
+      return Status::InvalidArgument("--rt-priority " + std::to_string(s.rt_priority) + ": SCHED_FIFO priorities are " +
+                                     std::to_string(lo) + ".." + std::to_string(hi));
+    sched_param p{};
+    p.sched_priority = s.rt_priority;
+    if (sched_setscheduler(0, SCHED_FIFO, &p) != 0) {
+      const int e = errno;
+      return Status::InvalidArgument("--rt-priority " + std::to_string(s.rt_priority) + ": sched_setscheduler(SCHED_FIFO): " +
+                                     strerror(e) + (e == EPERM ? " (needs root or CAP_SYS_NICE)" : ""));
+    }
+  }
+  return Status::Ok();
+}
+
+std::string DescribeScheduling() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  std::vector<unsigned> cpus;
+  if (sched_getaffinity(0, sizeof(set), &set) == 0)
+    for (unsigned c = 0; c < CPU_SETSIZE; ++c)
+      if (CPU_ISSET(c, &set)) cpus.push_back(c);
+  const int policy = sched_getscheduler(0);
+  sched_param p{};
+  sched_getparam(0, &p);
+  const std::string name = policy == SCHED_FIFO ? "SCHED_FIFO" : policy == SCHED_RR ? "SCHED_RR" : "SCHED_OTHER";
+  return "cpus " + FormatCpuList(cpus) + " " + name + " " + std::to_string(p.sched_priority);
+}
+
+}  // namespace nrmc::runtime
