@@ -33,10 +33,23 @@ std::optional<std::string> FrameOrder::Check(uint64_t frame, int64_t now_ns) {
                   static_cast<unsigned long long>(frame), std::floor(reachable), rate_hz_);
     return std::string(why);
   }
-  // Behind the clock by more than the slack (a stall): the reference moves back to it.
+  // Behind the clock by more than twice the slack: either this node was late (a
+  // stall here: the frames queued meanwhile come in a burst, then on time again) or
+  // the sender was (its schedule restarted from a later time: every frame stays
+  // behind). Only the second moves the reference back, once the frames have been
+  // behind for kBehindHoldNs: moving it to the first late frame of a burst made the
+  // on-time frames after it look ahead of the clock and refused them for seconds
+  // (hundreds of refusals in an hour's soak on a loaded machine).
   if (static_cast<double>(frame) + 2 * slack < reachable) {
-    anchor_frame_ = frame;
-    anchor_ns_ = now_ns;
+    if (!behind_since_ns_) {
+      behind_since_ns_ = now_ns;
+    } else if (now_ns - *behind_since_ns_ >= kBehindHoldNs) {
+      anchor_frame_ = frame;
+      anchor_ns_ = now_ns;
+      behind_since_ns_.reset();
+    }
+  } else {
+    behind_since_ns_.reset();
   }
   last_ = frame;
   return std::nullopt;

@@ -9,7 +9,9 @@
 // - Realtime: frames may be skipped, never faster than the clock. A frame
 //   more than slack (max(2, 0.1 s of frames)) ahead of where the clock could
 //   have brought the frames since the first sample (rate_hz + 1 %) is refused;
-//   after a stall the reference moves back to the late frame.
+//   when the frames stay behind the clock for half a second (the sender
+//   stalled and restarted its schedule) the reference moves back to them; a
+//   late burst that catches up (this node stalled) leaves it where it is.
 // The first sample (a node that starts or restarts) sets the reference.
 #pragma once
 
@@ -32,8 +34,10 @@ class FrameOrder {
   bool realtime_;
   double rate_hz_;
   std::optional<uint64_t> last_;
+  static constexpr int64_t kBehindHoldNs = 500'000'000;
   uint64_t anchor_frame_ = 0;  // realtime: a frame and when it came
   int64_t anchor_ns_ = 0;
+  std::optional<int64_t> behind_since_ns_;  // when the frames fell behind the clock
 };
 
 }  // namespace nrmc::runtime

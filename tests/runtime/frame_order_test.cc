@@ -36,12 +36,26 @@ TEST(FrameOrderTest, RealtimeFramesMaySkipButNotOutrunTheClock) {
   EXPECT_NE(flood->find("frame 1000000000 is ahead of the clock (at most frame 15 by now at 100 Hz)"), std::string::npos)
       << *flood;
   EXPECT_TRUE(order.Check(40, 50 * kMs));
-  // After a 2 s stall the frames come 200 later: reachable, and the reference moves back.
-  EXPECT_FALSE(order.Check(60, 2000 * kMs));
-  EXPECT_FALSE(order.Check(61, 2010 * kMs));
-  EXPECT_TRUE(order.Check(200, 2020 * kMs));  // the clock cannot have got there since the stall
-  EXPECT_TRUE(order.Check(50, 2020 * kMs));   // older than the last
-  EXPECT_EQ(order.last(), 61u);
+  // The sender stalled 2 s and restarted its schedule: the frames come 200 later and stay
+  // behind; reachable, and after half a second behind the reference moves back to them.
+  uint64_t k = 60;
+  for (int64_t t = 2000; t <= 2500; t += 10) EXPECT_FALSE(order.Check(k++, t * kMs)) << k;
+  EXPECT_FALSE(order.Check(k, 2510 * kMs));
+  EXPECT_TRUE(order.Check(k + 100, 2520 * kMs));  // the clock cannot have got there since the stall
+  EXPECT_TRUE(order.Check(50, 2520 * kMs));       // older than the last
+  EXPECT_EQ(order.last(), k);
+}
+
+// This node stalled 1 s: the 16 frames its reader kept come at once, late, then the frames
+// come on time again. None is refused (the reference stays: the first late frame of the
+// burst once became the reference, and the on-time frames after it looked ahead).
+TEST(FrameOrderTest, RealtimeBurstAfterThisNodeStalledIsAccepted) {
+  FrameOrder order(true, 100);
+  for (uint64_t k = 0; k <= 100; ++k) ASSERT_FALSE(order.Check(k, static_cast<int64_t>(k) * 10 * kMs)) << k;
+  for (uint64_t k = 185; k <= 200; ++k) ASSERT_FALSE(order.Check(k, 2000 * kMs)) << k;  // the backlog
+  for (uint64_t k = 201; k <= 400; ++k) ASSERT_FALSE(order.Check(k, static_cast<int64_t>(k) * 10 * kMs)) << k;
+  // And the clock still bounds what may come.
+  EXPECT_TRUE(order.Check(500, 4010 * kMs));
 }
 
 }  // namespace
