@@ -1,5 +1,7 @@
 #include "runtime/component.h"
 
+#include <malloc.h>
+
 namespace nrmc::runtime {
 
 RunQos RunQosOf(const config::Run& run) {
@@ -16,6 +18,15 @@ Status Component::Start() {
 }
 
 Status Component::Run() {
+  // glibc keeps the pages a stall's backlog of samples used (freed, but inside
+  // arenas: each Cyclone thread allocates in its own) and RSS stepped up at every
+  // stall of a loaded machine, 1-3 MB/h, while the heap in use stayed flat
+  // (docs/design.md, "Long runs"). malloc_trim hands the free pages back to the
+  // kernel; every 10 s on this loop's thread (~0.1 ms for these heaps).
+  Every(&loop_, 10.0, [] {
+    (void)malloc_trim(0);
+    return Status::Ok();
+  });
   WhenReady(
       &loop_, [this] { return Ready(); },
       [this] {

@@ -169,7 +169,19 @@ void Poll(Loop::Timer timer, std::function<bool()> ready, Loop::Handler then, do
               return Status::Ok();
             });
 }
+void Tick(Loop::Timer timer, double period_s, Loop::Handler on_tick) {
+  timer.Set(dds_time() + static_cast<dds_duration_t>(period_s * 1e9),
+            [timer, period_s, on_tick = std::move(on_tick)]() mutable {
+              NRMC_RETURN_IF_ERROR(on_tick());
+              Tick(timer, period_s, std::move(on_tick));
+              return Status::Ok();
+            });
+}
 }  // namespace
+
+void Every(Loop* loop, double period_s, Loop::Handler on_tick) {
+  Tick(loop->NewTimer(), period_s, std::move(on_tick));
+}
 
 void WhenReady(Loop* loop, std::function<bool()> ready, Loop::Handler then, double period_s) {
   Poll(loop->NewTimer(), std::move(ready), std::move(then), period_s);

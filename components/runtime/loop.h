@@ -88,4 +88,7 @@ class Loop {
 // its own (discovery has no single event for "all my peers are matched").
 void WhenReady(Loop* loop, std::function<bool()> ready, Loop::Handler then, double period_s = 0.02);
 
+// Calls `on_tick` every `period_s` (the first after one period), on a timer of its own.
+void Every(Loop* loop, double period_s, Loop::Handler on_tick);
+
 }  // namespace nrmc::runtime
