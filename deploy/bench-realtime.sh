@@ -9,7 +9,7 @@
 # as the nodes are: the like-for-like baseline), and each hop's p50 as a ratio
 # of the waitset baseline.
 #   bash deploy/bench-realtime.sh [RATE_HZ...]      (env: CANCEL_S=10 LEARN_S=5 DOMAIN=150 WINDOW_PX=0
-#                                                     VARIANTS=plain RUNS=1)
+#                                                     VARIANTS=plain RUNS=1 POINTS=4)
 # VARIANTS: a space-separated list of variants run alternately, each "plain" or
 # tokens joined by "+":
 #   secured  DDS Security (nrmc-launch --security: credentials generated per run,
@@ -84,6 +84,8 @@ for rate in "${rates[@]}"; do
   sed -e "s/clock: LOCKSTEP/clock: REALTIME/" -e "s/rate_hz: 100/rate_hz: $rate/" \
       -e "s/learn_seconds: 10/learn_seconds: $learn_s/" -e "s/cancel_seconds: 20/cancel_seconds: $cancel_s/" \
       -e "s/name: \"oscillatory\"/name: \"bench-${rate}hz\"/" compose/oscillatory.pbtxt > "$compose"
+  # POINTS: the object's number of points (blobs), camera_sim.object.num_points.
+  [ -n "${POINTS:-}" ] && sed -i "s/^camera_sim {/camera_sim {\n  object { num_points: $POINTS }/" "$compose"
   # WINDOW_PX > 0: the tracker detects in windows around the features (detect.window_px).
   [ "$window" -gt 0 ] && printf 'feature_tracker { detect { window_px: %d } }\n' "$window" >> "$compose"
   for i in $(seq 1 "$runs"); do
@@ -91,7 +93,7 @@ for rate in "${rates[@]}"; do
       run="$out/run-${rate}hz-$mode-$i"
       rm -rf "$run"
       echo
-      echo "== realtime ${rate} Hz, variant $mode, run $i of $runs: learn ${learn_s} s, cancel ${cancel_s} s, detection window ${window} px (0: whole image) =="
+      echo "== realtime ${rate} Hz, variant $mode, run $i of $runs: learn ${learn_s} s, cancel ${cancel_s} s, detection window ${window} px (0: whole image), ${POINTS:-4} points =="
       flags=()
       has "$mode" secured && flags=(--security)
       variant_compose "$mode" "$compose" "$run.pbtxt"
