@@ -24,6 +24,10 @@ GuardRegistry& Registry() {
   return *r;
 }
 
+// The thread that sigwait()s for the shutdown signals (set before any handler is).
+std::atomic<pthread_t> g_signal_thread{};
+std::atomic<bool> g_signal_thread_set{false};
+
 void SignalThread(sigset_t set) {
   for (;;) {
     int sig = 0;
@@ -33,6 +37,16 @@ void SignalThread(sigset_t set) {
     std::lock_guard<std::mutex> lock(r.mu);
     for (dds_entity_t g : r.guards) dds_set_guardcondition(g, true);
   }
+}
+
+// A thread started before main() blocked the signals (OpenBLAS's pthread
+// build starts its pool from a library constructor, through OpenCV's LAPACK)
+// has them unblocked, and a process-directed SIGINT/SIGTERM went to it and
+// killed the process (exit 130/143 instead of a clean stop). The handler
+// hands such a signal on to the signal thread, where it is blocked and
+// sigwait() takes it. pthread_kill is async-signal-safe.
+void ForwardToSignalThread(int sig) {
+  if (g_signal_thread_set) pthread_kill(g_signal_thread.load(), sig);
 }
 
 }  // namespace
@@ -46,7 +60,15 @@ void BlockShutdownSignals() {
     sigaddset(&set, SIGTERM);
     sigaddset(&set, SIGHUP);  // a remote component's ssh session hung up (nrmc-launch's ssh hosts)
     pthread_sigmask(SIG_BLOCK, &set, nullptr);
-    std::thread(SignalThread, set).detach();
+    std::thread signal_thread(SignalThread, set);
+    g_signal_thread = signal_thread.native_handle();
+    g_signal_thread_set = true;
+    signal_thread.detach();
+    struct sigaction sa {};
+    sa.sa_handler = ForwardToSignalThread;
+    sigfillset(&sa.sa_mask);
+    sa.sa_flags = SA_RESTART;
+    for (int sig : {SIGINT, SIGTERM, SIGHUP}) sigaction(sig, &sa, nullptr);
   });
 }
 
