@@ -56,6 +56,12 @@ CameraSimNode::CameraSimNode(const Config& config, const runtime::Participant& p
       start_timer_(loop_.NewTimer()), resend_timer_(loop_.NewTimer()), tick_timer_(loop_.NewTimer()),
       summary_timer_(loop_.NewTimer()), world_(std::move(world)) {}
 
+Status CameraSimNode::Validate(const Config& c, const std::string& source) {
+  NRMC_RETURN_IF_ERROR(config::ValidateCameraSim(c, source));
+  return runtime::CheckImageCapacity(c.camera().width(), c.camera().height(), c.object().num_points(),
+                                     source + ": camera.width x camera.height", source + ": object.num_points");
+}
+
 Result<std::unique_ptr<CameraSimNode>> CameraSimNode::Create(const Config& config,
                                                              const runtime::Participant& participant) {
   // The in-process driver's mapping (core/stages/run_config.h); the oracle is this node's own switch.
@@ -105,20 +111,20 @@ Status CameraSimNode::PublishFrame() {
   runtime::Borrow(&truth.oracle_feedforward, oracle);
   runtime::Borrow(&truth.oracle_lead, oracle_lead);
 
-  nrmc_camera_Image img{};
-  img.stamps.capture_ns = dds_time();
-  img.state = state.msg;
-  img.width = static_cast<uint32_t>(image.cols);
-  img.height = static_cast<uint32_t>(image.rows);
-  img.pixels._buffer = image.data;
-  img.pixels._length = img.pixels._maximum = static_cast<uint32_t>(image.total());
-  img.pixels._release = false;
   // Ground truth first: the servo (oracle) and the judge need it no later than the image.
   NRMC_RETURN_IF_ERROR(truth_w_.Write(truth));
   NRMC_RETURN_IF_ERROR(state_w_.Write(state.msg));
-  last_send_ns_ = img.stamps.capture_ns;
-  if (f.first_render) published_ns_ = img.stamps.capture_ns;
-  return Emit(image_w_, img, !f.first_render);  // a lockstep resend is not counted twice
+  // Written through a loan: over shared memory the image is copied into an iceoryx chunk and
+  // crosses without serialisation (docs/design.md, "Shared memory").
+  NRMC_ASSIGN_OR_RETURN(nrmc_camera_Image * img, image_w_.Loan());
+  if (Status st = runtime::FillImage(f.camera, image, img); !st.ok()) {
+    image_w_.Release(img);
+    return st;
+  }
+  img->stamps.capture_ns = dds_time();
+  last_send_ns_ = img->stamps.capture_ns;
+  if (f.first_render) published_ns_ = img->stamps.capture_ns;
+  return Emit(image_w_, *img, !f.first_render);  // a lockstep resend is not counted twice
 }
 
 std::optional<CameraSimNode::TwistRefusal> CameraSimNode::CheckTwist(const nrmc_control_Twist& t, int64_t f) const {

@@ -47,7 +47,8 @@ class CameraSimNode : public runtime::Component {
  public:
   using Config = config::CameraSimConfig;
   static runtime::NodeInfo Info();
-  static Status Validate(const Config& c, const std::string& source) { return config::ValidateCameraSim(c, source); }
+  // The configuration's rules, then what the image type carries (runtime::CheckImageCapacity).
+  static Status Validate(const Config& c, const std::string& source);
   static Result<std::unique_ptr<CameraSimNode>> Create(const Config& config, const runtime::Participant& participant);
 
  private:

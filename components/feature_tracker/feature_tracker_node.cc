@@ -63,22 +63,12 @@ Status FeatureTrackerNode::OnImage() {
   NRMC_ASSIGN_OR_RETURN(
       std::vector<Frame> frames,
       runtime::TakeChecked(image_r_, status(), "image", [&](const nrmc_camera_Image& m) -> Result<Frame> {
-        const std::string where = "frame " + std::to_string(m.state.frame);
-        auto camera = runtime::FromMsg(m.state, -1);
-        if (!camera.ok()) return camera.status().WithContext(where);
-        if (m.width == 0 || m.height == 0 || m.width > 16384 || m.height > 16384)
-          return Status::InvalidArgument(where + ": image size " + std::to_string(m.width) + "x" +
-                                         std::to_string(m.height));
-        if (m.pixels._length != m.width * m.height || m.pixels._buffer == nullptr)
-          return Status::InvalidArgument(where + ": " + std::to_string(m.pixels._length) + " bytes for " +
-                                         std::to_string(m.width) + "x" + std::to_string(m.height));
+        NRMC_ASSIGN_OR_RETURN(runtime::ImageFrame image, runtime::FromMsg(m));
         Frame f;
         f.first = m.stamps;
         f.first.tracker_in_ns = now;
-        f.second.camera = std::move(camera).value();
-        // The loaned buffer is returned after the take: keep a copy.
-        f.second.image =
-            cv::Mat(static_cast<int>(m.height), static_cast<int>(m.width), CV_8UC1, m.pixels._buffer).clone();
+        f.second.camera = std::move(image.camera);
+        f.second.image = std::move(image.image);
         return f;
       }));
   frames = runtime::KeepInOrder(std::move(frames), &image_order_, now, status(), image_r_.topic(), "image",

@@ -90,8 +90,12 @@ Result<Args> ParseArgs(const std::vector<std::string>& argv) {
       args.topics.push_back(a);
       continue;
     }
-    if (a != "--domain" && a != "--security" && !spec->options.count(a))
+    if (a != "--domain" && a != "--security" && a != "--shared-memory" && !spec->options.count(a))
       return Status::InvalidArgument("'" + a + "' is not an option of '" + cmd + "' (see --help)");
+    if (a == "--shared-memory") {
+      args.shared_memory = true;
+      continue;
+    }
     if (a == "--verbose") {
       args.verbose = true;
       continue;
@@ -145,7 +149,7 @@ Result<Args> ParseArgs(const std::vector<std::string>& argv) {
 }
 
 std::string Usage() {
-  return "usage: nrmc-monitor SUBCOMMAND [ARGS] [--domain N] [--security DIR]\n"
+  return "usage: nrmc-monitor SUBCOMMAND [ARGS] [--domain N] [--security DIR] [--shared-memory]\n"
          "\n"
          "Watches a running nrmc graph from any host of its DDS domain (loopback unless\n"
          "CYCLONEDDS_URI names another Cyclone configuration; NRMC_HOST names this host).\n"
@@ -172,6 +176,9 @@ std::string Usage() {
          "  --domain N   DDS domain id, 0..230 (default 0)\n"
          "  --security DIR  DDS Security with the credentials of identity \"monitor\" in DIR\n"
          "               (deploy/security-pki.sh; read-only: it may subscribe, not publish)\n"
+         "  --shared-memory  read the image over shared memory, as the graph of a shared-memory run\n"
+         "               does (needs its iox-roudi); without it, a monitor on the image makes\n"
+         "               camera-sim send every image over UDP too (docs/design.md, \"Shared memory\")\n"
          "\n"
          "Exit codes: 0 done, 1 DDS error or no data, 2 bad usage.\n";
 }

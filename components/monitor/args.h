@@ -17,6 +17,7 @@ struct Args {
   Command command = Command::kHelp;
   uint32_t domain = 0;
   std::string security_dir;                  // --security DIR: DDS Security as identity "monitor" (read-only)
+  bool shared_memory = false;                // --shared-memory: read the image over iceoryx (runtime::UseSharedMemory)
   double wait_s = 2;                         // ps, topics: discovery time
   bool verbose = false;                      // topics
   std::vector<std::string> topics;           // hz, echo: one; latency: any (empty: the periodic ones)

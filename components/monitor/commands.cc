@@ -345,6 +345,7 @@ int RunCommand(const Args& args) {
       return 2;
     }
   }
+  if (args.shared_memory) runtime::UseSharedMemory();
   Status s;
   switch (args.command) {
     case Command::kHelp: Print(Usage()); return 0;

@@ -51,7 +51,9 @@ std::string FormatStamps(const nrmc_common_Stamps& s) {
   return out;
 }
 
-std::string FormatState(const nrmc_common_CameraState& s, const char* indent) {
+// Both camera states (the common one and the image's bounded one) print alike.
+template <typename State>
+std::string FormatState(const State& s, const char* indent, const std::string& depth) {
   std::string out;
   out += Printf("%sframe: %" PRIu64 "  t: %.4f s  phase: %s  cancel_start: %" PRId64 "  pose_jump: %s\n", indent,
                 s.frame, s.t, PhaseName(s.phase), s.cancel_start, Bool(s.pose_jump).c_str());
@@ -63,8 +65,20 @@ std::string FormatState(const nrmc_common_CameraState& s, const char* indent) {
   const nrmc_common_Intrinsics& k = s.intrinsics;
   out += Printf("%sintrinsics: fx %.2f  fy %.2f  cx %.2f  cy %.2f  %d x %d\n", indent, k.fx, k.fy, k.cx, k.cy, k.width,
                 k.height);
-  out += std::string(indent) + "depth: " + Doubles(s.depth) + "\n";
+  out += std::string(indent) + "depth: " + depth + "\n";
   return out;
+}
+
+std::string FormatState(const nrmc_common_CameraState& s, const char* indent) {
+  return FormatState(s, indent, Doubles(s.depth));
+}
+
+std::string FormatState(const nrmc_camera_ImageState& s, const char* indent) {
+  dds_sequence_double depth{};
+  depth._length = depth._maximum = std::min<uint32_t>(s.depth_count, nrmc_camera_IMAGE_MAX_POINTS);
+  depth._buffer = const_cast<double*>(s.depth);
+  return FormatState(s, indent, Doubles(depth) + (s.depth_count > nrmc_camera_IMAGE_MAX_POINTS ? " (depth_count " +
+                                                  std::to_string(s.depth_count) + " over the maximum)" : ""));
 }
 
 }  // namespace
@@ -96,8 +110,11 @@ std::string FormatEchoHeader(const std::string& topic, const SampleMeta& meta) {
 std::string FormatBody(const nrmc_camera_Image& m) {
   return Line("camera_id", std::to_string(m.camera_id)) + Line("stamps", FormatStamps(m.stamps)) +
          FormatState(m.state, "  ") +
-         Line("image", Printf("%u x %u mono8, %u pixel bytes%s", m.width, m.height, m.pixels._length,
-                              static_cast<uint64_t>(m.width) * m.height == m.pixels._length ? "" : " (size mismatch)"));
+         Line("image", Printf("%u x %u mono8, %" PRIu64 " pixel bytes%s", m.width, m.height,
+                              static_cast<uint64_t>(m.width) * m.height,
+                              static_cast<uint64_t>(m.width) * m.height <= nrmc_camera_IMAGE_MAX_PIXELS
+                                  ? ""
+                                  : " (more than the type carries)"));
 }
 
 std::string FormatBody(const nrmc_common_CameraState& m) { return FormatState(m, "  "); }

@@ -12,9 +12,11 @@
 
 #include <memory>
 #include <string>
+#include <string_view>
 #include <utility>
 
 #include <dds/dds.h>
+#include <dds/ddsc/dds_loan_api.h>
 
 #include "core/status.h"
 #include "runtime/dds_error.h"
@@ -41,7 +43,20 @@ struct Port {
   QosParams params = {};
 };
 
+// Whether `topic` may travel over shared memory: the topic table's image
+// only (runtime/topic_table.cc); every other endpoint is kept off it
+// (KeepOffSharedMemory; docs/design.md, "Shared memory").
+bool SharedMemoryTopic(std::string_view topic);
+
 namespace internal {
+// The QoS an endpoint of `topic` is created with: `qos`, kept off shared
+// memory unless the topic may use it.
+inline Qos EndpointQos(const dds_qos_t* qos, std::string_view topic) {
+  Qos q(dds_create_qos());
+  if (qos != nullptr) dds_copy_qos(q.get(), qos);
+  if (!SharedMemoryTopic(topic)) KeepOffSharedMemory(q.get());
+  return q;
+}
 template <typename T>
 Result<Entity> MakeTopic(const Participant& p, const std::string& name) {
   const dds_entity_t t = dds_create_topic(p.get(), TypeSupport<T>::descriptor(), name.c_str(), nullptr, nullptr);
@@ -60,11 +75,36 @@ class Writer {
     NRMC_ASSIGN_OR_RETURN(Entity topic, internal::MakeTopic<T>(p, port.topic));
     Qos qos = MakeQos(port.qos, port.params);
     SetWriterIdentity(qos.get(), as_component.empty() ? p.name() : as_component);
-    const dds_entity_t w = dds_create_writer(p.get(), topic.get(), qos.get(), nullptr);
+    const dds_entity_t w =
+        dds_create_writer(p.get(), topic.get(), internal::EndpointQos(qos.get(), port.topic).get(), nullptr);
     if (w < 0) return DdsCheck(w, (std::string("dds_create_writer(") + port.topic + ")").c_str());
     return Writer(std::move(topic), Entity(w), port.topic);
   }
-  // Publishes one sample. Errors name the topic.
+  // A sample to fill and then Write (once): over shared memory a loan of an
+  // iceoryx chunk (Cyclone writes it without a copy or serialisation; only a
+  // fixed-size type has loans), else a buffer of this writer's, reused
+  // (docs/design.md, "Shared memory"). Its contents are undefined: set every
+  // field. Errors name the topic (no chunk left in the memory pool: a reader
+  // that holds its samples, or a pool too small).
+  Result<T*> Loan() {
+    if (dds_is_loan_available(writer_.get())) {
+      void* sample = nullptr;
+      const dds_return_t rc = dds_loan_sample(writer_.get(), &sample);
+      if (rc < 0) return DdsCheck(rc, ("dds_loan_sample(" + topic_name_ + ")").c_str());
+      return static_cast<T*>(sample);
+    }
+    if (!own_) own_ = std::make_shared<T>();
+    return own_.get();
+  }
+  // Gives back a Loan() that will not be written.
+  void Release(T* sample) {
+    if (sample == own_.get()) return;
+    void* p = sample;
+    (void)dds_return_loan(writer_.get(), &p, 1);
+  }
+  // Whether this writer publishes through shared memory (an iceoryx publisher).
+  bool SharedMemory() const { return dds_is_shared_memory_available(writer_.get()); }
+  // Publishes one sample (a Loan() hands its chunk over). Errors name the topic.
   Status Write(const T& sample) {
     const dds_return_t rc = dds_write(writer_.get(), &sample);
     return rc < 0 ? DdsCheck(rc, ("dds_write(" + topic_name_ + ")").c_str()) : Status::Ok();
@@ -82,6 +122,7 @@ class Writer {
       : topic_(std::move(topic)), writer_(std::move(writer)), topic_name_(std::move(name)) {}
   Entity topic_, writer_;
   std::string topic_name_;
+  std::shared_ptr<T> own_;  // Loan()'s buffer without shared memory (shared: Writer is copied by value)
 };
 
 template <typename T>
@@ -94,7 +135,8 @@ class Reader {
   // With a QoS of the caller's (the tools' readers, runtime/builtin.h's TapReader).
   static Result<Reader> Create(const Participant& p, const std::string& topic_name, const Qos& qos) {
     NRMC_ASSIGN_OR_RETURN(Entity topic, internal::MakeTopic<T>(p, topic_name));
-    const dds_entity_t r = dds_create_reader(p.get(), topic.get(), qos.get(), nullptr);
+    const dds_entity_t r =
+        dds_create_reader(p.get(), topic.get(), internal::EndpointQos(qos.get(), topic_name).get(), nullptr);
     if (r < 0) return DdsCheck(r, ("dds_create_reader(" + topic_name + ")").c_str());
     return Reader(std::move(topic), Entity(r), topic_name);
   }

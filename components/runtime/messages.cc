@@ -1,5 +1,6 @@
 #include "runtime/messages.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <string>
@@ -63,7 +64,11 @@ Result<Intrinsics> FromMsg(const nrmc_common_Intrinsics& m) {
   return k;
 }
 
-Result<CameraFrame> FromMsg(const nrmc_common_CameraState& m, int points) {
+namespace {
+// One set of checks for both camera states (common::CameraState and the
+// image's ImageState differ only in how the depths are stored).
+template <typename StateMsg>
+Result<CameraFrame> CameraFromMsg(const StateMsg& m, const dds_sequence_double& depth, int points) {
   CameraFrame f;
   f.frame = m.frame;
   f.t = m.t;
@@ -79,20 +84,113 @@ Result<CameraFrame> FromMsg(const nrmc_common_CameraState& m, int points) {
   f.cancel_start = m.cancel_start;
   NRMC_ASSIGN_OR_RETURN(f.pose, FromMsg(m.pose));
   NRMC_ASSIGN_OR_RETURN(f.intrinsics, FromMsg(m.intrinsics));
-  NRMC_ASSIGN_OR_RETURN(f.depth, FromSequence(m.depth, points, "camera state depth"));
+  NRMC_ASSIGN_OR_RETURN(f.depth, FromSequence(depth, points, "camera state depth"));
   for (Eigen::Index i = 0; i < f.depth.size(); ++i)
     if (!(f.depth[i] > 0)) return Status::InvalidArgument("camera state depth[" + std::to_string(i) + "] <= 0");
   return f;
 }
 
+// The common fields of both camera states.
+template <typename StateMsg>
+void CameraToMsg(const CameraFrame& f, StateMsg* msg) {
+  msg->frame = f.frame;
+  msg->t = f.t;
+  msg->phase = static_cast<nrmc_common_RunPhase>(f.phase);
+  msg->pose_jump = f.pose_jump;
+  msg->cancel_start = f.cancel_start;
+  msg->pose = ToMsg(f.pose);
+  msg->intrinsics = ToMsg(f.intrinsics);
+}
+
+constexpr uint32_t kImageMaxPixels = nrmc_camera_IMAGE_MAX_PIXELS;
+constexpr uint32_t kImageMaxPoints = nrmc_camera_IMAGE_MAX_POINTS;
+static_assert(sizeof(nrmc_camera_Image{}.pixels) == kImageMaxPixels);
+static_assert(sizeof(nrmc_camera_ImageState{}.depth) == kImageMaxPoints * sizeof(double));
+}  // namespace
+
+Result<CameraFrame> FromMsg(const nrmc_common_CameraState& m, int points) {
+  return CameraFromMsg(m, m.depth, points);
+}
+
+Result<CameraFrame> FromMsg(const nrmc_camera_ImageState& m, int points) {
+  if (m.depth_count > kImageMaxPoints)
+    return Status::InvalidArgument("camera state: depth_count " + std::to_string(m.depth_count) + " is more than " +
+                                   std::to_string(kImageMaxPoints) + " (IMAGE_MAX_POINTS)");
+  dds_sequence_double depth{};
+  depth._length = depth._maximum = m.depth_count;
+  depth._buffer = const_cast<double*>(m.depth);
+  return CameraFromMsg(m, depth, points);
+}
+
+Status ToImageState(const nrmc_common_CameraState& m, nrmc_camera_ImageState* out) {
+  if (m.depth._length > kImageMaxPoints || (m.depth._length > 0 && m.depth._buffer == nullptr))
+    return Status::InvalidArgument("camera state: " + std::to_string(m.depth._length) + " depths (at most " +
+                                   std::to_string(kImageMaxPoints) + ")");
+  *out = nrmc_camera_ImageState{};
+  out->frame = m.frame;
+  out->t = m.t;
+  out->phase = m.phase;
+  out->pose_jump = m.pose_jump;
+  out->cancel_start = m.cancel_start;
+  out->pose = m.pose;
+  out->intrinsics = m.intrinsics;
+  out->depth_count = m.depth._length;
+  std::copy(m.depth._buffer, m.depth._buffer + m.depth._length, out->depth);
+  return Status::Ok();
+}
+
+Status CheckImageCapacity(int width, int height, int points, const std::string& width_field,
+                          const std::string& points_field) {
+  const int64_t pixels = static_cast<int64_t>(width) * height;
+  if (width <= 0 || height <= 0 || pixels > kImageMaxPixels)
+    return Status::InvalidArgument(width_field + ": " + std::to_string(width) + " x " + std::to_string(height) + " = " +
+                                   std::to_string(pixels) + " pixels; the image type carries 1 to " +
+                                   std::to_string(kImageMaxPixels) +
+                                   " (IMAGE_MAX_PIXELS, idl/camera.idl; docs/design.md, \"Shared memory\")");
+  if (points < 0 || static_cast<uint32_t>(points) > kImageMaxPoints)
+    return Status::InvalidArgument(points_field + ": " + std::to_string(points) +
+                                   " points; the image type carries the depths of at most " +
+                                   std::to_string(kImageMaxPoints) +
+                                   " (IMAGE_MAX_POINTS, idl/camera.idl; docs/design.md, \"Shared memory\")");
+  return Status::Ok();
+}
+
+Status FillImage(const CameraFrame& camera, const cv::Mat& image, nrmc_camera_Image* out) {
+  if (image.type() != CV_8UC1 || !image.isContinuous())
+    return Status::InvalidArgument("image: not a continuous mono8 image");
+  NRMC_RETURN_IF_ERROR(CheckImageCapacity(image.cols, image.rows, static_cast<int>(camera.depth.size()), "image size",
+                                          "camera state depth"));
+  out->camera_id = 0;
+  out->stamps = nrmc_common_Stamps{};
+  CameraToMsg(camera, &out->state);
+  const size_t n = static_cast<size_t>(camera.depth.size());
+  out->state.depth_count = static_cast<uint32_t>(n);
+  std::copy(camera.depth.data(), camera.depth.data() + n, out->state.depth);
+  std::fill(out->state.depth + n, out->state.depth + kImageMaxPoints, 0.0);
+  out->width = static_cast<uint32_t>(image.cols);
+  out->height = static_cast<uint32_t>(image.rows);
+  const size_t bytes = image.total();
+  std::memcpy(out->pixels, image.data, bytes);
+  std::memset(out->pixels + bytes, 0, kImageMaxPixels - bytes);
+  return Status::Ok();
+}
+
+Result<ImageFrame> FromMsg(const nrmc_camera_Image& m) {
+  const std::string where = "frame " + std::to_string(m.state.frame);
+  auto camera = FromMsg(m.state, -1);
+  if (!camera.ok()) return camera.status().WithContext(where);
+  if (m.width == 0 || m.height == 0 || static_cast<uint64_t>(m.width) * m.height > kImageMaxPixels)
+    return Status::InvalidArgument(where + ": image size " + std::to_string(m.width) + "x" + std::to_string(m.height) +
+                                   " (at most " + std::to_string(kImageMaxPixels) + " pixels)");
+  ImageFrame f;
+  f.camera = std::move(camera).value();
+  // The sample is returned to DDS after the take: keep a copy.
+  f.image = cv::Mat(static_cast<int>(m.height), static_cast<int>(m.width), CV_8UC1, const_cast<uint8_t*>(m.pixels)).clone();
+  return f;
+}
+
 CameraStateMsg::CameraStateMsg(const CameraFrame& f) : depth(ToVector(f.depth)) {
-  msg.frame = f.frame;
-  msg.t = f.t;
-  msg.phase = static_cast<nrmc_common_RunPhase>(f.phase);
-  msg.pose_jump = f.pose_jump;
-  msg.cancel_start = f.cancel_start;
-  msg.pose = ToMsg(f.pose);
-  msg.intrinsics = ToMsg(f.intrinsics);
+  CameraToMsg(f, &msg);
   Borrow(&msg.depth, depth);
 }
 

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <opencv2/core.hpp>
 
 #include "core/appearance_model.h"
 #include "core/camera.h"
@@ -45,6 +46,35 @@ Result<Intrinsics> FromMsg(const nrmc_common_Intrinsics& m);
 using CameraFrame = ::nrmc::CameraFrame;
 // Errors as the parts; `points` >= 0 requires depth of that length.
 Result<CameraFrame> FromMsg(const nrmc_common_CameraState& m, int points);
+
+// The image's camera state (bounded depth array, idl/camera.idl): the same
+// checks as the common one; `points` >= 0 requires that many depths.
+Result<CameraFrame> FromMsg(const nrmc_camera_ImageState& m, int points);
+
+// The image's camera state with the fields and depths of a common one (tools
+// and tests that write images). Error: more depths than IMAGE_MAX_POINTS.
+Status ToImageState(const nrmc_common_CameraState& m, nrmc_camera_ImageState* out);
+
+// The largest image and object the image type carries (idl/camera.idl:
+// IMAGE_MAX_PIXELS, IMAGE_MAX_POINTS). Error naming the fields: a camera
+// of more pixels or an object of more points (camera-sim's configuration).
+Status CheckImageCapacity(int width, int height, int points, const std::string& width_field,
+                          const std::string& points_field);
+
+// Fills an outgoing image (a writer's loan, runtime/endpoint.h): camera state,
+// size and the pixels of a mono8 `image`, the unused tail of the arrays
+// zeroed (no stale bytes of an earlier loan go out). Error: beyond the
+// capacity (CheckImageCapacity), not mono8.
+Status FillImage(const CameraFrame& camera, const cv::Mat& image, nrmc_camera_Image* out);
+
+// A received image: its camera state and a copy of its pixels (the sample is
+// returned to DDS after the take). Errors "frame <k>: ...": the camera state,
+// a size of 0, over the capacity, or more depths than the capacity.
+struct ImageFrame {
+  CameraFrame camera;
+  cv::Mat image;
+};
+Result<ImageFrame> FromMsg(const nrmc_camera_Image& m);
 
 // Holds an outgoing camera state (the depth buffer).
 struct CameraStateMsg {

@@ -6,11 +6,14 @@ namespace nrmc::runtime {
 namespace {
 
 void PrintHelp(const NodeInfo& info) {
-  std::printf("usage: %s [--config FILE] [--domain N] [--cpus LIST] [--rt-priority N] [--print-config] [--help]\n\n%s\n\n",
+  std::printf("usage: %s [--config FILE] [--domain N] [--shared-memory] [--cpus LIST] [--rt-priority N] [--print-config]\n"
+              "       [--help]\n\n%s\n\n",
               info.name, info.summary);
   std::printf("  --config FILE   configuration, protobuf text format (message nrmc.config.%s,\n"
               "                  idl/config.proto); every field has a default\n"
               "  --domain N      DDS domain id, 0..%u (default 0)\n"
+              "  --shared-memory the image over shared memory (iceoryx; needs a running iox-roudi,\n"
+              "                  which nrmc-launch starts per host with shared_memory: true)\n"
               "  --cpus LIST     pin the process (and every thread it starts) to these CPUs, e.g. 1 or 0,2-3\n"
               "  --rt-priority N SCHED_FIFO priority 1..99 for the process and its threads (root or\n"
               "                  CAP_SYS_NICE; docs/design.md, \"Real-time scheduling\")\n"
@@ -56,6 +59,8 @@ int ParseNodeArgs(int argc, char** argv, const NodeInfo& info, NodeArgs* args, b
         return 2;
       }
       args->domain = static_cast<uint32_t>(d);
+    } else if (a == "--shared-memory") {
+      args->shared_memory = true;
     } else if (a == "--cpus") {
       const char* v = value("--cpus");
       if (!v) return 2;

@@ -4,8 +4,9 @@
 //   return nrmc::runtime::NodeMain<CameraSimConfig>(argc, argv, kInfo, Validate, Run);
 //
 // Flags: --config FILE (protobuf text; defaults when absent), --domain N,
-// --cpus LIST and --rt-priority N (runtime/scheduling.h), --print-config,
-// --help (prints the ports and the exit codes). Exit codes
+// --shared-memory (the image over iceoryx; runtime/participant.h), --cpus LIST
+// and --rt-priority N (runtime/scheduling.h), --print-config, --help (prints
+// the ports and the exit codes). Exit codes
 // (runtime/exit_codes.h): 0 done (also after SIGINT/SIGTERM), 1 the node
 // failed (Run's error, printed last as "<name>: failed: <cause>"), 2 bad
 // flags or configuration. 1 and 2 mean the run cannot work: the launcher
@@ -51,6 +52,7 @@ struct NodeArgs {
   std::string config_path;
   uint32_t domain = 0;
   Scheduling scheduling;
+  bool shared_memory = false;  // --shared-memory: runtime::UseSharedMemory
 };
 
 // Parses the flags; returns the exit code to use now (help, error) or -1 to go on.
@@ -90,6 +92,7 @@ int NodeMain(int argc, char** argv, const NodeInfo& info,
     }
     std::fprintf(stderr, "%s: scheduling: %s\n", info.name, DescribeScheduling().c_str());
   }
+  if (args.shared_memory) UseSharedMemory();
   auto participant = Participant::Create(args.domain, info.name);
   if (!participant.ok()) {
     std::fprintf(stderr, "%s: %s\n", info.name, participant.status().message().c_str());

@@ -26,6 +26,27 @@ const std::string& LoopbackConfigXml();
 // one or CYCLONEDDS_URI's. Call before the first Participant::Create.
 Status UseSecurity(const std::string& dir, const std::string& identity);
 
+// Shared memory (iceoryx) for every participant this process creates from
+// now on (nrmc-launch's --shared-memory hands it to the nodes, the tools take
+// --shared-memory; docs/design.md, "Shared memory"): a <SharedMemory> section
+// joins the configuration (the embedded loopback one or CYCLONEDDS_URI's).
+// Only the image uses it (runtime::SharedMemoryTopic). Cyclone 0.10.2 blocks
+// for ever in domain creation when no iceoryx RouDi runs on the machine, so
+// Participant::Create first checks that one answers on its socket
+// (kRouDiSocket) and fails with a message naming it, and a watchdog ends the
+// process (exit 1, the message on stderr) if the creation still takes more
+// than kSharedMemoryStartLimitS. Call before the first Participant::Create.
+void UseSharedMemory();
+bool SharedMemoryWanted();
+// RouDi's socket in iceoryx 2.0 (IOX_UDS_SOCKET_PATH_PREFIX + "roudi").
+inline constexpr const char* kRouDiSocket = "/tmp/roudi";
+inline constexpr double kSharedMemoryStartLimitS = 10;
+// OK when an iceoryx RouDi answers on kRouDiSocket; the error says what to do.
+Status ProbeRouDi();
+// The <SharedMemory> section UseSharedMemory adds (also in the launcher's
+// per-process configurations).
+const std::string& SharedMemoryXml();
+
 // Largest domain id whose ports fit (7400 + 250 d + 10 + 2 * 60 <= 65535).
 constexpr uint32_t kMaxDomainId = 230;
 

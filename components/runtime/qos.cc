@@ -2,6 +2,8 @@
 
 #include <cstdio>
 
+#include "runtime/participant.h"
+
 namespace nrmc::runtime {
 
 Qos MakeQos(QosProfile profile, const QosParams& p) {
@@ -40,6 +42,28 @@ Qos MakeQos(QosProfile profile, const QosParams& p) {
       break;
   }
   return q;
+}
+
+void KeepOffSharedMemory(dds_qos_t* qos) {
+  // Cyclone 0.10.2 has no per-endpoint switch that survives dds_create_*
+  // (the QoS's locator mask is dropped on merge); a deadline is a condition
+  // it checks (dds_writer_support_shm, dds_reader_support_shm). Both ends
+  // must be off: a remote endpoint that advertises no locator of its own is
+  // given its participant's, iceoryx included, and an iceoryx reader then
+  // drops what such a writer sends over the network. Writers (the QoS with
+  // user_data: every writer carries its identity there, no reader does,
+  // runtime/writer_identity.h) offer a year, readers request two: offered <=
+  // requested, so the graph's endpoints match as before. A writer of a
+  // process without shared memory (no deadline offered: infinite) does not
+  // match such a reader. Without shared memory nothing changes.
+  if (!SharedMemoryWanted()) return;
+  void* user_data = nullptr;
+  size_t size = 0;
+  const bool writer = dds_qget_userdata(qos, &user_data, &size) && size > 0;
+  dds_free(user_data);
+  dds_duration_t deadline = DDS_INFINITY;
+  if (!dds_qget_deadline(qos, &deadline) || deadline == DDS_INFINITY)
+    dds_qset_deadline(qos, DDS_SECS((writer ? 1LL : 2LL) * 365 * 86400));
 }
 
 const char* QosProfileName(QosProfile profile) {

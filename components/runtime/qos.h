@@ -30,6 +30,11 @@ struct QosDeleter {
 using Qos = std::unique_ptr<dds_qos_t, QosDeleter>;
 
 Qos MakeQos(QosProfile profile, const QosParams& params = {});
+// Keeps an endpoint off shared memory (iceoryx) when the domain has it on:
+// Cyclone 0.10.2 would otherwise put every endpoint of a keep-last QoS
+// without a deadline on it, serialising variable-size types into chunks the
+// memory pool is not sized for (docs/design.md, "Shared memory").
+void KeepOffSharedMemory(dds_qos_t* qos);
 const char* QosProfileName(QosProfile profile);
 // A one-line description for docs and tools ("reliable, keep-last 1, transient-local").
 std::string DescribeQos(QosProfile profile, const QosParams& params = {});

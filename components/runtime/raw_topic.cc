@@ -48,7 +48,7 @@ std::string DescribeRecorderReaderQos(const Port& writer) {
 
 Result<RawReader> RawReader::Create(const Participant& p, const TopicInfo& topic, const dds_qos_t* qos) {
   NRMC_ASSIGN_OR_RETURN(Entity t, MakeRawTopic(p, topic));
-  const dds_entity_t r = dds_create_reader(p.get(), t.get(), qos, nullptr);
+  const dds_entity_t r = dds_create_reader(p.get(), t.get(), internal::EndpointQos(qos, topic.name).get(), nullptr);
   if (r < 0) return DdsCheck(r, (std::string("dds_create_reader(") + topic.name + ")").c_str());
   return RawReader(&topic, std::move(t), Entity(r));
 }
@@ -117,7 +117,7 @@ Result<RawWriter> RawWriter::Create(const Participant& p, const TopicInfo& topic
   Qos qos = MakeQos(port.qos, port.params);
   SetWriterIdentity(qos.get(), as_component.empty() ? p.name() : as_component);
   if (history == History::kKeepAll) dds_qset_history(qos.get(), DDS_HISTORY_KEEP_ALL, 0);
-  const dds_entity_t w = dds_create_writer(p.get(), t.get(), qos.get(), nullptr);
+  const dds_entity_t w = dds_create_writer(p.get(), t.get(), internal::EndpointQos(qos.get(), topic.name).get(), nullptr);
   if (w < 0) return DdsCheck(w, (std::string("dds_create_writer(") + topic.name + ")").c_str());
   const int depth = history == History::kKeepAll        ? 0
                     : port.qos == QosProfile::kStream ? port.params.depth

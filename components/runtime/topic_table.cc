@@ -58,6 +58,13 @@ ServicePorts UpdateServicePorts() {
   return {FindTopic(topics::kUpdateRequest)->lockstep, FindTopic(topics::kUpdateReply)->lockstep};
 }
 
+// The image is the one fixed-size type of the table, written through loans
+// (docs/design.md, "Shared memory"); the image hop benchmark's topics
+// (tests/bench/image_hop.cc, "nrmc/bench/...") carry the same type.
+bool SharedMemoryTopic(std::string_view topic) {
+  return topic == topics::kImage || topic.rfind("nrmc/bench/", 0) == 0;
+}
+
 const std::vector<TopicInfo>& KnownTopics() {
   static const std::vector<TopicInfo>* table = new std::vector<TopicInfo>(MakeTopics());
   return *table;

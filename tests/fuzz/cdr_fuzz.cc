@@ -22,7 +22,7 @@ namespace topics = nrmc::runtime::topics;
 
 void Check(std::string_view topic, const nrmc::fuzz::ReceivedSample& s) {
   if (topic == topics::kImage) {
-    (void)rt::FromMsg(s.as<nrmc_camera_Image>()->state, -1);  // feature-tracker
+    (void)rt::FromMsg(*s.as<nrmc_camera_Image>());  // feature-tracker
   } else if (topic == topics::kCameraState) {
     (void)rt::FromMsg(*s.as<nrmc_common_CameraState>(), -1);
   } else if (topic == topics::kGroundTruth) {

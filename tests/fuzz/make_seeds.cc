@@ -146,13 +146,13 @@ std::vector<std::string> TopicSeeds(const nrmc::fuzz::LearnedRun& run, const std
     out.push_back(rt::EncodeCdr(info->descriptor, sample, rt::CdrByteOrder::kBig));
   };
   if (topic == topics::kImage) {
-    nrmc_camera_Image m{};
-    m.stamps = Stamps();
-    m.state = state.msg;
-    m.width = 8;
-    m.height = 6;
-    rt::Borrow(&m.pixels, b.pixels);
-    encode(&m);
+    auto m = std::make_unique<nrmc_camera_Image>();  // 315 kB: not on the stack
+    m->stamps = Stamps();
+    if (!rt::ToImageState(state.msg, &m->state).ok()) std::abort();
+    m->width = 8;
+    m->height = 6;
+    std::copy(b.pixels.begin(), b.pixels.end(), m->pixels);
+    encode(m.get());
   } else if (topic == topics::kCameraState) {
     encode(&state.msg);
   } else if (topic == topics::kGroundTruth) {

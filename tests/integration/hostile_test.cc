@@ -186,7 +186,6 @@ TEST(HostileTest, LockstepRunRefusesHostileSamplesAndMatchesInProcess) {
   auto prediction = WriterAs<nrmc_control_Prediction>(*p, topics::kPrediction, false, "predictor");
 
   ASSERT_TRUE(launch->WaitForLine("servo-controller: s_d captured", 90).has_value()) << Tail(launch->lines());
-  std::vector<uint8_t> pixels(640 * 480, 0), few(16, 0);
   std::vector<double> seven(7, 0.5), nan6 = {0.1, 0.2, kNaN, 0.3, 0.4, 1.0}, three = {0.1, 0.2, 0.3};
   int rounds = 0;
   const auto start = Clock::now();
@@ -220,18 +219,16 @@ TEST(HostileTest, LockstepRunRefusesHostileSamplesAndMatchesInProcess) {
     ASSERT_TRUE(features.Write(f.Msg()).ok());
     // Images as camera-sim: a 100000 x 100000 header on 16 bytes, and a
     // well-formed one for a frame that cannot be the next.
-    nrmc_camera_Image img{};
+    auto img = std::make_unique<nrmc_camera_Image>();  // 315 kB: not on the stack
     StateCopy s = watch.state;
-    img.state = s.Msg();
-    img.width = img.height = 100000;
-    runtime::Borrow(&img.pixels, few);
-    ASSERT_TRUE(image.Write(img).ok());
+    ASSERT_TRUE(runtime::ToImageState(s.Msg(), &img->state).ok());
+    img->width = img->height = 100000;
+    ASSERT_TRUE(image.Write(*img).ok());
     s.msg.frame = static_cast<uint64_t>(k + 60);
-    img.state = s.Msg();
-    img.width = 640;
-    img.height = 480;
-    runtime::Borrow(&img.pixels, pixels);
-    ASSERT_TRUE(image.Write(img).ok());
+    ASSERT_TRUE(runtime::ToImageState(s.Msg(), &img->state).ok());
+    img->width = 640;
+    img->height = 480;
+    ASSERT_TRUE(image.Write(*img).ok());
     // The object model: not 3N, then NaN.
     nrmc_camera_ObjectModel om{};
     runtime::Borrow(&om.points_w, seven);

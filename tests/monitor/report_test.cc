@@ -2,6 +2,8 @@
 // monitor/topic_table.h without DDS: the ps rows (sorting, status by writer,
 // fallbacks), topics' warnings, the hz line format, echo bodies, and the
 // command line (ranges, unknown topics, options per subcommand).
+#include <algorithm>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -144,12 +146,11 @@ TEST(MonitorEchoTest, TwistShowsItsSixValues) {
 }
 
 TEST(MonitorEchoTest, ImageShowsSizesNotPixels) {
-  std::vector<uint8_t> pixels(640 * 480, 7);
-  nrmc_camera_Image m{};
+  auto image = std::make_unique<nrmc_camera_Image>();  // 315 kB: not on the stack
+  nrmc_camera_Image& m = *image;
   m.width = 640;
   m.height = 480;
-  m.pixels._buffer = pixels.data();
-  m.pixels._length = m.pixels._maximum = static_cast<uint32_t>(pixels.size());
+  std::fill(m.pixels, m.pixels + 640 * 480, 7);
   m.state.frame = 5;
   m.stamps.capture_ns = 1000000000;
   m.stamps.tracker_in_ns = 1000500000;

@@ -11,6 +11,7 @@
 // 199 .DurationEndsTheRecording.
 #include <signal.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -86,11 +87,12 @@ struct Samples {
     m.state.t = frame * 0.01;
     m.state.phase = frame < 5 ? nrmc_common_PHASE_LEARNING : nrmc_common_PHASE_CANCELLING;
     m.state.pose.rotation[0] = m.state.pose.rotation[4] = m.state.pose.rotation[8] = 1;
-    runtime::Borrow(&m.state.depth, depth);
+    m.state.depth_count = static_cast<uint32_t>(depth.size());
+    std::copy(depth.begin(), depth.end(), m.state.depth);
     m.width = 32;
     m.height = 24;
     pixels[0] = static_cast<uint8_t>(frame);
-    runtime::Borrow(&m.pixels, pixels);
+    std::copy(pixels.begin(), pixels.end(), m.pixels);
     return m;
   }
   nrmc_vision_Features Features(uint64_t frame) {

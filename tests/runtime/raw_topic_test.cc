@@ -8,6 +8,7 @@
 //   76 RawTopicTest.RoundTripEveryTopic
 //   77 RawTopicTest.RecorderQosMatchesEveryWriter
 //   78 RawTopicTest.SampleInfoAndDispose
+#include "runtime/messages.h"
 #include "runtime/raw_topic.h"
 
 #include <cstring>
@@ -96,14 +97,14 @@ TestSample Make(const TopicInfo& t, Storage& s) {
   };
   const std::string name = t.name;
   if (name == topics::kImage) {
-    nrmc_camera_Image m{};
-    m.camera_id = 3;
-    m.stamps = Stamps();
-    m.state = State(s);
-    m.width = 64;
-    m.height = 48;
-    Lend(&m.pixels, s.pixels);
-    return hold(m);
+    auto m = std::make_shared<nrmc_camera_Image>();  // 315 kB: not on the stack
+    m->camera_id = 3;
+    m->stamps = Stamps();
+    EXPECT_TRUE(nrmc::runtime::ToImageState(State(s), &m->state).ok());
+    m->width = 64;
+    m->height = 48;
+    std::copy(s.pixels.begin(), s.pixels.end(), m->pixels);
+    return TestSample{std::static_pointer_cast<void>(m)};
   }
   if (name == topics::kCameraState) return hold(State(s));
   if (name == topics::kGroundTruth) {
