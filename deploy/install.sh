@@ -15,6 +15,7 @@ packages=(
   clang libclang-rt-14-dev          # the libFuzzer harnesses (deploy/fuzz.sh): clang, libFuzzer, sanitizers
   openssl libssl-dev                # DDS Security: deploy/security-pki.sh, the credential check
   tshark                            # tests/security: no plaintext on the wire (deploy/tshark-capture.sh)
+  iceoryx                           # shared memory: iox-roudi, the daemon Cyclone's iceoryx path needs
 )
 
 missing=()

@@ -10,7 +10,7 @@ target_link_libraries(nrmc_test_support INTERFACE GTest::gtest)
 # one GoogleTest executable per DIR/*_test.cc (mirroring components/), linked
 # with LIBS and registered with ctest.
 function(nrmc_add_tests dir)
-  cmake_parse_arguments(T "SERIAL" "PREFIX;TIMEOUT;LABEL" "LIBS;DEFINES;DEPENDS" ${ARGN})
+  cmake_parse_arguments(T "SERIAL" "PREFIX;TIMEOUT;LABEL;LOCK" "LIBS;DEFINES;DEPENDS" ${ARGN})
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 600)
   endif()
@@ -20,6 +20,9 @@ function(nrmc_add_tests dir)
   endif()
   if(T_SERIAL)
     list(APPEND properties RUN_SERIAL TRUE)
+  endif()
+  if(T_LOCK)
+    list(APPEND properties RESOURCE_LOCK ${T_LOCK})
   endif()
   file(GLOB sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${dir}/*_test.cc)
   foreach(source IN LISTS sources)
@@ -107,6 +110,26 @@ nrmc_add_tests(security PREFIX security_ LIBS nrmc_runtime nrmc_config nrmc_core
   DEFINES ${NRMC_GRAPH_DEFINES} NRMC_SECURITY_BINARY="$<TARGET_FILE:nrmc-security>"
           NRMC_SECURITY_PROBE_BINARY="$<TARGET_FILE:security_probe>" NRMC_RECORD_BINARY="$<TARGET_FILE:nrmc-record>"
   DEPENDS ${NRMC_GRAPH_BINARIES} nrmc-security security_probe nrmc-record)
+
+# tests/shm: images over shared memory (iceoryx) end to end: lockstep over
+# shared memory == over UDP == in process, and the traps (no RouDi, RouDi
+# killed, a foreign RouDi). iceoryx has one RouDi per machine: RESOURCE_LOCK
+# iceoryx for every test that starts one. DDS domains 60..69.
+nrmc_add_tests(shm PREFIX shm_ LIBS nrmc_runtime nrmc_config nrmc_core TIMEOUT 400
+  LABEL integration SERIAL LOCK iceoryx
+  DEFINES ${NRMC_GRAPH_DEFINES}
+  DEPENDS ${NRMC_GRAPH_BINARIES})
+target_include_directories(shm_shared_memory_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/integration)
+
+# The image hop's transport baseline over UDP or shared memory (the project's
+# own ping-pong; deploy/bench-realtime.sh): it must print "p50_us p99_us".
+# Domain 66; it starts its own RouDi (RESOURCE_LOCK iceoryx).
+add_executable(nrmc-bench-image-hop bench/image_hop.cc)
+target_link_libraries(nrmc-bench-image-hop PRIVATE nrmc_launcher nrmc_runtime)
+add_test(NAME ImageHopBench.PrintsOneWayLatencyOverSharedMemory
+  COMMAND nrmc-bench-image-hop --seconds 1 --rate 100 --shared-memory --domain 66)
+set_tests_properties(ImageHopBench.PrintsOneWayLatencyOverSharedMemory PROPERTIES
+  LABELS integration RUN_SERIAL TRUE RESOURCE_LOCK iceoryx TIMEOUT 60 PASS_REGULAR_EXPRESSION "(^|\n)[0-9.]+ [0-9.]+\n")
 
 # deploy/ddsperf.sh: the transport baseline on the project's configuration
 # (the DDS tools); domain 176; it must print a one-way latency.

@@ -28,8 +28,10 @@
 #include "launcher/host_exec.h"
 #include "launcher/host_watch.h"
 #include "launcher/inventory.h"
+#include "launcher/roudi.h"
 #include "launcher/security_setup.h"
 #include "launcher/supervisor.h"
+#include "runtime/component.h"
 #include "runtime/exit_codes.h"
 
 extern char** environ;
@@ -70,6 +72,8 @@ Runs the components of a compose file on this machine (or across the hosts of
   --security             DDS Security (as `security: true` in the compose file): credentials generated
                          in <out>/security (deploy/security-pki.sh), checked, each process given its own
   --security-dir DIR     DDS Security with the credentials in DIR (deploy/security-pki.sh DIR)
+  --shared-memory        the image over shared memory (as `shared_memory: true`): iox-roudi started
+                         first with pools from the topic table (<out>/roudi.toml), stopped last
   --timeout S            fail the run after S seconds (default 0: no timeout)
   --quiet                do not echo the components' output (still in the logs)
   --help                 this text
@@ -164,6 +168,7 @@ struct Plan {
   std::vector<Step> after;         // multi-host: camera-sim's summary back from an ssh host
   std::vector<std::string> watched_hosts;  // multi-host: the hosts with an nrmc-monitor watch child
   std::vector<std::string> notes;          // announced before the run
+  bool shared_memory = false;              // some host runs a RouDi (a run without summary fails)
 };
 
 // nrmc-monitor next to the components: <bin_dir>/nrmc-monitor (an install),
@@ -370,6 +375,11 @@ Result<Plan> MakePlan(const LaunchOptions& options, const config::Compose& loade
   std::string security_dir;
   const bool secured = SecurityWanted(options.security, options.security_dir, compose, inventory ? &*inventory : nullptr);
   if (secured) {
+    bool shm = options.shared_memory || compose.shared_memory();
+    for (int i = 0; inventory && i < inventory->host_size(); ++i) shm = shm || inventory->host(i).shared_memory();
+    if (shm)
+      return Status::InvalidArgument("shared memory and security exclude each other: Cyclone 0.10.2's iceoryx path "
+                                     "bypasses DDS Security (docs/design.md, \"Security\"); turn one of them off");
     if (!options.cyclone_config.empty())
       return Status::InvalidArgument("--cyclone-config and security exclude each other (each secured process gets "
                                      "its own generated configuration)");
@@ -399,6 +409,37 @@ Result<Plan> MakePlan(const LaunchOptions& options, const config::Compose& loade
     if (std::find(files->begin(), files->end(), f) == files->end()) files->push_back(f);
   };
 
+  // Shared memory (docs/design.md, "Shared memory"): which hosts, then one RouDi on this machine, first.
+  const bool shm_everywhere = options.shared_memory || compose.shared_memory();
+  auto shm_on = [&](const deploy::Host* host) { return shm_everywhere || (host != nullptr && host->shared_memory()); };
+  bool any_shm = inventory ? false : shm_everywhere;
+  for (const auto& [component, exe] : enabled) {
+    const deploy::Host* host = hosts.HostOf(component.name());
+    if (!shm_on(host)) continue;
+    any_shm = true;
+    if (host != nullptr && !IsLocalHost(*host))
+      return Status::InvalidArgument("shared memory: host " + host->name() + " (" + HostKind(*host) +
+                                     ") runs " + component.name() +
+                                     ": shared memory is only for hosts on this machine without a namespace for now");
+  }
+  if (any_shm) {
+    NRMC_RETURN_IF_ERROR(CheckNoForeignRouDi());
+    const std::vector<MemPool> pools = SharedMemoryPools(runtime::RunQosOf(compose.run()));
+    const std::string toml = (out / "roudi.toml").string();
+    NRMC_RETURN_IF_ERROR(WriteText(toml, RouDiConfigToml(pools)));
+    ChildSpec roudi;
+    roudi.name = "iox-roudi";
+    NRMC_ASSIGN_OR_RETURN(roudi.argv, RouDiArgv(toml));
+    roudi.service = true;
+    roudi.ready_line = kRouDiReadyLine;
+    roudi.ready_timeout_s = kRouDiReadyTimeoutS;
+    roudi.stop_delay_s = kRouDiStopDelayS;
+    plan.children.push_back(std::move(roudi));
+    plan.shared_memory = true;
+    plan.notes.push_back("shared memory: on (the image over iceoryx), iox-roudi with " +
+                         std::to_string(PoolBytes(pools) >> 20) + " MiB of pools, " + toml);
+  }
+
   std::string names, commands;
   std::map<int, std::vector<std::string>> host_files, host_components;  // multi-host: per host index
   for (const auto& [component, exe] : enabled) {
@@ -412,6 +453,7 @@ Result<Plan> MakePlan(const LaunchOptions& options, const config::Compose& loade
     spec.argv.insert(spec.argv.end(), scheduling.begin(), scheduling.end());
     spec.env = env;
     const deploy::Host* host = hosts.HostOf(component.name());
+    if (shm_on(host)) spec.argv.push_back("--shared-memory");
     NRMC_ASSIGN_OR_RETURN(const std::string dds_config,
                           config_for(host, host ? hosts.placement.at(component.name()) : 0, component.name()));
     if (host == nullptr && secured) spec.env = {{"CYCLONEDDS_URI", FileUri((out / dds_config).string())}};
@@ -556,6 +598,8 @@ Result<LaunchOptions> ParseLaunchArgs(const std::vector<std::string>& args) {
       o.quiet = true;
     } else if (flag == "--security") {
       o.security = true;
+    } else if (flag == "--shared-memory") {
+      o.shared_memory = true;
     } else if (flag == "--domain") {
       NRMC_ASSIGN_OR_RETURN(const std::string v, take());
       NRMC_ASSIGN_OR_RETURN(o.domain, ParseDomain(v));
@@ -686,6 +730,11 @@ int RunLaunch(const LaunchOptions& options) {
   }
   if (fs::exists(plan->summary_json, ec)) {
     supervisor.Announce("summary written to " + plan->summary_json);
+  } else if (plan->shared_memory) {
+    // Stopped by a signal, not done: with shared memory, a SIGTERM to RouDi stops every process connected to it.
+    supervisor.Announce("run failed: camera-sim ended without a summary (expected " + plan->summary_json +
+                        "); a SIGTERM to iox-roudi stops every process connected to it");
+    return 1;
   } else {
     supervisor.Announce("run complete, but camera-sim wrote no summary (expected " + plan->summary_json + ")");
   }

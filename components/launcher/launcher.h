@@ -40,6 +40,16 @@
 // before anything starts (a bad one is named; exit 2), and each process gets
 // its own <out>/cyclonedds-<host>-<identity>.xml with only its credentials.
 //
+// Shared memory (docs/design.md, "Shared memory"; roudi.h): with
+// --shared-memory, the compose file's shared_memory or a host's, the
+// launcher refuses it with security, refuses to run beside a RouDi it did not
+// start (naming it, leaving it alone), writes <out>/roudi.toml (memory pools
+// from the topic table), starts iox-roudi as a service child before every
+// component (they start once it is ready), gives each component of the host
+// --shared-memory, and stops RouDi after all of them. RouDi's exit during the
+// run fails it, naming RouDi; a camera-sim that ends without a summary fails
+// it too (a SIGTERM to RouDi stops every process connected to it).
+//
 // Exit codes: 0 run complete, 1 run failed, 2 usage or setup error (bad
 // flags, invalid compose file, missing executable), 130/143 interrupted by
 // SIGINT/SIGTERM. Thread-compatible; RunLaunch uses the process's signal
@@ -63,6 +73,7 @@ struct LaunchOptions {
   std::string inventory_path;      // non-empty: deploy across the inventory's hosts (excludes cyclone_config)
   bool security = false;           // DDS Security on (as the compose file's `security: true`)
   std::string security_dir;        // non-empty: the credentials (implies security; else generated in <out>/security)
+  bool shared_memory = false;      // the image over shared memory (as the compose file's `shared_memory: true`)
   double timeout_s = 0;            // overall run timeout; 0 = none
   bool quiet = false;              // do not echo child output (still in the log files)
   bool help = false;

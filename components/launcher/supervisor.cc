@@ -163,6 +163,8 @@ struct Child {
   Clock::time_point restart_at;
   int log_fd = -1;
   std::string last_error_line;  // the last non-empty stderr line (or "<name>: failed: ..." line) since the last start
+  bool ready = false;           // a service: its ready line came
+  Clock::time_point ready_deadline;
 };
 
 // What a failed child said: its last stderr line without the "<name>: " and
@@ -207,7 +209,12 @@ class RunLoop {
       if (!stopping_) StartDue(now);
       if (!stopping_ && Finished()) BeginStop(Status::Ok());
       if (stopping_) {
-        if (!killed_ && now >= stop_deadline_ && AnyRunning()) {
+        if (!services_stopped_ && !AnyRunning(false)) {
+          if (!services_stop_at_) services_stop_at_ = now + Seconds(ServicesStopDelay());
+          if (now >= *services_stop_at_) StopServices();
+        }
+        const bool waiting_for_services = !services_stopped_ && !AnyRunning(false);
+        if (!killed_ && now >= stop_deadline_ && AnyRunning() && !waiting_for_services) {
           Announce("grace period of " + FormatSeconds(options_.stop_grace_s) + " over, killing " + RunningNames());
           KillAll();
         }
@@ -244,8 +251,20 @@ class RunLoop {
 
   // --- starting -----------------------------------------------------------
 
+  // The service started last whose ready line has not come yet, or null.
+  const Child* AwaitedService() const {
+    for (size_t i = 0; i < next_index_; ++i) {
+      const Child& c = children_[i];
+      if (c.spec->service && !c.spec->ready_line.empty() && !c.ready && c.state == Child::State::kRunning) return &c;
+    }
+    return nullptr;
+  }
+
   void StartDue(Clock::time_point now) {
-    while (next_index_ < children_.size() && now >= next_start_at_) {
+    if (const Child* s = AwaitedService(); s != nullptr && now >= s->ready_deadline)
+      return BeginStop(Status::Internal(s->label() + " did not say \"" + s->spec->ready_line + "\" within " +
+                                        FormatSeconds(s->spec->ready_timeout_s)));
+    while (next_index_ < children_.size() && now >= next_start_at_ && AwaitedService() == nullptr) {
       Child& c = children_[next_index_++];
       const Status st = Spawn(&c);
       if (!st.ok()) return BeginStop(st);
@@ -346,6 +365,8 @@ class RunLoop {
     c->pid = pid;
     c->state = Child::State::kRunning;
     c->last_error_line.clear();
+    c->ready = false;
+    c->ready_deadline = Clock::now() + Seconds(spec.ready_timeout_s);
     Announce("started " + c->label() + " (pid " + std::to_string(pid) + ")");
     return Status::Ok();
   }
@@ -357,6 +378,8 @@ class RunLoop {
     // ssh -tt merges a remote node's stderr into stdout: its last word counts there too.
     const bool last_word = line.rfind(c.spec->name + ": failed: ", 0) == 0;
     if ((&s == &c.err && line.find_first_not_of(" \t") != std::string::npos) || last_word) c.last_error_line = line;
+    if (c.spec->service && !c.ready && !c.spec->ready_line.empty() && line.find(c.spec->ready_line) != std::string::npos)
+      c.ready = true;  // the children after it may start (StartDue)
     if (options_.echo_child_output && c.spec->echo) WriteLine(options_.out, "[" + c.label() + "] " + line);
     if (c.log_fd >= 0) WriteAll(c.log_fd, line + "\n");
     if (options_.on_line) options_.on_line(c.spec->name, line);
@@ -419,13 +442,17 @@ class RunLoop {
     std::optional<Clock::time_point> next;
     auto consider = [&](Clock::time_point t) { next = next ? std::min(*next, t) : t; };
     if (!stopping_) {
-      if (next_index_ < children_.size()) consider(next_start_at_);
+      if (const Child* s = AwaitedService(); s != nullptr)
+        consider(s->ready_deadline);  // its ready line wakes the poll
+      else if (next_index_ < children_.size())
+        consider(next_start_at_);
       for (const Child& c : children_) {
         if (c.state == Child::State::kBackoff) consider(c.restart_at);
       }
       if (deadline_) consider(*deadline_);
     } else if (!killed_) {
       consider(stop_deadline_);
+      if (services_stop_at_ && !services_stopped_) consider(*services_stop_at_);
     }
     if (!next) return -1;
     if (*next <= now) return 0;
@@ -482,6 +509,11 @@ class RunLoop {
     const std::string& name = c->label();
     Announce(name + " " + description);
     if (stopping_) return;
+    if (c->spec->service) {
+      std::string reason = name + " " + description + " during the run (the others need it)";
+      if (!c->last_error_line.empty()) reason += "; its last stderr line: " + c->last_error_line;
+      return BeginStop(Status::Internal(reason));
+    }
     const bool succeeded = status && WIFEXITED(*status) && WEXITSTATUS(*status) == 0;
     if (succeeded) {
       if (c->spec->ends_run) {
@@ -528,13 +560,34 @@ class RunLoop {
       if (c.state == Child::State::kWaiting || c.state == Child::State::kBackoff) c.state = Child::State::kDone;
     }
     if (!result_.ok()) Announce("stopping: " + result_.message());
-    if (AnyRunning()) Announce("stopping " + RunningNames());
+    if (AnyRunning(false)) Announce("stopping " + RunningNames(false));
     for (Child& c : children_) {
-      if (c.state != Child::State::kRunning) continue;
+      if (c.state != Child::State::kRunning || c.spec->service) continue;
       kill(c.pid, SIGTERM);
       kill(c.pid, SIGCONT);  // a stopped child acts on the SIGTERM now, not after the grace period
     }
     stop_deadline_ = Clock::now() + Seconds(options_.stop_grace_s);
+  }
+
+  double ServicesStopDelay() const {
+    double delay = 0;
+    for (const Child& c : children_)
+      if (c.spec->service && c.state == Child::State::kRunning) delay = std::max(delay, c.spec->stop_delay_s);
+    return delay;
+  }
+
+  // The services, once every other child is gone (they need them to the end).
+  void StopServices() {
+    services_stopped_ = true;
+    bool any = false;
+    for (Child& c : children_) {
+      if (c.state != Child::State::kRunning || !c.spec->service) continue;
+      if (!any) Announce("stopping " + RunningNames());
+      any = true;
+      kill(c.pid, SIGTERM);
+      kill(c.pid, SIGCONT);
+    }
+    if (any && !killed_) stop_deadline_ = Clock::now() + Seconds(options_.stop_grace_s);
   }
 
   void KillAll() {
@@ -544,9 +597,11 @@ class RunLoop {
     }
   }
 
-  bool AnyRunning() const {
-    return std::any_of(children_.begin(), children_.end(),
-                       [](const Child& c) { return c.state == Child::State::kRunning; });
+  // With services = false, the children other than the services.
+  bool AnyRunning(bool services = true) const {
+    return std::any_of(children_.begin(), children_.end(), [services](const Child& c) {
+      return c.state == Child::State::kRunning && (services || !c.spec->service);
+    });
   }
 
   // Every child started and none running or waiting for a restart.
@@ -556,10 +611,10 @@ class RunLoop {
                        [](const Child& c) { return c.state == Child::State::kDone; });
   }
 
-  std::string RunningNames() const {
+  std::string RunningNames(bool services = true) const {
     std::string names;
     for (const Child& c : children_) {
-      if (c.state != Child::State::kRunning) continue;
+      if (c.state != Child::State::kRunning || (!services && c.spec->service)) continue;
       names += (names.empty() ? "" : ", ") + c.label();
     }
     return names;
@@ -579,6 +634,8 @@ class RunLoop {
   std::optional<Clock::time_point> deadline_;
   Clock::time_point stop_deadline_;
   bool stopping_ = false;
+  bool services_stopped_ = false;
+  std::optional<Clock::time_point> services_stop_at_;
   bool killed_ = false;
   Status result_;
   int interrupted_by_ = 0;

@@ -19,6 +19,9 @@
 // last word; ssh -tt merges the streams): "<label>
 // failed: <cause>; exited with status 1"; one killed by a signal as "<label>
 // killed by signal ...; its last stderr line: ...".
+// A service child (ChildSpec::service) gates the start of the children after
+// it on its ready line, is stopped last (after every other child is gone)
+// and fails the run if it exits before the stop.
 // When the ends_run child exits 0 the run is complete; a child without
 // ends_run that exits 0 is reported and not restarted. Stopping (completion,
 // failure, SIGINT/SIGTERM, overall timeout) sends SIGTERM and SIGCONT (so a
@@ -79,6 +82,17 @@ struct ChildSpec {
   // reported, never restarted, and never fails the run.
   bool auxiliary = false;
   bool echo = true;  // false: its lines reach only on_line and its log file, even without --quiet
+  // A daemon the others need (the iceoryx RouDi of a shared-memory run,
+  // launcher/roudi.h): the children after it start only once it printed a
+  // line containing `ready_line` (non-empty), within ready_timeout_s, else the
+  // run fails; it is stopped only after every other child has exited; and its
+  // exit during the run, whatever its status, fails the run, naming it.
+  bool service = false;
+  std::string ready_line;
+  double ready_timeout_s = 10;
+  // A service is stopped this long after the last other child exited (RouDi
+  // must notice the dead processes first, or it aborts on stopping them).
+  double stop_delay_s = 0;
 };
 
 struct SupervisorOptions {

@@ -1,0 +1,210 @@
+// Images over shared memory (docs/design.md, "Shared memory"), end to end
+// through nrmc-launch and the five executables:
+// - a lockstep run over shared memory gives the in-process summary digit for
+//   digit, as the same run over UDP does, and the image really crossed in
+//   shared memory: the tracker's resident pages of the iceoryx data segment
+//   (/proc/<pid>/smaps, /dev/shm/<user>) hold at least one image's bytes
+//   (over UDP it maps no such segment);
+// - a monitor reading the image with --shared-memory reads it from the
+//   segment too (so no reader pulls the writer onto UDP);
+// - the traps: a node without RouDi fails within seconds naming it; RouDi
+//   killed mid-run: the launcher names it, the run fails, nothing is left;
+//   a RouDi the launcher did not start: named, refused, left running.
+// iceoryx runs one RouDi per machine: these tests hold the CTest resource
+// lock "iceoryx" and skip when a RouDi they did not start is running.
+// DDS domains 60..69.
+#include <pwd.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cctype>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "in_process.h"
+#include "process_util.h"
+#include "runtime/participant.h"
+#include "runtime/types.h"
+
+namespace nrmc::itest {
+namespace {
+
+#define SKIP_IF_FOREIGN_ROUDI()                                                                     \
+  do {                                                                                              \
+    if (runtime::ProbeRouDi().ok()) GTEST_SKIP() << "an iceoryx RouDi this test did not start runs"; \
+  } while (0)
+
+// Resident bytes of the iceoryx data segment (/dev/shm/<user>, not
+// iceoryx_mgmt) in process `pid`: the pages of chunks it touched.
+long SegmentRss(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/smaps");
+  const passwd* user = getpwuid(geteuid());  // iceoryx names the data segment after the user
+  const std::string segment = std::string("/dev/shm/") + (user != nullptr ? user->pw_name : "root");
+  long kb = 0;
+  bool in_segment = false;
+  for (std::string line; std::getline(in, line);) {
+    if (!line.empty() && std::isxdigit(static_cast<unsigned char>(line[0])) && line.find(" r") != std::string::npos) {
+      in_segment = line.size() >= segment.size() && line.compare(line.size() - segment.size(), segment.size(), segment) == 0;
+    } else if (in_segment && line.rfind("Rss:", 0) == 0) {
+      kb += std::atol(line.c_str() + 4);
+    }
+  }
+  return kb * 1024;
+}
+
+pid_t PidOf(const std::vector<std::string>& lines, const std::string& name) {
+  for (const Started& s : StartedPids(lines))
+    if (s.name == name) return s.pid;
+  return -1;
+}
+
+// Reads the launcher's lines until `needle` (or EOF/timeout); keeps them all.
+bool ReadUntil(Process* p, std::vector<std::string>* lines, const std::string& needle, double timeout_s) {
+  const auto start = Clock::now();
+  while (SecondsSince(start) < timeout_s) {
+    std::optional<std::string> line = p->ReadLine(timeout_s - SecondsSince(start));
+    if (!line) return false;
+    lines->push_back(*line);
+    if (line->find(needle) != std::string::npos) return true;
+  }
+  return false;
+}
+
+std::vector<std::string> LaunchArgv(const std::string& compose, unsigned domain, const std::string& out,
+                                    std::vector<std::string> extra) {
+  std::vector<std::string> argv = {LaunchBinary(), compose, "--domain", std::to_string(domain), "--out", out,
+                                   "--timeout", "150"};
+  argv.insert(argv.end(), extra.begin(), extra.end());
+  return argv;
+}
+
+// Every in-process key is in the summary with the same digits; returns how many.
+int ExpectInProcessKeys(const std::string& summary, const std::vector<std::string>& reference, const char* what) {
+  const std::vector<std::string> graph = KeyLines(summary);
+  for (const std::string& line : reference)
+    EXPECT_NE(std::find(graph.begin(), graph.end(), line), graph.end()) << what << ": " << line << " missing in\n"
+                                                                        << summary;
+  return static_cast<int>(reference.size());
+}
+
+TEST(SharedMemoryTest, LockstepGivesTheUdpSummaryDigitForDigitAndTheImageUsesTheSegment) {
+  SKIP_IF_FOREIGN_ROUDI();
+  const std::string compose = DataFile("lockstep-short.pbtxt");
+  const Result<SimulationResult> ref = InProcess(compose);
+  ASSERT_TRUE(ref.ok()) << ref.status().ToString();
+  const std::vector<std::string> reference = KeyLines(SummaryJson(*ref).ToString());
+  ASSERT_GE(reference.size(), 20u);
+
+  TempDir tmp;
+  ASSERT_TRUE(tmp.ok());
+  const LaunchResult udp = Launch(compose, 60, tmp / "udp", 120, {"--quiet"});
+  ASSERT_EQ(udp.run.exit_code, 0) << Tail(udp.lines);
+  ExpectInProcessKeys(udp.summary, reference, "UDP");
+
+  // Over shared memory, with a monitor reading the image through the segment as well.
+  std::string error;
+  auto launch = Process::Start(LaunchArgv(compose, 61, tmp / "shm", {"--shared-memory"}), &error);
+  ASSERT_NE(launch, nullptr) << error;
+  std::vector<std::string> lines;
+  ASSERT_TRUE(ReadUntil(launch.get(), &lines, "launcher: learning 50%", 60)) << Tail(lines);
+  auto monitor = Process::Start({ComponentBinary("nrmc-monitor"), "hz", "nrmc/camera/image", "--domain", "61", "--shared-memory",
+                                 "--duration", "5"},
+                                &error);
+  ASSERT_NE(monitor, nullptr) << error;
+  const pid_t tracker = PidOf(lines, "feature-tracker"), roudi = PidOf(lines, "iox-roudi");
+  ASSERT_GT(tracker, 0) << Tail(lines);
+  ASSERT_GT(roudi, 0) << Tail(lines);
+  EXPECT_LT(FindLine(lines, "started iox-roudi"), FindLine(lines, "started camera-sim")) << Tail(lines);
+  monitor->ReadFor(3.5);
+  const long tracker_rss = SegmentRss(tracker), monitor_rss = SegmentRss(monitor->pid());
+  ASSERT_TRUE(monitor->Wait(20));
+  std::string monitor_out;
+  while (std::optional<std::string> line = monitor->ReadLine(0.1)) monitor_out += *line + "\n";
+  ASSERT_TRUE(launch->Wait(150));
+  while (std::optional<std::string> line = launch->ReadLine(0.1)) lines.push_back(*line);
+  ASSERT_EQ(launch->exit_code(), 0) << Tail(lines);
+  const std::string summary = ReadFile(tmp / "shm/summary.json");
+  const int compared = ExpectInProcessKeys(summary, reference, "shared memory");
+  std::printf("[shm] %d keys identical over UDP and shared memory; rho %.11g; tracker %ld B and monitor %ld B of the "
+              "segment resident\n",
+              compared, ref->ratio, tracker_rss, monitor_rss);
+  // The image's bytes were read out of shared memory by the tracker, and by the monitor.
+  EXPECT_GE(tracker_rss, nrmc_camera_IMAGE_MAX_PIXELS);
+  EXPECT_GE(monitor_rss, nrmc_camera_IMAGE_MAX_PIXELS) << monitor_out;
+  EXPECT_EQ(JsonNumber(summary, "twists_received"), JsonNumber(summary, "frames"));
+  EXPECT_EQ(JsonNumber(summary, "dropped_samples"), 0.0);
+  EXPECT_NE(ReadFile(tmp / "shm/roudi.toml").find("[[segment.mempool]]"), std::string::npos);
+  // RouDi stopped after the components; nothing is left.
+  EXPECT_GT(FindLine(lines, "iox-roudi exited"), FindLine(lines, "camera-sim exited")) << Tail(lines);
+  for (const Started& s : StartedPids(lines)) EXPECT_TRUE(ProcessGone(s.pid)) << s.name << " is left";
+}
+
+TEST(SharedMemoryTest, ANodeWithoutRouDiFailsWithinSecondsNamingIt) {
+  SKIP_IF_FOREIGN_ROUDI();
+  const auto start = Clock::now();
+  const RunResult r = RunCommand({ComponentBinary("feature-tracker"), "--domain", "62", "--shared-memory"}, 30);
+  const double took = SecondsSince(start);
+  EXPECT_FALSE(r.timed_out) << r.output;
+  EXPECT_EQ(r.exit_code, 1) << r.output;
+  EXPECT_NE(r.output.find("no iceoryx RouDi answers on /tmp/roudi"), std::string::npos) << r.output;
+  std::printf("[shm] feature-tracker without RouDi: exit %d after %.2f s\n", r.exit_code, took);
+}
+
+TEST(SharedMemoryTest, RouDiKilledMidRunFailsTheRunNamingItAndLeavesNothing) {
+  SKIP_IF_FOREIGN_ROUDI();
+  TempDir tmp;
+  ASSERT_TRUE(tmp.ok());
+  std::string error;
+  auto launch = Process::Start(LaunchArgv(DataFile("lockstep-short.pbtxt"), 63, tmp / "out", {"--shared-memory"}), &error);
+  ASSERT_NE(launch, nullptr) << error;
+  std::vector<std::string> lines;
+  ASSERT_TRUE(ReadUntil(launch.get(), &lines, "launcher: learning 20%", 60)) << Tail(lines);
+  const pid_t roudi = PidOf(lines, "iox-roudi");
+  ASSERT_GT(roudi, 0) << Tail(lines);
+  ASSERT_EQ(kill(roudi, SIGKILL), 0);
+  const auto killed = Clock::now();
+  ASSERT_TRUE(launch->Wait(60)) << "the launcher hangs";
+  const double took = SecondsSince(killed);
+  while (std::optional<std::string> line = launch->ReadLine(0.1)) lines.push_back(*line);
+  EXPECT_EQ(launch->exit_code(), 1) << Tail(lines);
+  EXPECT_GE(FindLine(lines, "launcher: run failed: iox-roudi killed by signal 9"), 0) << Tail(lines);
+  for (const Started& s : StartedPids(lines)) EXPECT_TRUE(ProcessGone(s.pid)) << s.name << " is left";
+  std::printf("[shm] RouDi SIGKILLed: the launcher ended after %.2f s\n", took);
+}
+
+TEST(SharedMemoryTest, ARouDiTheLauncherDidNotStartIsNamedAndLeftAlone) {
+  SKIP_IF_FOREIGN_ROUDI();
+  TempDir tmp;
+  ASSERT_TRUE(tmp.ok());
+  WriteFile(tmp / "roudi.toml", "[general]\nversion = 1\n\n[[segment]]\n\n[[segment.mempool]]\nsize = 1024\ncount = 8\n");
+  std::string error;
+  auto roudi = Process::Start({"/usr/bin/iox-roudi", "-c", tmp / "roudi.toml"}, &error);
+  ASSERT_NE(roudi, nullptr) << error;
+  ASSERT_TRUE(roudi->WaitForLine("RouDi is ready for clients", 10));
+  for (int i = 0; i < 100 && !runtime::ProbeRouDi().ok(); ++i) usleep(20000);
+  const RunResult r = RunCommand(LaunchArgv(DataFile("lockstep-short.pbtxt"), 64, tmp / "out", {"--shared-memory"}), 30);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("an iceoryx RouDi this launcher did not start already runs"), std::string::npos) << r.output;
+  EXPECT_FALSE(ProcessGone(roudi->pid())) << "the foreign RouDi was stopped";
+  kill(roudi->pid(), SIGTERM);
+  EXPECT_TRUE(roudi->Wait(10));
+}
+
+TEST(SharedMemoryTest, SharedMemoryWithSecurityIsRefused) {
+  TempDir tmp;
+  ASSERT_TRUE(tmp.ok());
+  const RunResult r = RunCommand(
+      LaunchArgv(DataFile("lockstep-short.pbtxt"), 65, tmp / "out", {"--shared-memory", "--security-dir", tmp / "x"}), 30);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("shared memory and security exclude each other"), std::string::npos) << r.output;
+}
+
+}  // namespace
+}  // namespace nrmc::itest
