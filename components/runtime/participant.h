@@ -43,8 +43,7 @@ inline constexpr const char* kRouDiSocket = "/tmp/roudi";
 inline constexpr double kSharedMemoryStartLimitS = 10;
 // OK when an iceoryx RouDi answers on kRouDiSocket; the error says what to do.
 Status ProbeRouDi();
-// The <SharedMemory> section UseSharedMemory adds (also in the launcher's
-// per-process configurations).
+// The <SharedMemory> section UseSharedMemory adds.
 const std::string& SharedMemoryXml();
 
 // Largest domain id whose ports fit (7400 + 250 d + 10 + 2 * 60 <= 65535).
