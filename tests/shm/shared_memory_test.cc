@@ -122,8 +122,11 @@ TEST(SharedMemoryTest, LockstepGivesTheUdpSummaryDigitForDigitAndTheImageUsesThe
   ASSERT_GT(tracker, 0) << Tail(lines);
   ASSERT_GT(roudi, 0) << Tail(lines);
   EXPECT_LT(FindLine(lines, "started iox-roudi"), FindLine(lines, "started camera-sim")) << Tail(lines);
+  // The tracker's now (it has read half the learning's images; the short run may end while the
+  // monitor reads), the monitor's after a few seconds of reading.
+  const long tracker_rss = SegmentRss(tracker);
   monitor->ReadFor(3.5);
-  const long tracker_rss = SegmentRss(tracker), monitor_rss = SegmentRss(monitor->pid());
+  const long monitor_rss = SegmentRss(monitor->pid());
   ASSERT_TRUE(monitor->Wait(20));
   std::string monitor_out;
   while (std::optional<std::string> line = monitor->ReadLine(0.1)) monitor_out += *line + "\n";
