@@ -6,6 +6,8 @@ set -euo pipefail
 packages=(
   cmake ninja-build g++ pkg-config
   libeigen3-dev
+  libopenblas-dev                   # PCA: BLAS dsyrk and LAPACK dsyevr (core/leading_svd.cc)
+  python3-sklearn                   # deploy/bench-pca.sh: the scikit-learn side of the PCA table
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
   libopencv-calib3d-dev   # tests compare our projection with cv::projectPoints
   libgtest-dev libgmock-dev libbenchmark-dev

@@ -5,9 +5,9 @@
 #include <string>
 
 #include <Eigen/QR>
-#include <Eigen/SVD>
 
 #include "core/camera.h"
+#include "core/leading_svd.h"
 
 namespace nrmc {
 namespace {
@@ -72,70 +72,34 @@ Status IncrementalPca::Update(const Eigen::MatrixXd& batch) {
   Eigen::VectorXd new_mean;
   double new_total;
 
+  // X = the first batch centred, or [sqrt(f) U diag(S), B^] with
+  // B^ = [B - mu_B 1^T, sqrt(f n m / (f n + m)) (mu_B - mu_A)]: X X^T = W', the
+  // new scatter, so its leading left singular pairs are the new state
+  // (docs/design.md, "PCA algorithm").
+  const Eigen::Index r = count_ == 0 ? 0 : basis_.cols();
+  const Eigen::Index extra = count_ == 0 ? 0 : 1;
+  Eigen::MatrixXd x(dim_, r + batch.cols() + extra);
+  x.middleCols(r, batch.cols()) = batch.colwise() - mean_b;
   if (count_ == 0) {
-    // First batch: thin SVD of the mean-centred batch.
     new_count = m;
     new_mean = mean_b;
-    const Eigen::MatrixXd centred = batch.colwise() - mean_b;
-    new_total = centred.squaredNorm();
-    Eigen::BDCSVD<Eigen::MatrixXd> svd(centred, Eigen::ComputeThinU);
-    const Eigen::VectorXd& s = svd.singularValues();
-    const int keep = std::min(NumericalRank(s, tol, s.size() > 0 ? s(0) : 0.0), max_rank);
-    new_sigma = s.head(keep);
-    new_basis = svd.matrixU().leftCols(keep);
+    new_total = x.squaredNorm();
   } else {
     const double fn = f * count_;
     new_count = fn + m;
     new_mean = (fn * mean_ + m * mean_b) / new_count;
-
-    // B^ = [B - mu_B 1^T, sqrt(f n m / (f n + m)) (mu_B - mu_A)].
-    Eigen::MatrixXd b_hat(dim_, batch.cols() + 1);
-    b_hat.leftCols(batch.cols()) = batch.colwise() - mean_b;
-    b_hat.col(batch.cols()) = std::sqrt(fn * m / (fn + m)) * (mean_b - mean_);
+    x.col(r + batch.cols()) = std::sqrt(fn * m / (fn + m)) * (mean_b - mean_);
     // trace(W') = f trace(W) + ||B^||_F^2, whatever the truncation below keeps.
-    new_total = f * total_scatter_ + b_hat.squaredNorm();
+    new_total = f * total_scatter_ + x.rightCols(batch.cols() + 1).squaredNorm();
     // The past scatter decays by f like the count and the mean's weight (see
     // the header: memory m / (1 - f)), so S decays by sqrt(f).
-    const double sqrt_f = std::sqrt(f);
-
-    // Projection onto span(U) and the residual, with one re-projection pass so
-    // that B^ = U C + res holds and res is orthogonal to U to rounding.
-    const Eigen::MatrixXd& u = basis_;
-    Eigen::MatrixXd c = u.transpose() * b_hat;
-    Eigen::MatrixXd res = b_hat - u * c;
-    const Eigen::MatrixXd c2 = u.transpose() * res;
-    res -= u * c2;
-    c += c2;
-
-    // B~ = orth(res): left singular vectors above tol * scale.
-    const double scale = std::max(sigma_.size() > 0 ? sqrt_f * sigma_(0) : 0.0, b_hat.norm());
-    Eigen::MatrixXd q(dim_, 0);
-    if (res.cols() > 0 && res.norm() > tol * scale) {
-      Eigen::BDCSVD<Eigen::MatrixXd> rsvd(res, Eigen::ComputeThinU);
-      const int p = std::min<int>(NumericalRank(rsvd.singularValues(), tol, scale), dim_ - u.cols());
-      if (p > 0) {
-        q = rsvd.matrixU().leftCols(p);
-        q -= u * (u.transpose() * q);  // orthogonal to U even for small residual singular values
-        Reorthonormalise(&q);
-      }
-    }
-    const Eigen::Index r = u.cols();
-    const Eigen::Index p = q.cols();
-
-    // R = [[sqrt(f) S, C], [0, B~^T res]].
-    Eigen::MatrixXd big_r = Eigen::MatrixXd::Zero(r + p, r + b_hat.cols());
-    big_r.topLeftCorner(r, r) = (sqrt_f * sigma_).asDiagonal();
-    big_r.topRightCorner(r, b_hat.cols()) = c;
-    if (p > 0) big_r.bottomRightCorner(p, b_hat.cols()) = q.transpose() * res;
-
-    Eigen::BDCSVD<Eigen::MatrixXd> svd(big_r, Eigen::ComputeThinU);
-    const Eigen::VectorXd& s = svd.singularValues();
-    const int keep = std::min(NumericalRank(s, tol, s.size() > 0 ? s(0) : 0.0), max_rank);
-    new_sigma = s.head(keep);
-    Eigen::MatrixXd uq(dim_, r + p);
-    uq << u, q;
-    new_basis = uq * svd.matrixU().leftCols(keep);
+    x.leftCols(r) = basis_ * (std::sqrt(f) * sigma_).asDiagonal();
   }
+  const LeadingSvd svd = ComputeLeadingSvd(x, max_rank);
+  const Eigen::VectorXd& s = svd.sigma;
+  const int keep = std::min(NumericalRank(s, tol, s.size() > 0 ? s(0) : 0.0), max_rank);
+  new_sigma = s.head(keep);
+  new_basis = svd.u.leftCols(keep);
 
   // Fight drift: re-orthonormalise when the columns have lost orthonormality.
   const Eigen::Index k = new_basis.cols();

@@ -11,13 +11,15 @@
 // A batch B (D x m, mean mu_B) is merged as
 //   n'   = f n + m,  mu' = (f n mu + m mu_B) / n',
 //   B^   = [B - mu_B 1^T,  sqrt(f n m / (f n + m)) (mu_B - mu)],
-//   B~   = orth(B^ - U U^T B^)  (columns with singular value <= tol * scale dropped),
-//   R    = [[sqrt(f) diag(S), U^T B^], [0, B~^T (B^ - U U^T B^)]] = U_R S_R V_R^T,
-//   U'   = [U B~] U_R,  S' = S_R  (dropped below tol * S_R(0), truncated to max_rank),
+//   X    = [sqrt(f) U diag(S),  B^]  (D x (r + m + 1)),  X X^T = W',
+//   U' S' = the leading left singular pairs of X (ComputeLeadingSvd: the
+//           smaller Gram matrix, polished; docs/design.md, "PCA algorithm"),
+//           dropped below tol * S'(0), truncated to max_rank,
 //   t'   = f t + ||B^||_F^2,
-// then U' is re-orthonormalised (thin QR) when ||U'^T U' - I||_F > 1e-10 and its
+// (scikit-learn's IncrementalPCA stacks the same matrix), then U' is
+// re-orthonormalised (thin QR) when ||U'^T U' - I||_F > 1e-10 and its
 // column signs are fixed with FixBasisSigns (largest-magnitude entry positive).
-// The first Update is the thin SVD of the mean-centred batch (t = ||B - mu_B 1^T||_F^2).
+// The first Update takes X = B - mu_B 1^T (t = ||B - mu_B 1^T||_F^2).
 // This is exact algebra: W' = f W + (B - mu_B 1^T)(B - mu_B 1^T)^T + f n m / n' d d^T
 // with d = mu_B - mu, so without max_rank truncation the state is the
 // eigen-decomposition of the weighted scatter, up to rounding; with f = 1 that

@@ -5,9 +5,8 @@
 #include <string>
 #include <vector>
 
-#include <Eigen/SVD>
-
 #include "core/camera.h"
+#include "core/leading_svd.h"
 
 namespace nrmc {
 
@@ -39,6 +38,7 @@ Status ValidatePcaOptions(const PcaOptions& options) {
   if (!(options.theta > 0 && options.theta <= 1))
     return Status::InvalidArgument("PCA: theta = " + std::to_string(options.theta) + " is outside (0, 1]");
   if (options.max_k < 0) return Status::InvalidArgument("PCA: max_k must be >= 0");
+  if (options.max_rank < 0) return Status::InvalidArgument("PCA: max_rank must be >= 0");
   if (!(options.max_residual_rms >= 0) || !std::isfinite(options.max_residual_rms))
     return Status::InvalidArgument("PCA: max_residual_rms must be finite and >= 0");
   return Status::Ok();
@@ -91,15 +91,45 @@ Result<Subspace> FitPca(const Eigen::MatrixXd& data, const PcaOptions& options) 
   s.theta = options.theta;
   s.mean = data.rowwise().mean();
   const Eigen::MatrixXd centred = data.colwise() - s.mean;
-  Eigen::BDCSVD<Eigen::MatrixXd> svd(centred, Eigen::ComputeThinU);
-  const Eigen::VectorXd sigma = svd.singularValues();
-  s.eigenvalues = sigma.array().square() / static_cast<double>(data.cols() - 1);
-  const double total = s.eigenvalues.sum();
-  if (!(total > 1e-300)) return Status::FailedPrecondition("PCA: the training set has no variance");
-
-  const int k = SelectPcaRank(s.eigenvalues, total, static_cast<double>(data.cols()), static_cast<int>(data.rows()),
-                              options);
-  s.basis = svd.matrixU().leftCols(k);
+  const double denom = static_cast<double>(data.cols() - 1);
+  const double samples = static_cast<double>(data.cols());
+  const int dim = static_cast<int>(data.rows());
+  const int full = static_cast<int>(std::min(data.rows(), data.cols()));
+  const auto no_variance = [] { return Status::FailedPrecondition("PCA: the training set has no variance"); };
+  // The leading singular pairs of the centred data by the smaller Gram matrix,
+  // polished (core/leading_svd.h; docs/design.md, "PCA algorithm").
+  if (options.max_rank > 0 && options.max_rank < full) {
+    // Truncated: only the leading max_rank pairs; the total variance is the
+    // trace, so the energy criterion stays relative to all of it.
+    const double total = centred.squaredNorm() / denom;
+    if (!(total > 1e-300)) return no_variance();
+    // Randomized subspace iteration (scikit-learn's oversampling 10 and power
+    // iterations q: 7 below a tenth of min(D, M), else 4) when its 2 (2q + 2) l
+    // flops per entry of X are fewer than the Gram matrix's min(D, M), else the
+    // Gram route for the leading max_rank pairs.
+    const int sketch = options.max_rank + 10;
+    const int power_iterations = 10 * options.max_rank < full ? 7 : 4;
+    const LeadingSvd svd = 2 * (2 * power_iterations + 2) * sketch < full
+                               ? RandomizedLeadingSvd(centred, options.max_rank, 10, power_iterations, 20240611)
+                               : ComputeLeadingSvd(centred, options.max_rank);
+    s.eigenvalues = svd.sigma.array().square() / denom;
+    const int k = SelectPcaRank(s.eigenvalues, total, samples, dim, options);
+    s.basis = svd.u.leftCols(k);
+  } else {
+    double total = 0;
+    const LeadingSvd svd = ComputeLeadingSvd(centred, full, [&](const Eigen::VectorXd& gram) {
+      s.eigenvalues = gram / denom;
+      total = s.eigenvalues.sum();
+      return total > 1e-300 ? SelectPcaRank(s.eigenvalues, total, samples, dim, options) : 0;
+    });
+    if (!(total > 1e-300)) return no_variance();
+    // The k selected ones polished; the rest from the Gram matrix, kept descending.
+    const Eigen::Index k = svd.sigma.size();
+    s.eigenvalues.head(k) = svd.sigma.array().square() / denom;
+    for (Eigen::Index i = std::max<Eigen::Index>(k, 1); i < s.eigenvalues.size(); ++i)
+      s.eigenvalues(i) = std::min(s.eigenvalues(i), s.eigenvalues(i - 1));
+    s.basis = svd.u;
+  }
   FixBasisSigns(&s.basis);
   return s;
 }

@@ -1,7 +1,9 @@
 // Linear subspace of appearance vectors: batch PCA with the energy criterion.
 //
-// Mean mu, thin SVD of the centred data A = [a_1 - mu ... a_M - mu], eigenvalues
-// lambda_i = sigma_i^2 / (M - 1); keep the smallest k with
+// Mean mu, the singular values and leading left vectors of the centred data
+// A = [a_1 - mu ... a_M - mu] (by the smaller Gram matrix, polished, or a
+// randomized sketch with max_rank: docs/design.md, "PCA algorithm"),
+// eigenvalues lambda_i = sigma_i^2 / (M - 1); keep the smallest k with
 // sum_{i<=k} lambda_i / sum_i lambda_i >= theta (docs/design.md, "Subspace and manifold") and, when
 // max_residual_rms > 0, whose discarded part leaves at most that RMS error per
 // point: sqrt(sum_{i>k} lambda_i (M-1)/M / (D/2)) <= max_residual_rms. Theta alone
@@ -24,7 +26,7 @@ namespace nrmc {
 struct Subspace {
   Eigen::VectorXd mean;          // D
   Eigen::MatrixXd basis;         // D x k, orthonormal columns
-  Eigen::VectorXd eigenvalues;   // all min(D, M) eigenvalues, descending
+  Eigen::VectorXd eigenvalues;   // all min(D, M) eigenvalues (max_rank: the leading ones), descending
   double theta = 0.99;
 
   int dim() const { return static_cast<int>(mean.size()); }
@@ -44,13 +46,16 @@ struct PcaOptions {
   double max_residual_rms = 0;   // per-point RMS the discarded part may leave (data units; 0: off)
   double noise_floor_factor = 0; // > 0: stop the residual floor at the noise level (see above)
   int max_k = 0;                 // cap on k (0: none)
+  // > 0: compute only the leading max_rank components and eigenvalues (the rank
+  // rule's total variance is still the whole trace); 0: all min(D, M).
+  int max_rank = 0;
 };
 
 // Fits the subspace to the columns of `data` (D x M). Errors: empty training
 // set, fewer than 2 frames, non-finite values, theta outside (0, 1], no variance.
 Result<Subspace> FitPca(const Eigen::MatrixXd& data, const PcaOptions& options = {});
 
-// Checks theta in (0, 1], max_k >= 0 and max_residual_rms finite >= 0 (the
+// Checks theta in (0, 1], max_k >= 0, max_rank >= 0 and max_residual_rms finite >= 0 (the
 // errors FitPca reports).
 Status ValidatePcaOptions(const PcaOptions& options);
 

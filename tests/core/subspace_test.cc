@@ -9,11 +9,13 @@
 #include <random>
 #include <vector>
 
+#include <Eigen/QR>
 #include <Eigen/SVD>
 #include <gtest/gtest.h>
 
 #include "core/camera.h"
 #include "core/motion.h"
+#include "core/random.h"
 
 namespace nrmc {
 namespace {
@@ -180,8 +182,10 @@ TEST(SubspaceTest, SelectPcaRankIsFitPcasRule) {
   std::cout << "SelectPcaRank == inline rule on " << cases << " cases (" << floor_added
             << " where the floor added components)\n";
 
-  // And FitPca's k is SelectPcaRank of its own eigenvalues; its whole output
-  // is bit-for-bit what FitPca computed with the rule inline.
+  // And FitPca's k is SelectPcaRank of its own eigenvalues; its output agrees
+  // to rounding with the thin SVD of the centred data (BDCSVD, what FitPca
+  // computed before the polished Gram route, docs/design.md "PCA algorithm";
+  // the digits differ, so no longer bit for bit).
   auto motion = MakeMotion(MotionConfig{}, ObjectConfig{});
   ASSERT_TRUE(motion.ok());
   Eigen::MatrixXd data(8, 500);
@@ -196,17 +200,63 @@ TEST(SubspaceTest, SelectPcaRankIsFitPcasRule) {
     auto s = FitPca(data, options);
     ASSERT_TRUE(s.ok());
     EXPECT_EQ(s->k(), SelectPcaRank(s->eigenvalues, s->eigenvalues.sum(), 500, 8, options));
-    // FitPca before the refactor: mean, thin SVD, eigenvalues, inline rule, signs.
     const Eigen::VectorXd mean = data.rowwise().mean();
     const Eigen::MatrixXd centred = data.colwise() - mean;
     Eigen::BDCSVD<Eigen::MatrixXd> svd(centred, Eigen::ComputeThinU);
     const Eigen::VectorXd sigma = svd.singularValues();
     const Eigen::VectorXd eigenvalues = sigma.array().square() / static_cast<double>(data.cols() - 1);
-    Eigen::MatrixXd basis = svd.matrixU().leftCols(InlineRuleBeforeRefactor(eigenvalues, 500, 8, options));
+    const int k = InlineRuleBeforeRefactor(eigenvalues, 500, 8, options);
+    Eigen::MatrixXd basis = svd.matrixU().leftCols(k);
     FixBasisSigns(&basis);
     EXPECT_EQ(s->mean, mean);
-    EXPECT_EQ(s->eigenvalues, eigenvalues);
-    EXPECT_EQ(s->basis, basis);
+    ASSERT_EQ(s->k(), k);
+    ASSERT_EQ(s->eigenvalues.size(), eigenvalues.size());
+    // The selected (polished) eigenvalues to 1e-12 relative, the rest (from the
+    // Gram matrix) to 1e-13 of the largest; the basis to 1e-9 per entry (its
+    // last vector's gap to the next is 1e-4 of the largest eigenvalue here).
+    for (int i = 0; i < eigenvalues.size(); ++i)
+      EXPECT_NEAR(s->eigenvalues(i), eigenvalues(i), (i < k ? 1e-12 * eigenvalues(i) : 0) + 1e-13 * eigenvalues(0))
+          << i;
+    EXPECT_LT((s->basis - basis).cwiseAbs().maxCoeff(), 1e-9);
+  }
+}
+
+// FitPca with max_rank (the randomized route at D = 2000, the Gram route at
+// D = 40) on data whose covariance is known exactly: 5 modes with eigenvalues
+// 1, 0.25, 0.04, 0.01, 0.0025 along known directions plus a tail of 1e-6 in 55
+// more; the sample mean and scatter are exact by construction (the
+// coefficients are orthonormal columns orthogonal to the ones vector).
+TEST(SubspaceTest, TruncatedFitRecoversAKnownCovariance) {
+  for (const int d : {40, 2000}) {
+    SCOPED_TRACE(testing::Message() << "D = " << d);
+    const int m = 3000, r = std::min(d, 60);
+    auto orthonormal = [](Eigen::MatrixXd g) {
+      return Eigen::MatrixXd(Eigen::HouseholderQR<Eigen::MatrixXd>(g).householderQ() *
+                             Eigen::MatrixXd::Identity(g.rows(), g.cols()));
+    };
+    Eigen::MatrixXd g(d, r), h(m, r + 1);
+    for (Eigen::Index i = 0; i < g.size(); ++i) g.data()[i] = GaussianAt(31, i);
+    h.col(0).setOnes();
+    for (Eigen::Index i = m; i < h.size(); ++i) h.data()[i] = GaussianAt(32, i);
+    const Eigen::MatrixXd q = orthonormal(g), v = orthonormal(h).rightCols(r);
+    Eigen::VectorXd lambda = Eigen::VectorXd::Constant(r, 1e-6);
+    lambda.head(5) << 1, 0.25, 0.04, 0.01, 0.0025;
+    Eigen::VectorXd mean(d);
+    for (int i = 0; i < d; ++i) mean(i) = GaussianAt(33, i);
+    Eigen::MatrixXd data = q * (lambda * (m - 1.0)).cwiseSqrt().asDiagonal() * v.transpose();
+    data.colwise() += mean;
+    PcaOptions options{1.0, 0, 0, 5};
+    options.max_rank = 10;
+    auto s = FitPca(data, options);
+    ASSERT_TRUE(s.ok()) << s.status().ToString();
+    ASSERT_EQ(s->k(), 5);
+    ASSERT_EQ(s->eigenvalues.size(), 10);  // only the leading max_rank
+    EXPECT_LT((s->mean - mean).cwiseAbs().maxCoeff(), 1e-14);
+    for (int i = 0; i < 5; ++i) EXPECT_NEAR(s->eigenvalues(i), lambda(i), 1e-13 * lambda(i)) << i;
+    for (int i = 5; i < 10; ++i) EXPECT_NEAR(s->eigenvalues(i), 1e-6, 1e-12) << i;
+    const Eigen::MatrixXd e = q.leftCols(5);
+    const double sine = Eigen::JacobiSVD<Eigen::MatrixXd>(s->basis - e * (e.transpose() * s->basis)).singularValues()(0);
+    EXPECT_LT(sine, 1e-13);
   }
 }
 

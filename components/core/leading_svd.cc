@@ -1,0 +1,173 @@
+#include "core/leading_svd.h"
+
+#include "core/random.h"
+
+#include <algorithm>
+#include <cstddef>
+#include <mutex>
+#include <vector>
+
+#include <Eigen/QR>
+#include <Eigen/SVD>
+
+// OpenBLAS (Debian libopenblas-dev): CBLAS and LAPACK's Fortran interface. The
+// prototypes are declared here so that no alternatives-managed header decides
+// which cblas.h is seen; gfortran passes character lengths as trailing size_t.
+extern "C" {
+void cblas_dgemm(int order, int trans_a, int trans_b, int m, int n, int k, double alpha, const double* a, int lda,
+                 const double* b, int ldb, double beta, double* c, int ldc);
+void cblas_dsyrk(int order, int uplo, int trans, int n, int k, double alpha, const double* a, int lda, double beta,
+                 double* c, int ldc);
+void openblas_set_num_threads(int num_threads);
+void dsyevr_(const char* jobz, const char* range, const char* uplo, const int* n, double* a, const int* lda,
+             const double* vl, const double* vu, const int* il, const int* iu, const double* abstol, int* m,
+             double* w, double* z, const int* ldz, int* isuppz, double* work, const int* lwork, int* iwork,
+             const int* liwork, int* info, size_t jobz_len, size_t range_len, size_t uplo_len);
+}
+
+namespace nrmc {
+namespace {
+
+constexpr int kColMajor = 102, kLower = 122, kNoTrans = 111, kTrans = 112;
+
+// nrmc's processes share two cores with each other: BLAS stays on the calling thread.
+void SingleThreadedBlas() {
+  static std::once_flag once;
+  std::call_once(once, [] { openblas_set_num_threads(1); });
+}
+
+// Eigenvalues (ascending) and, with vectors, the eigenvectors of the top
+// `top` eigenvalues of the symmetric g (lower triangle read; destroyed).
+// top = 0 with vectors = false: every eigenvalue.
+void SymmetricEigen(Eigen::MatrixXd* g, int top, bool vectors, Eigen::VectorXd* values, Eigen::MatrixXd* z) {
+  const int n = static_cast<int>(g->rows());
+  const char jobz = vectors ? 'V' : 'N';
+  const char range = top > 0 ? 'I' : 'A';
+  const int il = std::max(n - top + 1, 1), iu = n, lda = std::max(n, 1);
+  const double vl = 0, vu = 0, abstol = 0;  // abstol 0: LAPACK's default (eps * ||T||)
+  int m = 0, info = 0;
+  values->resize(n);
+  const int cols = vectors ? std::max(top, 1) : 1;
+  z->resize(n, cols);
+  const int ldz = std::max(n, 1);
+  std::vector<int> isuppz(2 * static_cast<size_t>(std::max(n, 1)));
+  double work_query = 0;
+  int iwork_query = 0, lwork = -1, liwork = -1;
+  dsyevr_(&jobz, &range, "L", &n, g->data(), &lda, &vl, &vu, &il, &iu, &abstol, &m, values->data(), z->data(), &ldz,
+          isuppz.data(), &work_query, &lwork, &iwork_query, &liwork, &info, 1, 1, 1);
+  lwork = static_cast<int>(work_query);
+  liwork = iwork_query;
+  std::vector<double> work(static_cast<size_t>(std::max(lwork, 1)));
+  std::vector<int> iwork(static_cast<size_t>(std::max(liwork, 1)));
+  dsyevr_(&jobz, &range, "L", &n, g->data(), &lda, &vl, &vu, &il, &iu, &abstol, &m, values->data(), z->data(), &ldz,
+          isuppz.data(), work.data(), &lwork, iwork.data(), &liwork, &info, 1, 1, 1);
+  if (info != 0) m = 0;  // no convergence (not seen for finite input): nothing is returned
+  values->conservativeResize(m);
+  if (vectors) z->conservativeResize(n, m);
+}
+
+// op(a) op(b) with op = transpose when asked (BLAS dgemm).
+Eigen::MatrixXd Multiply(const Eigen::MatrixXd& a, bool trans_a, const Eigen::MatrixXd& b, bool trans_b) {
+  const int m = static_cast<int>(trans_a ? a.cols() : a.rows());
+  const int k = static_cast<int>(trans_a ? a.rows() : a.cols());
+  const int n = static_cast<int>(trans_b ? b.rows() : b.cols());
+  Eigen::MatrixXd c(m, n);
+  if (m == 0 || n == 0) return c;
+  if (k == 0) return Eigen::MatrixXd::Zero(m, n);
+  cblas_dgemm(kColMajor, trans_a ? kTrans : kNoTrans, trans_b ? kTrans : kNoTrans, m, n, k, 1.0, a.data(),
+              static_cast<int>(std::max<Eigen::Index>(a.rows(), 1)), b.data(),
+              static_cast<int>(std::max<Eigen::Index>(b.rows(), 1)), 0.0, c.data(), m);
+  return c;
+}
+
+Eigen::MatrixXd Orthonormalise(const Eigen::MatrixXd& a) {
+  Eigen::HouseholderQR<Eigen::MatrixXd> qr(a);
+  return qr.householderQ() * Eigen::MatrixXd::Identity(a.rows(), a.cols());
+}
+
+}  // namespace
+
+Eigen::MatrixXd GramMatrix(const Eigen::MatrixXd& x, bool transpose) {
+  SingleThreadedBlas();
+  const int n = static_cast<int>(transpose ? x.cols() : x.rows());
+  const int k = static_cast<int>(transpose ? x.rows() : x.cols());
+  Eigen::MatrixXd g(n, n);
+  if (n == 0) return g;
+  if (k == 0) return Eigen::MatrixXd::Zero(n, n);
+  cblas_dsyrk(kColMajor, kLower, transpose ? kTrans : kNoTrans, n, k, 1.0, x.data(),
+              static_cast<int>(std::max<Eigen::Index>(x.rows(), 1)), 0.0, g.data(), n);
+  g.triangularView<Eigen::StrictlyUpper>() = g.transpose();
+  return g;
+}
+
+LeadingSvd ComputeLeadingSvd(const Eigen::MatrixXd& x, int max_k,
+                             const std::function<int(const Eigen::VectorXd&)>& choose_k) {
+  const Eigen::Index d = x.rows(), n = x.cols();
+  const int full = static_cast<int>(std::min(d, n));
+  LeadingSvd out;
+  out.u.resize(d, 0);
+  out.sigma.resize(0);
+  if (full == 0) return out;
+  const bool right = n <= d;  // the smaller Gram matrix
+  Eigen::MatrixXd g = GramMatrix(x, right);
+  int k = std::clamp(max_k, 0, full);
+  if (choose_k) {
+    Eigen::MatrixXd copy = g;
+    Eigen::VectorXd ascending;
+    Eigen::MatrixXd unused;
+    SymmetricEigen(&copy, 0, false, &ascending, &unused);
+    out.gram_eigenvalues = ascending.reverse().cwiseMax(0.0);
+    k = std::clamp(choose_k(out.gram_eigenvalues), 0, full);
+  }
+  if (k == 0) return out;
+  Eigen::VectorXd top_values;
+  Eigen::MatrixXd top;  // ascending: the largest eigenvalue's vector last
+  SymmetricEigen(&g, k, true, &top_values, &top);
+  k = static_cast<int>(top.cols());
+  if (k == 0) return out;
+  Eigen::MatrixXd p = top.rowwise().reverse();  // descending
+  if (!right) {
+    // E_k are left vectors: the right ones are orth(X^T E_k).
+    Eigen::HouseholderQR<Eigen::MatrixXd> qr(x.transpose() * p);
+    p = qr.householderQ() * Eigen::MatrixXd::Identity(n, k);
+  }
+  // Rayleigh-Ritz polish: the SVD of Y = X P.
+  Eigen::HouseholderQR<Eigen::MatrixXd> qr(x * p);
+  const Eigen::MatrixXd r = qr.matrixQR().topRows(k).triangularView<Eigen::Upper>();
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(r, Eigen::ComputeFullU);
+  Eigen::MatrixXd ur = Eigen::MatrixXd::Zero(d, k);
+  ur.topRows(k) = svd.matrixU();
+  out.u = qr.householderQ() * ur;
+  out.sigma = svd.singularValues();
+  return out;
+}
+
+LeadingSvd RandomizedLeadingSvd(const Eigen::MatrixXd& x, int k, int oversampling, int power_iterations,
+                                uint64_t seed) {
+  SingleThreadedBlas();
+  const Eigen::Index d = x.rows(), n = x.cols();
+  const int full = static_cast<int>(std::min(d, n));
+  LeadingSvd out;
+  k = std::clamp(k, 0, full);
+  out.u.resize(d, 0);
+  out.sigma.resize(0);
+  if (k == 0) return out;
+  const int l = std::min(k + std::max(oversampling, 0), full);
+  Eigen::MatrixXd omega(n, l);
+  for (Eigen::Index i = 0; i < omega.size(); ++i) omega.data()[i] = GaussianAt(seed, static_cast<uint64_t>(i));
+  Eigen::MatrixXd q = Orthonormalise(Multiply(x, false, omega, false));  // D x l
+  for (int it = 0; it < power_iterations; ++it) {
+    const Eigen::MatrixXd z = Orthonormalise(Multiply(x, true, q, false));  // n x l
+    q = Orthonormalise(Multiply(x, false, z, false));
+  }
+  // Rayleigh-Ritz: X^T Q = P R, R = U_R S V_R^T, so Q^T X = V_R S (P U_R)^T and
+  // X ~ Q Q^T X = (Q V_R) S (P U_R)^T.
+  Eigen::HouseholderQR<Eigen::MatrixXd> qr(Multiply(x, true, q, false));
+  const Eigen::MatrixXd r = qr.matrixQR().topRows(l).triangularView<Eigen::Upper>();
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(r, Eigen::ComputeFullV);
+  out.u = q * svd.matrixV().leftCols(k);
+  out.sigma = svd.singularValues().head(k);
+  return out;
+}
+
+}  // namespace nrmc

@@ -1,0 +1,49 @@
+// The leading singular pairs of a D x n matrix X by the smaller Gram matrix,
+// polished by a Rayleigh-Ritz step (docs/design.md, "Subspace and manifold",
+// "PCA algorithm"). Shared by FitPca and IncrementalPca::Update.
+//
+//   n <= D: G = X^T X (n x n), P = the top-k eigenvectors of G (right vectors);
+//   n >  D: G = X X^T (D x D), P = orth(X^T E_k), E_k its top-k eigenvectors;
+//   then Y = X P (D x k) = Q R (thin Householder QR), R = U_R S V_R^T (Jacobi):
+//   U = Q U_R, sigma = S.
+// G is formed by BLAS dsyrk and decomposed by LAPACK dsyevr (OpenBLAS): only
+// the k wanted eigenpairs are computed. G alone would give the singular
+// values to eps * sigma_1^2 / sigma_i^2 relative and the vectors to
+// eps * sigma_1^2 / gap; the polish (one pass over X) makes both as accurate
+// as a direct SVD of X (errors ~ eps * sigma_1 / sigma_i), because Y's
+// singular pairs are those of X up to the (squared) angle of P.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+
+#include <Eigen/Core>
+
+namespace nrmc {
+
+struct LeadingSvd {
+  Eigen::MatrixXd u;               // D x k, orthonormal columns
+  Eigen::VectorXd sigma;           // k singular values, descending (polished)
+  Eigen::VectorXd gram_eigenvalues;  // with choose_k: every eigenvalue of G, descending, >= 0
+};
+
+// The leading k singular pairs of x. k = max_k clamped to [0, min(D, n)], or,
+// when choose_k is given, choose_k(every eigenvalue of G, descending, >= 0,
+// accurate to eps * sigma_1^2 absolute; also returned in gram_eigenvalues)
+// clamped likewise. Single-threaded (BLAS runs on one thread).
+LeadingSvd ComputeLeadingSvd(const Eigen::MatrixXd& x, int max_k,
+                             const std::function<int(const Eigen::VectorXd&)>& choose_k = nullptr);
+
+// Randomized subspace iteration (Halko, Martinsson & Tropp 2011, Alg. 4.4,
+// as scikit-learn's randomized_svd): a seeded Gaussian sketch of k +
+// oversampling columns, power_iterations passes of X X^T with Householder
+// re-orthonormalisation, then Rayleigh-Ritz (the SVD of Q^T X through the QR of
+// X^T Q). 2 (power_iterations + 1) passes over X; for k much smaller than
+// min(D, n) it is cheaper than the Gram matrix (D^2 n or n^2 D).
+LeadingSvd RandomizedLeadingSvd(const Eigen::MatrixXd& x, int k, int oversampling, int power_iterations,
+                                uint64_t seed);
+
+// X^T X (transpose = true) or X X^T, the full symmetric matrix (BLAS dsyrk).
+Eigen::MatrixXd GramMatrix(const Eigen::MatrixXd& x, bool transpose);
+
+}  // namespace nrmc
