@@ -156,4 +156,7 @@ if(NRMC_BUILD_BENCHMARKS)
   # Incremental PCA update vs batch recompute; its own main prints a summary table.
   add_executable(nrmc-bench-pca bench/pca_update_bench.cc)
   target_link_libraries(nrmc-bench-pca PRIVATE nrmc_core benchmark::benchmark)
+  # nrmc's side of the scikit-learn comparison (deploy/bench-pca.sh).
+  add_executable(nrmc-bench-pca-sklearn bench/pca_sklearn_bench.cc)
+  target_link_libraries(nrmc-bench-pca-sklearn PRIVATE nrmc_core)
 endif()
