@@ -7,7 +7,7 @@
 # BENCHMARKS.md, "PCA against scikit-learn": medians over REPS repetitions, the
 # sides alternating per repetition so a change of load hits both.
 #
-#   bash deploy/bench-pca.sh            # BUILD=build REPS=5 THREADS=1
+#   bash deploy/bench-pca.sh            # BUILD=build REPS=5 THREADS=1 (BIN=prebuilt binary)
 #
 # THREADS is scikit-learn's BLAS thread count (OPENBLAS_NUM_THREADS); nrmc
 # always runs its BLAS on one thread (core/leading_svd.cc).
@@ -20,8 +20,11 @@ python=/usr/bin/python3   # Debian's, where python3-sklearn is installed
 work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 
-cmake --build "$build" --target nrmc-bench-pca-sklearn -j2 >/dev/null
-bin=$build/tests/nrmc-bench-pca-sklearn
+bin=${BIN:-}   # a prebuilt nrmc-bench-pca-sklearn, else built here
+if [ -z "$bin" ]; then
+  cmake --build "$build" --target nrmc-bench-pca-sklearn -j2 >/dev/null
+  bin=$build/tests/nrmc-bench-pca-sklearn
+fi
 export OPENBLAS_NUM_THREADS=$threads OMP_NUM_THREADS=$threads
 "$bin" write "$work"
 echo "start: $(uptime)"
@@ -31,5 +34,5 @@ for rep in $(seq "$reps"); do
   echo "repetition $rep done: $(uptime)" >&2
 done
 echo "end: $(uptime)"
-echo "sklearn BLAS: $("$python" -c 'import threadpoolctl; print([(i["internal_api"], i["version"], i["num_threads"]) for i in threadpoolctl.threadpool_info()])' 2>/dev/null || echo unknown), THREADS=$threads"
+echo "sklearn BLAS: $("$python" -c 'import numpy, threadpoolctl; print([(i["internal_api"], i["version"], i["num_threads"]) for i in threadpoolctl.threadpool_info()])' 2>/dev/null || echo unknown), THREADS=$threads"
 "$python" "$here/tests/bench/pca_sklearn.py" table "$work/lines"

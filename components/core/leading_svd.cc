@@ -142,8 +142,8 @@ LeadingSvd ComputeLeadingSvd(const Eigen::MatrixXd& x, int max_k,
   return out;
 }
 
-LeadingSvd RandomizedLeadingSvd(const Eigen::MatrixXd& x, int k, int oversampling, int power_iterations,
-                                uint64_t seed) {
+LeadingSvd RandomizedLeadingSvd(const Eigen::MatrixXd& x, const Eigen::VectorXd& mean, int k, int oversampling,
+                                int power_iterations, uint64_t seed) {
   SingleThreadedBlas();
   const Eigen::Index d = x.rows(), n = x.cols();
   const int full = static_cast<int>(std::min(d, n));
@@ -155,14 +155,23 @@ LeadingSvd RandomizedLeadingSvd(const Eigen::MatrixXd& x, int k, int oversamplin
   const int l = std::min(k + std::max(oversampling, 0), full);
   Eigen::MatrixXd omega(n, l);
   for (Eigen::Index i = 0; i < omega.size(); ++i) omega.data()[i] = GaussianAt(seed, static_cast<uint64_t>(i));
-  Eigen::MatrixXd q = Orthonormalise(Multiply(x, false, omega, false));  // D x l
-  for (int it = 0; it < power_iterations; ++it) {
-    const Eigen::MatrixXd z = Orthonormalise(Multiply(x, true, q, false));  // n x l
-    q = Orthonormalise(Multiply(x, false, z, false));
-  }
+  // (X - mu 1^T) A and (X - mu 1^T)^T B without the centred copy of X.
+  const bool centre = mean.size() == d;
+  const auto times = [&](const Eigen::MatrixXd& a) {
+    Eigen::MatrixXd y = Multiply(x, false, a, false);
+    if (centre) y -= mean * a.colwise().sum();
+    return y;
+  };
+  const auto transposed_times = [&](const Eigen::MatrixXd& b) {
+    Eigen::MatrixXd z = Multiply(x, true, b, false);
+    if (centre) z.rowwise() -= mean.transpose() * b;
+    return z;
+  };
+  Eigen::MatrixXd q = Orthonormalise(times(omega));  // D x l
+  for (int it = 0; it < power_iterations; ++it) q = Orthonormalise(times(Orthonormalise(transposed_times(q))));
   // Rayleigh-Ritz: X^T Q = P R, R = U_R S V_R^T, so Q^T X = V_R S (P U_R)^T and
   // X ~ Q Q^T X = (Q V_R) S (P U_R)^T.
-  Eigen::HouseholderQR<Eigen::MatrixXd> qr(Multiply(x, true, q, false));
+  Eigen::HouseholderQR<Eigen::MatrixXd> qr(transposed_times(q));
   const Eigen::MatrixXd r = qr.matrixQR().topRows(l).triangularView<Eigen::Upper>();
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(r, Eigen::ComputeFullV);
   out.u = q * svd.matrixV().leftCols(k);

@@ -39,9 +39,12 @@ LeadingSvd ComputeLeadingSvd(const Eigen::MatrixXd& x, int max_k,
 // oversampling columns, power_iterations passes of X X^T with Householder
 // re-orthonormalisation, then Rayleigh-Ritz (the SVD of Q^T X through the QR of
 // X^T Q). 2 (power_iterations + 1) passes over X; for k much smaller than
-// min(D, n) it is cheaper than the Gram matrix (D^2 n or n^2 D).
-LeadingSvd RandomizedLeadingSvd(const Eigen::MatrixXd& x, int k, int oversampling, int power_iterations,
-                                uint64_t seed);
+// min(D, n) it is cheaper than the Gram matrix (D^2 n or n^2 D). With `mean`
+// (D entries; empty: none) it decomposes X - mean 1^T without forming it (the
+// centring is a rank-1 correction of each product: no copy of X, whose page
+// faults cost as much as the sketch in this VM).
+LeadingSvd RandomizedLeadingSvd(const Eigen::MatrixXd& x, const Eigen::VectorXd& mean, int k, int oversampling,
+                                int power_iterations, uint64_t seed);
 
 // X^T X (transpose = true) or X X^T, the full symmetric matrix (BLAS dsyrk).
 Eigen::MatrixXd GramMatrix(const Eigen::MatrixXd& x, bool transpose);

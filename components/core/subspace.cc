@@ -1,6 +1,9 @@
 #include "core/subspace.h"
 
+#include <sys/mman.h>
+
 #include <cmath>
+#include <cstdint>
 #include <algorithm>
 #include <string>
 #include <vector>
@@ -33,6 +36,24 @@ void FixBasisSigns(Eigen::MatrixXd* basis) {
     if ((*basis)(i_max, j) < 0) basis->col(j) *= -1.0;
   }
 }
+
+namespace {
+
+// data - mean 1^T in memory that asked for transparent huge pages before its
+// first write (as numpy does for large arrays): the 4 kB page faults of a
+// fresh 160 MB matrix cost as much as a randomized fit in this VM.
+Eigen::MatrixXd Centred(const Eigen::MatrixXd& data, const Eigen::VectorXd& mean) {
+  Eigen::MatrixXd c(data.rows(), data.cols());
+  constexpr uintptr_t kHuge = 2 << 20;
+  const auto begin = reinterpret_cast<uintptr_t>(c.data());
+  const uintptr_t first = (begin + kHuge - 1) & ~(kHuge - 1);
+  const uintptr_t end = begin + sizeof(double) * static_cast<uintptr_t>(c.size());
+  if (end > first + kHuge) madvise(reinterpret_cast<void*>(first), (end - first) & ~(kHuge - 1), MADV_HUGEPAGE);
+  c = data.colwise() - mean;
+  return c;
+}
+
+}  // namespace
 
 Status ValidatePcaOptions(const PcaOptions& options) {
   if (!(options.theta > 0 && options.theta <= 1))
@@ -90,28 +111,29 @@ Result<Subspace> FitPca(const Eigen::MatrixXd& data, const PcaOptions& options) 
   Subspace s;
   s.theta = options.theta;
   s.mean = data.rowwise().mean();
-  const Eigen::MatrixXd centred = data.colwise() - s.mean;
   const double denom = static_cast<double>(data.cols() - 1);
   const double samples = static_cast<double>(data.cols());
   const int dim = static_cast<int>(data.rows());
   const int full = static_cast<int>(std::min(data.rows(), data.cols()));
   const auto no_variance = [] { return Status::FailedPrecondition("PCA: the training set has no variance"); };
   // The leading singular pairs of the centred data by the smaller Gram matrix,
-  // polished (core/leading_svd.h; docs/design.md, "PCA algorithm").
-  if (options.max_rank > 0 && options.max_rank < full) {
-    // Truncated: only the leading max_rank pairs; the total variance is the
-    // trace, so the energy criterion stays relative to all of it.
+  // polished, or a randomized sketch (core/leading_svd.h; docs/design.md, "PCA algorithm").
+  // Randomized subspace iteration (scikit-learn's oversampling 10 and power
+  // iterations q: 7 below a tenth of min(D, M), else 4) when its 2 (2q + 2) l
+  // flops per entry of X are fewer than the Gram matrix's min(D, M).
+  const int power_iterations = 10 * options.max_rank < full ? 7 : 4;
+  const bool truncated = options.max_rank > 0 && options.max_rank < full;
+  const bool sketch = truncated && 2 * (2 * power_iterations + 2) * (options.max_rank + 10) < full;
+  const Eigen::MatrixXd centred = Centred(data, s.mean);
+  if (truncated) {
+    // Only the leading max_rank pairs; the total variance is the trace, so the
+    // energy criterion stays relative to all of it. (The sketch could centre
+    // implicitly, without the copy, but the cancellation cost 10x in the angle.)
     const double total = centred.squaredNorm() / denom;
     if (!(total > 1e-300)) return no_variance();
-    // Randomized subspace iteration (scikit-learn's oversampling 10 and power
-    // iterations q: 7 below a tenth of min(D, M), else 4) when its 2 (2q + 2) l
-    // flops per entry of X are fewer than the Gram matrix's min(D, M), else the
-    // Gram route for the leading max_rank pairs.
-    const int sketch = options.max_rank + 10;
-    const int power_iterations = 10 * options.max_rank < full ? 7 : 4;
-    const LeadingSvd svd = 2 * (2 * power_iterations + 2) * sketch < full
-                               ? RandomizedLeadingSvd(centred, options.max_rank, 10, power_iterations, 20240611)
-                               : ComputeLeadingSvd(centred, options.max_rank);
+    const LeadingSvd svd =
+        sketch ? RandomizedLeadingSvd(centred, Eigen::VectorXd(), options.max_rank, 10, power_iterations, 20240611)
+               : ComputeLeadingSvd(centred, options.max_rank);
     s.eigenvalues = svd.sigma.array().square() / denom;
     const int k = SelectPcaRank(s.eigenvalues, total, samples, dim, options);
     s.basis = svd.u.leftCols(k);

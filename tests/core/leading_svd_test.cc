@@ -113,8 +113,8 @@ TEST(LeadingSvdTest, ChooseKSeesEveryGramEigenvalue) {
 }
 
 // The randomized route on a spectrum with a gap (10 leading values from 1 to
-// 0.1, then a tail at 1e-4): converged to rounding after its power iterations,
-// the same seed gives the same digits.
+// 0.1, then a tail at 1e-4), shifted by a mean it removes implicitly: converged
+// to rounding after its power iterations; the same seed gives the same digits.
 TEST(LeadingSvdTest, RandomizedRecoversTheLeadingPairsAcrossAGap) {
   for (const auto& [d, n] : {std::pair{400, 3000}, std::pair{3000, 400}}) {
     SCOPED_TRACE(testing::Message() << "D = " << d << ", n = " << n);
@@ -124,12 +124,17 @@ TEST(LeadingSvdTest, RandomizedRecoversTheLeadingPairsAcrossAGap) {
     s.tail(s.size() - 10).setConstant(1e-4);
     for (int i = 0; i < 10; ++i) s(i) = std::pow(10.0, -i / 9.0);
     const Eigen::MatrixXd x = known.u * s.asDiagonal() * v.transpose();
-    const LeadingSvd svd = RandomizedLeadingSvd(x, 10, 10, 7, 99);
+    // Decomposed with a mean it takes off implicitly.
+    Eigen::VectorXd mean(d);
+    for (int i = 0; i < d; ++i) mean(i) = GaussianAt(23, i);
+    const Eigen::MatrixXd shifted = x.colwise() + mean;
+    const LeadingSvd svd = RandomizedLeadingSvd(shifted, mean, 10, 10, 7, 99);
     ASSERT_EQ(svd.sigma.size(), 10);
     for (int i = 0; i < 10; ++i) EXPECT_NEAR(svd.sigma(i), s(i), 1e-13 * s(i)) << i;
-    EXPECT_LT(SinAngle(svd.u, known.u.leftCols(10)), 1e-13);
+    // The implicit centring cancels: up to eps ||mean 1^T||_2 / s_10 ~ 2e-12 here.
+    EXPECT_LT(SinAngle(svd.u, known.u.leftCols(10)), 2e-12);
     EXPECT_LT((svd.u.transpose() * svd.u - Eigen::MatrixXd::Identity(10, 10)).norm(), 1e-13);
-    const LeadingSvd again = RandomizedLeadingSvd(x, 10, 10, 7, 99);
+    const LeadingSvd again = RandomizedLeadingSvd(shifted, mean, 10, 10, 7, 99);
     EXPECT_EQ(again.sigma, svd.sigma);
     EXPECT_EQ(again.u, svd.u);
   }
