@@ -18,6 +18,9 @@
 #            downstream so a frame in flight finishes before new work starts:
 #            camera-sim 81, feature-tracker 82, predictor 83, servo-controller 84
 #            (the learner stays on the normal scheduler); ddsperf runs at 84 too. Root only.
+#   shm      the image over shared memory (nrmc-launch --shared-memory; docs/design.md,
+#            "Shared memory"); its hop's baseline is then nrmc-bench-image-hop
+#            --shared-memory (ddsperf cannot use shared memory in 0.10.2)
 #   pin      each process pinned to a CPU: camera-sim and servo-controller on CPU 0,
 #            feature-tracker, predictor and manifold-learner on CPU 1 (2-core layout;
 #            CPU n modulo the machine's count)
@@ -50,9 +53,9 @@ case ${SECURITY:-} in '') read -r -a modes <<<"${VARIANTS:-plain}" ;; off) modes
 ncpu=$(nproc)
 for mode in "${modes[@]}"; do
   for token in ${mode//+/ }; do
-    case $token in plain|secured|pin) ;;
+    case $token in plain|secured|pin|shm) ;;
       rt) [ "$(id -u)" -eq 0 ] || { echo "bench-realtime: variant $mode needs root (SCHED_FIFO)" >&2; exit 2; } ;;
-      *) echo "bench-realtime: unknown variant token '$token' in '$mode' (plain, secured, rt, pin)" >&2; exit 2 ;;
+      *) echo "bench-realtime: unknown variant token '$token' in '$mode' (plain, secured, rt, pin, shm)" >&2; exit 2 ;;
     esac
   done
 done
@@ -95,7 +98,8 @@ for rate in "${rates[@]}"; do
       echo
       echo "== realtime ${rate} Hz, variant $mode, run $i of $runs: learn ${learn_s} s, cancel ${cancel_s} s, detection window ${window} px (0: whole image), ${POINTS:-4} points =="
       flags=()
-      has "$mode" secured && flags=(--security)
+      has "$mode" secured && flags+=(--security)
+      has "$mode" shm && flags+=(--shared-memory)
       variant_compose "$mode" "$compose" "$run.pbtxt"
       # Each output line stamped with the wall time (for the discovery time).
       if ! build/components/launcher/nrmc-launch "$run.pbtxt" --domain "$domain" --out "$run" "${flags[@]}" 2>&1 |
@@ -143,6 +147,15 @@ for rate in "${rates[@]}"; do
     printf "    %-22s %8s   %-20s %-20s %s\n" "hop" "bytes" "listener" "waitset" "hop p50 / waitset p50"
     for spec in "camera_to_tracker:307400" "tracker_to_predictor:400" "predictor_to_servo:300" "tracker_to_servo:400" "servo_to_camera:200"; do
       hop=${spec%%:*}; size=${spec##*:}
+      if [ "$hop" = camera_to_tracker ] && has "$mode" shm; then
+        # The fixed-size image over iceoryx, the project's own ping-pong (same payload, loans).
+        read -r w50 w99 <<<"$("${chrt[@]}" build/tests/nrmc-bench-image-hop --seconds 6 --rate "$rate" --shared-memory \
+          --domain "$((domain + 1))" 2>/dev/null | tail -1)"
+        hop50=$(cut -d' ' -f1 "$out/hops-${rate}hz-$mode-$hop.txt.$$" 2>/dev/null | median)
+        ratio=$(awk -v h="$hop50" -v w="${w50:-}" 'BEGIN { if (h != "n/a" && w + 0 > 0) printf "%.2f", h * 1000 / w; else print "n/a" }')
+        printf "    %-22s %8s   %-20s %7s / %-10s %s  (shared memory: nrmc-bench-image-hop)\n" "$hop" "image" "n/a" "${w50:-n/a}" "${w99:-n/a}" "$ratio"
+        continue
+      fi
       read -r l50 l99 <<<"$(DDSPERF_PREFIX="${chrt[*]}" DDSPERF_TRIGGER=listener ddsperf_oneway "$((domain + 1))" "$rate" "$size" 6)"
       read -r w50 w99 <<<"$(DDSPERF_PREFIX="${chrt[*]}" DDSPERF_TRIGGER=waitset ddsperf_oneway "$((domain + 1))" "$rate" "$size" 6)"
       hop50=$(cut -d' ' -f1 "$out/hops-${rate}hz-$mode-$hop.txt.$$" 2>/dev/null | median)

@@ -14,7 +14,9 @@ function(nrmc_add_tests dir)
   if(NOT T_TIMEOUT)
     set(T_TIMEOUT 600)
   endif()
-  set(properties TIMEOUT ${T_TIMEOUT})
+  # OpenBLAS's pthread pool (loaded by every binary through core and OpenCV) spins
+  # ~180 ms at each process's start: one thread, as nrmc-launch gives its children.
+  set(properties TIMEOUT ${T_TIMEOUT} ENVIRONMENT OPENBLAS_NUM_THREADS=1)
   if(T_LABEL)
     list(APPEND properties LABELS ${T_LABEL})
   endif()
