@@ -78,6 +78,8 @@ runs=${RUNS:-1}
 
 # median of the numbers on stdin
 median() { sort -g | awk '{v[NR]=$1} END {if (NR==0) print "n/a"; else if (NR%2) printf "%.4g\n", v[(NR+1)/2]; else printf "%.4g\n", (v[NR/2]+v[NR/2+1])/2}'; }
+# hop_ratio HOP_P50_MS BASELINE_P50_US -> the hop's p50 over the baseline's ("n/a" without both)
+hop_ratio() { awk -v h="$1" -v w="$2" 'BEGIN { if (h != "n/a" && w + 0 > 0) printf "%.2f", h * 1000 / w; else print "n/a" }'; }
 # hop_field JSON HOP FIELD -> the number (in the summary's latency_ms section)
 hop_field() { awk -v hop="\"$2\"" -v f="\"$3\":" '$1=="\"latency_ms\":" {in_lat=1} in_lat && $1==hop":" {in_hop=1} in_hop && $1==f {gsub(",","",$2); print $2; exit}' "$1"; }
 hops=(camera_to_tracker tracker tracker_to_predictor predictor predictor_to_servo tracker_to_servo servo servo_to_camera capture_to_twist)
@@ -152,14 +154,14 @@ for rate in "${rates[@]}"; do
         read -r w50 w99 <<<"$("${chrt[@]}" build/tests/nrmc-bench-image-hop --seconds 6 --rate "$rate" --shared-memory \
           --domain "$((domain + 1))" 2>/dev/null | tail -1)"
         hop50=$(cut -d' ' -f1 "$out/hops-${rate}hz-$mode-$hop.txt.$$" 2>/dev/null | median)
-        ratio=$(awk -v h="$hop50" -v w="${w50:-}" 'BEGIN { if (h != "n/a" && w + 0 > 0) printf "%.2f", h * 1000 / w; else print "n/a" }')
+        ratio=$(hop_ratio "$hop50" "${w50:-}")
         printf "    %-22s %8s   %-20s %7s / %-10s %s  (shared memory: nrmc-bench-image-hop)\n" "$hop" "image" "n/a" "${w50:-n/a}" "${w99:-n/a}" "$ratio"
         continue
       fi
       read -r l50 l99 <<<"$(DDSPERF_PREFIX="${chrt[*]}" DDSPERF_TRIGGER=listener ddsperf_oneway "$((domain + 1))" "$rate" "$size" 6)"
       read -r w50 w99 <<<"$(DDSPERF_PREFIX="${chrt[*]}" DDSPERF_TRIGGER=waitset ddsperf_oneway "$((domain + 1))" "$rate" "$size" 6)"
       hop50=$(cut -d' ' -f1 "$out/hops-${rate}hz-$mode-$hop.txt.$$" 2>/dev/null | median)
-      ratio=$(awk -v h="$hop50" -v w="${w50:-}" 'BEGIN { if (h != "n/a" && w + 0 > 0) printf "%.2f", h * 1000 / w; else print "n/a" }')
+      ratio=$(hop_ratio "$hop50" "${w50:-}")
       printf "    %-22s %8s   %7s / %-10s %7s / %-10s %s\n" "$hop" "$size" "${l50:-n/a}" "${l99:-n/a}" "${w50:-n/a}" "${w99:-n/a}" "$ratio"
     done
   done
