@@ -1,6 +1,8 @@
 // nrmc-launch: see launcher.h.
 #include "launcher/launcher.h"
 
+#include "runtime/scheduling.h"
+
 #include <arpa/inet.h>
 #include <fcntl.h>
 #include <ifaddrs.h>
@@ -44,11 +46,8 @@ namespace fs = std::filesystem;
 // A component's scheduling as its node's flags (runtime/scheduling.h).
 std::vector<std::string> SchedulingFlags(const config::Scheduling& s) {
   std::vector<std::string> flags;
-  if (s.cpus_size() > 0) {
-    std::string list;
-    for (uint32_t c : s.cpus()) list += (list.empty() ? "" : ",") + std::to_string(c);
-    flags.insert(flags.end(), {"--cpus", list});
-  }
+  if (s.cpus_size() > 0)
+    flags.insert(flags.end(), {"--cpus", runtime::FormatCpuList({s.cpus().begin(), s.cpus().end()})});
   if (s.rt_priority() > 0) flags.insert(flags.end(), {"--rt-priority", std::to_string(s.rt_priority())});
   return flags;
 }

@@ -24,9 +24,8 @@ GuardRegistry& Registry() {
   return *r;
 }
 
-// The thread that sigwait()s for the shutdown signals (set before any handler is).
+// The thread that sigwait()s for the shutdown signals (set before the handler is installed).
 std::atomic<pthread_t> g_signal_thread{};
-std::atomic<bool> g_signal_thread_set{false};
 
 void SignalThread(sigset_t set) {
   for (;;) {
@@ -46,7 +45,7 @@ void SignalThread(sigset_t set) {
 // hands such a signal on to the signal thread, where it is blocked and
 // sigwait() takes it. pthread_kill is async-signal-safe.
 void ForwardToSignalThread(int sig) {
-  if (g_signal_thread_set) pthread_kill(g_signal_thread.load(), sig);
+  pthread_kill(g_signal_thread.load(), sig);
 }
 
 }  // namespace
@@ -62,7 +61,6 @@ void BlockShutdownSignals() {
     pthread_sigmask(SIG_BLOCK, &set, nullptr);
     std::thread signal_thread(SignalThread, set);
     g_signal_thread = signal_thread.native_handle();
-    g_signal_thread_set = true;
     signal_thread.detach();
     struct sigaction sa {};
     sa.sa_handler = ForwardToSignalThread;
