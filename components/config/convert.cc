@@ -40,6 +40,8 @@ Eigen::Vector3d ToEigen(const Vec3& v) { return Eigen::Vector3d(v.x(), v.y(), v.
   m.heart_scale_amplitude = c.heart_scale_amplitude();
   m.respiration_hz = c.respiration_hz();
   m.respiration_amplitude_m = c.respiration_amplitude_m();
+  m.respiration_modulation = c.respiration_modulation();
+  m.heart_twist_deg = c.heart_twist_deg();
   m.wave_amplitude_m = c.wave_amplitude_m();
   m.wave_length_m = c.wave_length_m();
   if (c.has_change()) {
@@ -118,6 +120,10 @@ Eigen::Vector3d ToEigen(const Vec3& v) { return Eigen::Vector3d(v.x(), v.y(), v.
   l.manifold.min_period_s = manifold.min_period_s();
   l.manifold.max_period_s = manifold.max_period_s();
   l.manifold.refine_period = manifold.refine_period();
+  l.rhythms = manifold.rhythms();
+  l.torus.knots_fast = manifold.knots_fast();
+  l.torus.knots_slow = manifold.knots_slow();
+  l.torus.smoothing = manifold.torus_smoothing();
   return l;
 }
 
@@ -211,6 +217,8 @@ Result<::nrmc::SimulationConfig> ToSimulationConfig(const Compose& compose) {
     return Status::InvalidArgument("field feature_tracker.tracking.gate: GATE_UNSPECIFIED has no core equivalent");
   if (compose.predictor().depth().method() == ManifoldDepthConfig::METHOD_UNSPECIFIED)
     return Status::InvalidArgument("field predictor.depth.method: METHOD_UNSPECIFIED has no core equivalent");
+  if (compose.predictor().method() == PredictorConfig::METHOD_UNSPECIFIED)
+    return Status::InvalidArgument("field predictor.method: METHOD_UNSPECIFIED has no core equivalent");
   ::nrmc::SimulationConfig s;
   s.object = ToCore(sim.object());
   s.motion = ToCore(sim.motion());
@@ -223,11 +231,22 @@ Result<::nrmc::SimulationConfig> ToSimulationConfig(const Compose& compose) {
   s.settle_seconds = run.settle_seconds();
   s.seed = run.seed();
   s.render = ToCore(sim.render(), sim.camera());
+  for (const Occlusion& o : sim.occlusion())
+    s.occlusions.push_back({.point = o.point(), .at_s = o.at_s(), .duration_s = o.duration_s()});
   s.detect = ToCore(compose.feature_tracker().detect());
   s.tracker = ToCore(compose.feature_tracker().tracking());
   s.learn = ToCore(compose.manifold_learner().pca(), compose.manifold_learner().manifold());
   s.phase = ToCore(compose.predictor().phase());
   s.manifold_depth = ToCore(compose.predictor().depth());
+  s.fourier_ekf = compose.predictor().method() == PredictorConfig::FOURIER_EKF;
+  {
+    const FourierEkfConfig& f = compose.predictor().fourier_ekf();
+    s.fourier.fast_harmonics = f.fast_harmonics();
+    s.fourier.slow_harmonics = f.slow_harmonics();
+    s.fourier.rate_noise = f.rate_noise();
+    s.fourier.phase_noise = f.phase_noise();
+    s.fourier.coefficient_noise = f.coefficient_noise();
+  }
   s.control = ToCore(compose.servo_controller().control());
   s.depth = ToCore(sim.depth());
   s.intrinsics_error = run.intrinsics_error();

@@ -34,7 +34,15 @@ Status FiniteEntries(const Eigen::Ref<const Eigen::MatrixXd>& m, const std::stri
 ModelFields FieldsOf(const AppearanceModel& model) {
   const Subspace& s = model.subspace;
   const Manifold& g = model.manifold;
-  return {s.mean.size(), s.basis.cols(), g.knots(), s.eigenvalues.size(), s.theta, g.period(), g.fit_rms()};
+  ModelFields f{s.mean.size(), s.basis.cols(), g.knots(), s.eigenvalues.size(), s.theta, g.period(), g.fit_rms()};
+  if (model.torus) {
+    f.torus_knots_fast = model.torus->knots_fast();
+    f.torus_knots_slow = model.torus->knots_slow();
+    f.torus_period_fast_s = model.torus->period_fast();
+    f.torus_period_slow_s = model.torus->period_slow();
+    f.torus_fit_rms = model.torus->fit_rms();
+  }
+  return f;
 }
 
 Status CheckModelHeader(const ModelFields& f, const ModelHeader& header, const std::string& what) {
@@ -66,6 +74,22 @@ Status CheckModelHeader(const ModelFields& f, const ModelHeader& header, const s
     return bad("period_s = " + Num(f.period_s) + " is not in [2 dt, learned_frames x dt] = [" + Num(min_period) + ", " +
                Num(max_period) + "]");
   if (!(std::isfinite(f.fit_rms) && f.fit_rms >= 0)) return bad("fit_rms = " + Num(f.fit_rms) + " is not finite and >= 0");
+  if (f.torus_knots_slow != 0 || f.torus_knots_fast != 0) {
+    for (const auto& [name, knots] : {std::pair{"torus_knots_fast", f.torus_knots_fast}, std::pair{"torus_knots_slow", f.torus_knots_slow}})
+      if (knots < 4 || knots > kMaxModelKnots)
+        return bad(std::string(name) + " " + std::to_string(knots) + " is not in [4, " + std::to_string(kMaxModelKnots) + "]");
+    const int64_t cells = f.torus_knots_fast * f.torus_knots_slow;
+    if (header.learned_frames < 2 * static_cast<uint64_t>(cells))
+      return bad("torus knots " + std::to_string(f.torus_knots_fast) + " x " + std::to_string(f.torus_knots_slow) +
+                 " need learned_frames >= 2 x their product, got " + std::to_string(header.learned_frames));
+    if (f.k * cells > kMaxModelEntries) return bad("k x torus knots is too large");
+    for (const auto& [name, period] : {std::pair{"torus_period_fast_s", f.torus_period_fast_s}, std::pair{"torus_period_slow_s", f.torus_period_slow_s}})
+      if (!(std::isfinite(period) && period >= min_period && period <= max_period))
+        return bad(std::string(name) + " = " + Num(period) + " is not in [2 dt, learned_frames x dt] = [" + Num(min_period) +
+                   ", " + Num(max_period) + "]");
+    if (!(std::isfinite(f.torus_fit_rms) && f.torus_fit_rms >= 0))
+      return bad("torus_fit_rms = " + Num(f.torus_fit_rms) + " is not finite and >= 0");
+  }
   const Eigen::Matrix3d r = header.reference_pose.linear();
   const Eigen::Vector3d t = header.reference_pose.translation();
   if (!r.allFinite()) return bad("reference_pose.rotation is not finite");
@@ -90,6 +114,12 @@ Status ValidateModel(const AppearanceModel& model, const ModelHeader& header, co
   NRMC_RETURN_IF_ERROR(FiniteEntries(s.basis, what, "basis"));
   NRMC_RETURN_IF_ERROR(FiniteEntries(s.eigenvalues, what, "eigenvalues"));
   NRMC_RETURN_IF_ERROR(FiniteEntries(g.control_points(), what, "control_points"));
+  if (model.torus) {
+    if (model.torus->dim() != s.k())
+      return bad("torus_control_points have dimension " + std::to_string(model.torus->dim()) + ", expected k = " +
+                 std::to_string(s.k()));
+    NRMC_RETURN_IF_ERROR(FiniteEntries(model.torus->control_points(), what, "torus_control_points"));
+  }
   for (Eigen::Index i = 0; i < s.eigenvalues.size(); ++i) {
     if (s.eigenvalues(i) < 0)
       return bad("eigenvalues[" + std::to_string(i) + "] = " + Num(s.eigenvalues(i)) + " is negative");
@@ -111,13 +141,27 @@ Result<AppearanceModel> LearnAppearanceModel(const Eigen::MatrixXd& appearances,
                                    std::to_string(appearances.rows() / 2) + ")");
   NRMC_ASSIGN_OR_RETURN(Subspace subspace, FitPca(appearances, options.pca));
   const Eigen::MatrixXd coeffs = subspace.basis.transpose() * (appearances.colwise() - subspace.mean);
+  if (options.rhythms == 2) {
+    TorusOptions to = options.torus;
+    to.min_period_s = options.manifold.min_period_s;
+    to.max_period_s = options.manifold.max_period_s;
+    auto torus = TorusManifold::Fit(coeffs, dt, to);
+    if (!torus.ok()) return torus.status().WithContext("learning");
+    auto manifold = Manifold::Fit(coeffs, dt, options.manifold, torus->period_fast());
+    if (!manifold.ok()) return manifold.status().WithContext("learning");
+    return AppearanceModel{std::move(subspace), std::move(manifold).value(), std::move(torus).value()};
+  }
+  if (options.rhythms != 1)
+    return Status::InvalidArgument("learning: rhythms = " + std::to_string(options.rhythms) + " (1 or 2)");
   auto manifold = Manifold::Fit(coeffs, dt, options.manifold);
   if (!manifold.ok()) return manifold.status().WithContext("learning");
-  return AppearanceModel{std::move(subspace), std::move(manifold).value()};
+  return AppearanceModel{std::move(subspace), std::move(manifold).value(), std::nullopt};
 }
 
 AppearancePredictor::AppearancePredictor(const AppearanceModel* model, PhaseTrackerOptions options)
-    : model_(model), tracker_(&model->manifold, options) {}
+    : model_(model), tracker_(&model->manifold, options) {
+  if (model->torus) two_.emplace(&*model->torus, options);
+}
 
 Result<Observation> AppearancePredictor::Observe(const Eigen::VectorXd& appearance, double t) {
   if (appearance.size() != model_->subspace.dim())
@@ -126,9 +170,18 @@ Result<Observation> AppearancePredictor::Observe(const Eigen::VectorXd& appearan
   NRMC_RETURN_IF_ERROR(CheckFinite(appearance, "predictor appearance"));
   if (!std::isfinite(t)) return Status::InvalidArgument("predictor: non-finite time");
   const Eigen::VectorXd c = model_->subspace.Coordinates(appearance);
-  const Projection p = tracker_.Update(c, t);
+  if (fourier_) {
+    const double distance = (appearance - fourier_->Predict(t)).norm();  // against the prediction for t
+    NRMC_RETURN_IF_ERROR(fourier_->Observe(appearance, t));
+    Observation o;
+    o.phase = o.measured_phase = fourier_->phase_fast(t);
+    o.manifold_distance = distance;
+    o.subspace_residual = model_->subspace.OutOfSubspaceResidual(appearance);
+    return o;
+  }
+  const Projection p = two_ ? two_->Update(c, t) : tracker_.Update(c, t);
   Observation o;
-  o.phase = tracker_.phase();
+  o.phase = phase();
   o.measured_phase = p.phase;
   o.manifold_distance = p.distance;
   o.subspace_residual = model_->subspace.OutOfSubspaceResidual(appearance);
@@ -136,10 +189,22 @@ Result<Observation> AppearancePredictor::Observe(const Eigen::VectorXd& appearan
 }
 
 Eigen::VectorXd AppearancePredictor::PredictAppearance(double t) const {
+  if (fourier_) return fourier_->Predict(t);
+  if (two_) {
+    const Eigen::Vector2d p = two_->PhasesAt(t);
+    return model_->subspace.Reconstruct(model_->torus->Eval(p(0), p(1)));
+  }
   return model_->subspace.Reconstruct(model_->manifold.Eval(tracker_.PhaseAt(t)));
 }
 
 Eigen::VectorXd AppearancePredictor::PredictVelocity(double t) const {
+  if (fourier_) return fourier_->PredictVelocity(t);
+  if (two_) {
+    const Eigen::Vector2d p = two_->PhasesAt(t);
+    Eigen::MatrixXd jac;
+    model_->torus->EvalWithJacobian(p(0), p(1), &jac);
+    return model_->subspace.basis * (jac * two_->rates());
+  }
   return model_->subspace.basis * model_->manifold.Derivative(tracker_.PhaseAt(t)) * tracker_.rate();
 }
 

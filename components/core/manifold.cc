@@ -13,31 +13,10 @@
 namespace nrmc {
 namespace {
 
-// Uniform cubic B-spline weights on a segment at local t in [0, 1) (order 0..2).
-struct SegmentWeights {
-  double w[4];
-};
-SegmentWeights Weights(double t, int order) {
-  const double s = 1 - t;
-  switch (order) {
-    case 0: return {{s * s * s / 6, (4 - 6 * t * t + 3 * t * t * t) / 6,
-                     (1 + 3 * t + 3 * t * t - 3 * t * t * t) / 6, t * t * t / 6}};
-    case 1: return {{-s * s / 2, -2 * t + 1.5 * t * t, 0.5 + t - 1.5 * t * t, t * t / 2}};
-    default: return {{s, -2 + 3 * t, 1 - 3 * t, t}};
-  }
-}
-
-// Segment index (first control point is s - 1) and local parameter for a phase.
-void Locate(double phase, int knots, int* segment, double* t) {
-  const double u = WrapPhase(phase) * knots;
-  const double fl = std::floor(u);
-  *segment = static_cast<int>(fl) % knots;
-  *t = u - fl;
-}
-
-int Mod(int i, int n) { return ((i % n) + n) % n; }
-
-
+using internal::Mod;
+using internal::SegmentWeights;
+SegmentWeights Weights(double t, int order) { return internal::SplineWeights(t, order); }
+void Locate(double phase, int knots, int* segment, double* t) { internal::LocatePhase(phase, knots, segment, t); }
 
 // Minimises f over the grid lo + s * step (s < count), starting from the
 // candidate (best_x, best_f), then refines by golden section within one step
@@ -86,6 +65,25 @@ Eigen::VectorXd FoldPhases(int m, double dt, double period) {
 }
 
 }  // namespace
+
+namespace internal {
+SegmentWeights SplineWeights(double t, int order) {
+  const double s = 1 - t;
+  switch (order) {
+    case 0: return {{s * s * s / 6, (4 - 6 * t * t + 3 * t * t * t) / 6,
+                     (1 + 3 * t + 3 * t * t - 3 * t * t * t) / 6, t * t * t / 6}};
+    case 1: return {{-s * s / 2, -2 * t + 1.5 * t * t, 0.5 + t - 1.5 * t * t, t * t / 2}};
+    default: return {{s, -2 + 3 * t, 1 - 3 * t, t}};
+  }
+}
+
+void LocatePhase(double phase, int knots, int* segment, double* t) {
+  const double u = WrapPhase(phase) * knots;
+  const double fl = std::floor(u);
+  *segment = static_cast<int>(fl) % knots;
+  *t = u - fl;
+}
+}  // namespace internal
 
 double WrapPhase(double phase) {
   double w = phase - std::floor(phase);

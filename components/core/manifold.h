@@ -84,6 +84,19 @@ class Manifold {
   double fit_rms_ = 0;
 };
 
+namespace internal {
+// The uniform periodic cubic B-spline both manifolds are built of: the four
+// weights on a segment at local t in [0, 1) (order 0..2 of d/dt), and the
+// segment (its first control point is segment - 1, modulo knots) and local
+// parameter of a phase.
+struct SegmentWeights {
+  double w[4];
+};
+SegmentWeights SplineWeights(double t, int order);
+void LocatePhase(double phase, int knots, int* segment, double* t);
+inline int Mod(int i, int n) { return ((i % n) + n) % n; }
+}  // namespace internal
+
 // Wraps to [0, 1).
 double WrapPhase(double phase);
 // Wraps a phase difference to [-0.5, 0.5).

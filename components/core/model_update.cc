@@ -93,6 +93,9 @@ Status ValidateUpdate(const AppearanceModel& current, const IncrementalPca* pca,
                       const Eigen::VectorXd& times, double dt, const ModelUpdateOptions& options) {
   if (pca == nullptr) return Invalid("no incremental PCA given");
   if (!(pca->count() > 0)) return Status::FailedPrecondition("model update: the incremental PCA has seen no frames");
+  if (current.torus)
+    return Status::FailedPrecondition("model update: a two-rhythm model (manifold.rhythms = 2) is not updated "
+                                      "incrementally (docs/design.md, \"Two rhythms\"); it keeps predicting");
   const int d = current.subspace.dim();
   if (current.manifold.dim() != current.subspace.k())
     return Invalid("the current model is inconsistent: manifold of dimension " +

@@ -93,29 +93,55 @@ class Throbbing final : public MotionModel {
 // Heart: contraction h(phi) with three harmonics of a heart phase whose rate
 // varies slowly (f_h (1 + e sin(2 pi f_v t + psi))), plus respiration, a
 // translation at its own frequency. The two are incommensurate in general.
+// Respiration also modulates the beat: q(t) = (1 + m r(t)) h(phi(t)) with
+// r = sin(2 pi f_r t + psi_r) the respiration's normalised position; the
+// contraction scales the shape about its centre by 1 + A q, and a torsion
+// (the ventricle's wringing) turns each point about the centre's z axis by
+// tau q eta_i, eta_i its rest height relative to the half size: the top
+// and the bottom turn opposite ways, a non-rigid deformation
+// (docs/design.md, "Motion models").
 class Cardiac final : public MotionModel {
  public:
-  Cardiac(Eigen::Matrix3Xd rest, const MotionConfig& m, Eigen::Vector3d center)
+  Cardiac(Eigen::Matrix3Xd rest, const MotionConfig& m, Eigen::Vector3d center, double half_size)
       : MotionModel(std::move(rest)), m_(m), center_(center) {
     for (int k = 0; k < 3; ++k) harmonic_phase_[k] = kTwoPi * UniformAt(m.seed, 100 + k);
     variability_phase_ = kTwoPi * UniformAt(m.seed, 200);
     respiration_phase_ = kTwoPi * UniformAt(m.seed, 201);
     respiration_dir_ = Eigen::Vector3d(0, 1, 0.5).normalized();
+    arm_ = rest_.colwise() - center_;
+    eta_ = arm_.row(1).transpose() / half_size;
+    twist_rad_ = m.heart_twist_deg * kTwoPi / 360.0;
   }
   const std::string& kind() const override { static const std::string k = "cardiac"; return k; }
   Eigen::Matrix3Xd Points(double t) const override {
-    return ((rest_.colwise() - center_) * (1.0 + Contraction(t))).colwise() +
-           (center_ + respiration_dir_ * Respiration(t));
+    const double q = Beat(t), scale = 1.0 + m_.heart_scale_amplitude * q;
+    const Eigen::Vector3d shift = center_ + respiration_dir_ * Respiration(t);
+    Eigen::Matrix3Xd p(3, rest_.cols());
+    for (Eigen::Index i = 0; i < rest_.cols(); ++i) p.col(i) = shift + Twist(twist_rad_ * q * eta_(i)) * arm_.col(i) * scale;
+    return p;
   }
   Eigen::Matrix3Xd Velocities(double t) const override {
-    Eigen::Matrix3Xd v = (rest_.colwise() - center_) * ContractionRate(t);
-    return v.colwise() + respiration_dir_ * RespirationRate(t);
+    const double q = Beat(t), dq = BeatRate(t);
+    const double scale = 1.0 + m_.heart_scale_amplitude * q, dscale = m_.heart_scale_amplitude * dq;
+    const Eigen::Vector3d dshift = respiration_dir_ * RespirationRate(t);
+    Eigen::Matrix3Xd v(3, rest_.cols());
+    for (Eigen::Index i = 0; i < rest_.cols(); ++i) {
+      const double angle = twist_rad_ * q * eta_(i), dangle = twist_rad_ * dq * eta_(i);
+      const Eigen::Vector3d turned = Twist(angle) * arm_.col(i);
+      // d/dt R_z(angle) a = angle' z x (R_z a).
+      const Eigen::Vector3d dturned(-turned.y() * dangle, turned.x() * dangle, 0);
+      v.col(i) = dshift + dturned * scale + turned * dscale;
+    }
+    return v;
   }
   double NominalPeriod() const override { return 1.0 / m_.heart_rate_hz; }
 
  private:
   static constexpr double kVariabilityHz = 0.1;
   static constexpr double kWeights[3] = {1.0, 0.5, 0.25};
+  static Eigen::Matrix3d Twist(double angle) {
+    return Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  }
   double HeartPhase(double t) const {
     const double wv = kTwoPi * kVariabilityHz;
     return m_.heart_rate_hz * (t - m_.heart_rate_variability / wv * std::cos(wv * t + variability_phase_));
@@ -124,28 +150,36 @@ class Cardiac final : public MotionModel {
     return m_.heart_rate_hz * (1.0 + m_.heart_rate_variability *
                                          std::sin(kTwoPi * kVariabilityHz * t + variability_phase_));
   }
-  double Contraction(double t) const {
+  // The beat h(phi) normalised to about [-1, 1].
+  double Heart(double t) const {
     const double phi = HeartPhase(t);
     double h = 0;
     for (int k = 0; k < 3; ++k) h += kWeights[k] * std::sin(kTwoPi * (k + 1) * phi + harmonic_phase_[k]);
-    return m_.heart_scale_amplitude * h / 1.75;
+    return h / 1.75;
   }
-  double ContractionRate(double t) const {
+  double HeartDerivative(double t) const {
     const double phi = HeartPhase(t);
     double dh = 0;
     for (int k = 0; k < 3; ++k)
       dh += kWeights[k] * kTwoPi * (k + 1) * std::cos(kTwoPi * (k + 1) * phi + harmonic_phase_[k]);
-    return m_.heart_scale_amplitude * dh / 1.75 * HeartRate(t);
+    return dh / 1.75 * HeartRate(t);
   }
-  double Respiration(double t) const {
-    return m_.respiration_amplitude_m * std::sin(kTwoPi * m_.respiration_hz * t + respiration_phase_);
+  double Breath(double t) const { return std::sin(kTwoPi * m_.respiration_hz * t + respiration_phase_); }
+  double BreathRate(double t) const {
+    return kTwoPi * m_.respiration_hz * std::cos(kTwoPi * m_.respiration_hz * t + respiration_phase_);
   }
-  double RespirationRate(double t) const {
-    return m_.respiration_amplitude_m * kTwoPi * m_.respiration_hz *
-           std::cos(kTwoPi * m_.respiration_hz * t + respiration_phase_);
+  double Beat(double t) const { return (1.0 + m_.respiration_modulation * Breath(t)) * Heart(t); }
+  double BeatRate(double t) const {
+    return m_.respiration_modulation * BreathRate(t) * Heart(t) +
+           (1.0 + m_.respiration_modulation * Breath(t)) * HeartDerivative(t);
   }
+  double Respiration(double t) const { return m_.respiration_amplitude_m * Breath(t); }
+  double RespirationRate(double t) const { return m_.respiration_amplitude_m * BreathRate(t); }
   MotionConfig m_;
   Eigen::Vector3d center_;
+  Eigen::Matrix3Xd arm_;  // rest shape about the centre
+  Eigen::VectorXd eta_;   // rest height / half size
+  double twist_rad_ = 0;
   double harmonic_phase_[3] = {0, 0, 0};
   double variability_phase_ = 0, respiration_phase_ = 0;
   Eigen::Vector3d respiration_dir_;
@@ -293,6 +327,8 @@ Status Validate(const MotionConfig& m) {
   if (!(m.heart_scale_amplitude >= 0 && m.heart_scale_amplitude <= 0.5)) return OutOfRange("heart_scale_amplitude", m.heart_scale_amplitude, "0..0.5");
   if (!finite_positive(m.respiration_hz) || m.respiration_hz > 5) return OutOfRange("respiration_hz", m.respiration_hz, "0 < f <= 5");
   if (!(m.respiration_amplitude_m >= 0 && m.respiration_amplitude_m <= 0.5)) return OutOfRange("respiration_amplitude_m", m.respiration_amplitude_m, "0..0.5 m");
+  if (!(m.respiration_modulation >= 0 && m.respiration_modulation <= 1)) return OutOfRange("respiration_modulation", m.respiration_modulation, "0..1");
+  if (!(m.heart_twist_deg >= 0 && m.heart_twist_deg <= 45)) return OutOfRange("heart_twist_deg", m.heart_twist_deg, "0..45 deg");
   if (!(m.wave_amplitude_m >= 0 && m.wave_amplitude_m <= 0.5)) return OutOfRange("wave_amplitude_m", m.wave_amplitude_m, "0..0.5 m");
   if (!finite_positive(m.wave_length_m)) return OutOfRange("wave_length_m", m.wave_length_m, "> 0");
   return ValidateChange(m.change);
@@ -336,7 +372,7 @@ Result<std::unique_ptr<MotionModel>> MakeMotion(const MotionConfig& m, const Obj
   } else if (m.kind == "throbbing") {
     model = std::make_unique<Throbbing>(std::move(rest), m, center);
   } else if (m.kind == "cardiac") {
-    model = std::make_unique<Cardiac>(std::move(rest), m, center);
+    model = std::make_unique<Cardiac>(std::move(rest), m, center, 0.5 * object.size_m);
   } else if (m.kind == "nonrigid") {
     sway.amplitude_rad *= 0.5;
     model = std::make_unique<NonRigid>(std::move(rest), m, sway, center);

@@ -68,6 +68,8 @@ struct MotionConfig {
   double heart_scale_amplitude = 0.08;   // contraction (relative scale)
   double respiration_hz = 0.25;
   double respiration_amplitude_m = 0.02;
+  double respiration_modulation = 0.3;   // the beat's amplitude is scaled by 1 + this x respiration (0..1)
+  double heart_twist_deg = 0.5;          // torsion of the contraction (non-rigid), at the top/bottom edge (deg)
   // nonrigid: travelling-wave amplitude (m) and wavelength (m) on top of a sway.
   double wave_amplitude_m = 0.02;
   double wave_length_m = 0.4;

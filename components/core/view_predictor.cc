@@ -6,7 +6,11 @@ namespace nrmc {
 
 ViewPredictor::ViewPredictor(const AppearanceModel* model, PhaseTrackerOptions options, const Pose& reference_pose,
                              ManifoldDepthOptions depth)
-    : predictor_(model, options), reference_pose_(reference_pose), depth_options_(depth) {}
+    : predictor_(model, options), reference_pose_(reference_pose), depth_options_(depth) {
+  // Depths along a one-phase manifold only: a two-rhythm model maps with the
+  // given depths (docs/design.md, "Two rhythms").
+  if (model->torus) depth_options_.parallax = false;
+}
 
 Result<Observation> ViewPredictor::Observe(const Eigen::Matrix2Xd& xy, const Eigen::VectorXd& depth,
                                            const Pose& T_cw, double t) {
@@ -18,7 +22,7 @@ Result<Observation> ViewPredictor::Observe(const Eigen::Matrix2Xd& xy, const Eig
   if (depth_options_.parallax && !phase_depth_) phase_depth_.emplace(static_cast<int>(xy.cols()), depth_options_);
   if (phase_depth_ && predictor_.ready()) {
     // Back-project at the depths the predicted phase implies (docs/design.md, "Depth along the manifold").
-    const double phase = predictor_.tracker().PhaseAt(t);
+    const double phase = predictor_.PhaseAt(t);
     NRMC_ASSIGN_OR_RETURN(Eigen::Matrix3Xd p_ref,
                           BackProject(Unflatten(predictor_.PredictAppearance(t)), phase_depth_->At(phase, depth_ref)));
     const Eigen::VectorXd z_cur = ToCamera(T_cur_ref, p_ref).row(2).transpose();
@@ -27,7 +31,7 @@ Result<Observation> ViewPredictor::Observe(const Eigen::Matrix2Xd& xy, const Eig
     if (!a_ref.ok()) return a_ref.status().WithContext("to the reference view (depths along the manifold)");
     auto obs = predictor_.Observe(Flatten(*a_ref), t);
     if (!obs.ok()) return obs.status();
-    const double observed = predictor_.tracker().phase();
+    const double observed = predictor_.phase();
     // A frame off the manifold (image noise) triangulates with that much more noise per coordinate.
     const double off2 = obs->manifold_distance * obs->manifold_distance + obs->subspace_residual * obs->subspace_residual;
     phase_depth_->Add(observed, predictor_.PredictAppearance(t), xy, T_cur_ref, prior,
@@ -58,7 +62,7 @@ Eigen::VectorXd ViewPredictor::ReferenceDepthAt(double phase) const {
 Result<Eigen::Matrix2Xd> ViewPredictor::PredictInView(double t, const Pose& T_cw) const {
   if (reference_depth_.size() == 0)
     return Status::FailedPrecondition("view predictor: no observation with depths yet");
-  const Eigen::VectorXd depth = ReferenceDepthAt(predictor_.tracker().PhaseAt(t));
+  const Eigen::VectorXd depth = ReferenceDepthAt(predictor_.PhaseAt(t));
   auto xy = MapView(Unflatten(predictor_.PredictAppearance(t)), depth, reference_pose_, T_cw);
   if (!xy.ok()) return xy.status().WithContext("back to the current view");
   return xy;

@@ -45,6 +45,7 @@ class ViewPredictor {
   Result<Eigen::VectorXd> FeatureVelocity(double t0, double t1, const Pose& T_cw) const;
 
   const AppearancePredictor& predictor() const { return predictor_; }
+  AppearancePredictor& mutable_predictor() { return predictor_; }
   // The last observation mapped to the reference view.
   const Eigen::VectorXd& reference_appearance() const { return reference_appearance_; }
   // Takes over the depth along the manifold learned by `other` (a model update

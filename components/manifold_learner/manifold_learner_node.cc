@@ -204,6 +204,10 @@ Status ManifoldLearnerNode::Learn() {
   const Subspace& s = model.subspace;
   std::printf("model v1 published: k = %d (energy %.6f), period %.4f s, manifold fit %.3g\n", s.k(),
               s.EnergyFraction(s.k()), model.manifold.period(), model.manifold.fit_rms());
+  if (model.torus)
+    std::printf("model v1 holds two rhythms: periods %.4f and %.4f s, torus %d x %d knots, fit %.3g\n",
+                model.torus->period_fast(), model.torus->period_slow(), model.torus->knots_fast(),
+                model.torus->knots_slow(), model.torus->fit_rms());
   std::fflush(stdout);
   return status().Set(nrmc_system_STATE_RUNNING, "model v1 published", 1.0);
 }

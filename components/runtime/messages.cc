@@ -229,6 +229,16 @@ ModelMsg::ModelMsg(const AppearanceModel& model, uint32_t version, uint64_t lear
       eigenvalues_(ToVector(model.subspace.eigenvalues)),
       control_(model.manifold.control_points().data(),
                model.manifold.control_points().data() + model.manifold.control_points().size()) {
+  if (model.torus) {
+    const Eigen::MatrixXd& c = model.torus->control_points();
+    torus_.assign(c.data(), c.data() + c.size());
+    msg_.torus_knots_fast = model.torus->knots_fast();
+    msg_.torus_knots_slow = model.torus->knots_slow();
+    msg_.torus_period_fast_s = model.torus->period_fast();
+    msg_.torus_period_slow_s = model.torus->period_slow();
+    msg_.torus_fit_rms = model.torus->fit_rms();
+  }
+  Borrow(&msg_.torus_control_points, torus_);
   msg_.model_id = 0;
   msg_.version = version;
   msg_.created_ns = dds_time();
@@ -311,7 +321,9 @@ Result<AppearanceModel> FromMsg(const nrmc_model_AppearanceModel& m) {
   }
   // Sizes first (core/appearance_model.h, the store's check too): nothing of a
   // hostile size is copied.
-  NRMC_RETURN_IF_ERROR(CheckModelHeader({m.dim, m.k, m.knots, m.eigenvalues._length, m.theta, m.period_s, m.fit_rms},
+  NRMC_RETURN_IF_ERROR(CheckModelHeader({m.dim, m.k, m.knots, m.eigenvalues._length, m.theta, m.period_s, m.fit_rms,
+                                         m.torus_knots_fast, m.torus_knots_slow, m.torus_period_fast_s,
+                                         m.torus_period_slow_s, m.torus_fit_rms},
                                         header, what));
   const int64_t basis_len = int64_t{m.dim} * m.k, control_len = int64_t{m.k} * m.knots;
   Subspace subspace;
@@ -324,7 +336,19 @@ Result<AppearanceModel> FromMsg(const nrmc_model_AppearanceModel& m) {
   auto manifold = Manifold::FromControlPoints(Eigen::Map<const Eigen::MatrixXd>(control.data(), m.k, m.knots),
                                               m.period_s, m.fit_rms);
   if (!manifold.ok()) return manifold.status().WithContext(what);
-  AppearanceModel model{std::move(subspace), std::move(manifold).value()};
+  AppearanceModel model{std::move(subspace), std::move(manifold).value(), std::nullopt};
+  if (m.torus_knots_slow > 0) {
+    const int64_t len = int64_t{m.k} * m.torus_knots_fast * m.torus_knots_slow;  // bounded by the header check
+    NRMC_ASSIGN_OR_RETURN(Eigen::VectorXd t, FromSequence(m.torus_control_points, static_cast<int>(len),
+                                                          "model torus control points"));
+    auto torus = TorusManifold::FromControlPoints(
+        Eigen::Map<const Eigen::MatrixXd>(t.data(), m.k, m.torus_knots_fast * m.torus_knots_slow), m.torus_knots_fast,
+        m.torus_period_fast_s, m.torus_period_slow_s, m.torus_fit_rms);
+    if (!torus.ok()) return torus.status().WithContext(what);
+    model.torus.emplace(std::move(torus).value());
+  } else if (m.torus_control_points._length != 0) {
+    return Status::InvalidArgument(what + ": torus_control_points without torus knots");
+  }
   NRMC_RETURN_IF_ERROR(ValidateModel(model, header, what));
   return model;
 }

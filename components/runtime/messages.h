@@ -100,7 +100,7 @@ class ModelMsg {
 
  private:
   nrmc_model_AppearanceModel msg_{};
-  std::vector<double> mean_, basis_, eigenvalues_, control_;
+  std::vector<double> mean_, basis_, eigenvalues_, control_, torus_;
 };
 
 // A received model, rebuilt bit-for-bit. Errors "model v<version>: ...": the

@@ -160,6 +160,16 @@ store::PersistedModel ToProto(const StoredModel& m) {
   CopyTo(g.control_points().data(), g.control_points().size(), p.mutable_control_points());
   p.set_period_s(g.period());
   p.set_fit_rms(g.fit_rms());
+  if (m.model.torus) {
+    const TorusManifold& t = *m.model.torus;
+    store::Torus* q = p.mutable_torus();
+    q->set_knots_fast(t.knots_fast());
+    q->set_knots_slow(t.knots_slow());
+    CopyTo(t.control_points().data(), t.control_points().size(), q->mutable_control_points());
+    q->set_period_fast_s(t.period_fast());
+    q->set_period_slow_s(t.period_slow());
+    q->set_fit_rms(t.fit_rms());
+  }
   store::Pose* pose = p.mutable_reference_pose();
   for (int i = 0; i < 3; ++i) {
     for (int j = 0; j < 3; ++j) pose->add_rotation(m.reference_pose.linear()(i, j));
@@ -192,7 +202,14 @@ Result<StoredModel> FromProto(const store::PersistedModel& p, const std::string&
   const int32_t dim = p.dim(), k = p.k(), knots = p.knots();
   NRMC_ASSIGN_OR_RETURN(Pose pose, PoseFromProto(p.reference_pose(), check));
   const ModelHeader header{p.learned_frames(), p.dt(), pose};
-  NRMC_RETURN_IF_ERROR(CheckModelHeader({dim, k, knots, p.eigenvalues_size(), p.theta(), p.period_s(), p.fit_rms()},
+  const store::Torus& tp = p.torus();
+  if (p.has_torus())
+    for (const auto& [present, field] : {std::pair{tp.has_knots_fast(), "torus.knots_fast"}, std::pair{tp.has_knots_slow(), "torus.knots_slow"},
+                                         std::pair{tp.has_period_fast_s(), "torus.period_fast_s"}, std::pair{tp.has_period_slow_s(), "torus.period_slow_s"}})
+      if (!present) return check.Bad(std::string(field) + " is missing");
+  NRMC_RETURN_IF_ERROR(CheckModelHeader({dim, k, knots, p.eigenvalues_size(), p.theta(), p.period_s(), p.fit_rms(),
+                                         tp.knots_fast(), tp.knots_slow(), tp.period_fast_s(), tp.period_slow_s(),
+                                         tp.fit_rms()},
                                         header, what));
   NRMC_RETURN_IF_ERROR(check.Values(p.mean(), "mean", dim, "dim"));
   NRMC_RETURN_IF_ERROR(check.Values(p.basis(), "basis", int64_t{dim} * k, "dim*k"));
@@ -208,7 +225,15 @@ Result<StoredModel> FromProto(const store::PersistedModel& p, const std::string&
   if (!manifold.ok()) return check.Bad("control_points: " + manifold.status().message());
   // Aggregate initialisation: a Manifold has no default state.
   StoredModel out{p.version(), p.created_unix_ns(), p.origin(), p.learned_frames(), p.dt(),
-                  AppearanceModel{std::move(s), std::move(manifold).value()}, pose, {}, {}};
+                  AppearanceModel{std::move(s), std::move(manifold).value(), std::nullopt}, pose, {}, {}};
+  if (p.has_torus()) {
+    const int64_t cells = int64_t{tp.knots_fast()} * tp.knots_slow();
+    NRMC_RETURN_IF_ERROR(check.Values(tp.control_points(), "torus.control_points", k * cells, "k*knots_fast*knots_slow"));
+    auto torus = TorusManifold::FromControlPoints(AsMatrix(tp.control_points(), k, static_cast<int>(cells)),
+                                                  tp.knots_fast(), tp.period_fast_s(), tp.period_slow_s(), tp.fit_rms());
+    if (!torus.ok()) return check.Bad("torus.control_points: " + torus.status().message());
+    out.model.torus.emplace(std::move(torus).value());
+  }
   NRMC_RETURN_IF_ERROR(ValidateModel(out.model, header, what));
   if (p.has_pca()) NRMC_RETURN_IF_ERROR(PcaFromProto(p.pca(), dim, check, &out));
   return out;

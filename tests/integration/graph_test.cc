@@ -75,6 +75,14 @@ void UpdatedOverDds(const LaunchResult& r, const TempDir& tmp) {
   }
 }
 
+// The two-rhythm model crossed DDS whole: the learner's log names the torus
+// and the predictor tracked both phases (the summary's digits are compared above).
+void TwoRhythmsOverDds(const LaunchResult& r, const TempDir& tmp) {
+  (void)r;
+  const std::string learner_log = ReadFile(tmp / "out/manifold-learner.log");
+  EXPECT_NE(learner_log.find("two rhythms"), std::string::npos) << learner_log;
+}
+
 std::ostream& operator<<(std::ostream& os, const Case& c) { return os << c.name; }
 
 class GraphEqualsInProcessTest : public testing::TestWithParam<Case> {};
@@ -116,6 +124,8 @@ TEST_P(GraphEqualsInProcessTest, EveryKeyOfTheSummaryIsIdentical) {
 INSTANTIATE_TEST_SUITE_P(
     ComposeFiles, GraphEqualsInProcessTest,
     testing::Values(Case{"oscillatory", ComposeFile("oscillatory.pbtxt"), 101, 120},
+                    Case{"cardiac_two_rhythms", ComposeFile("cardiac.pbtxt"), 102, 150, TwoRhythmsOverDds},
+                    Case{"cardiac_fourier_ekf", ComposeFile("cardiac-fourier-ekf.pbtxt"), 105, 150},
                     Case{"working_pose", ComposeFile("working-pose.pbtxt"), 103, 120},
                     Case{"oracle", ComposeFile("oscillatory-oracle.pbtxt"), 104, 120},
                     Case{"windowed", DataFile("oscillatory-windowed.pbtxt"), 106, 120},

@@ -107,6 +107,32 @@ TEST_F(ModelMsgTest, TestModelIsTwoDimensional) {
   EXPECT_EQ(model().manifold.knots(), ManifoldOptions{}.knots);
 }
 
+// A two-rhythm model crosses DDS whole (docs/design.md, "Two rhythms"); a
+// torus of hostile size is refused before anything is copied.
+TEST(TwoRhythmModelMsgTest, TorusRoundTripsAndHostileSizesAreRefused) {
+  AppearanceModel model = LearnTestModel();
+  auto torus = TorusManifold::FromControlPoints(Eigen::MatrixXd::Constant(model.subspace.k(), 20 * 8, 0.25), 20,
+                                                0.8, 3.9, 0.001);
+  ASSERT_TRUE(torus.ok()) << torus.status().ToString();
+  model.torus.emplace(*torus);
+  const ModelMsg msg(model, 1, 400, kDt, Pose::Identity());
+  auto back = FromMsg(msg.msg());
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  ASSERT_TRUE(back->torus.has_value());
+  EXPECT_EQ(back->torus->control_points(), model.torus->control_points());
+  EXPECT_EQ(back->torus->knots_slow(), 8);
+  EXPECT_EQ(back->torus->period_slow(), 3.9);
+  nrmc_model_AppearanceModel hostile = msg.msg();
+  hostile.torus_knots_slow = 1 << 20;
+  EXPECT_ERROR_NAMES(FromMsg(hostile).status(), "torus_knots_slow");
+  hostile = msg.msg();
+  hostile.torus_control_points._length -= 1;
+  EXPECT_ERROR_NAMES(FromMsg(hostile).status(), "torus control points");
+  hostile = msg.msg();
+  hostile.torus_period_slow_s = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_ERROR_NAMES(FromMsg(hostile).status(), "torus_period_slow_s");
+}
+
 TEST_F(ModelMsgTest, HeaderFieldsAreFilled) {
   const nrmc_model_AppearanceModel& m = msg_.msg();
   EXPECT_EQ(m.version, 3u);

@@ -11,6 +11,10 @@
 //    seed and below it on the mean (not yet below it on every seed).
 //  - Throbbing at 10 dB: within 1.2x of the unpredictable-noise floor
 //    1/sqrt(1 + SNR).
+//  - Cardiac with variability (heart rate +-8 %, respiration modulating the
+//    beat, a twist, an occluded point; docs/design.md, "Two rhythms"): the
+//    two-rhythm manifold reaches rho <= 0.1 and beats the Fourier-EKF
+//    baseline of the heart-motion literature in the same loop, on 5 seeds.
 #include <cmath>
 #include <cstdio>
 #include <string>
@@ -102,6 +106,29 @@ TEST(CancellationTest, ThrobbingAtTenDecibelsNearTheNoiseFloor) {
   const double rho = Rho(Throbbing(10, 1, ControlMode::kPredictive), "predictive 10 dB");
   EXPECT_LE(rho, 1.2 * floor);
   EXPECT_GE(rho, floor * 0.9) << "below the floor of unpredictable noise: the metric is wrong";
+}
+
+// Seeds 1..5 of compose/cardiac.pbtxt (the motion's seed too, so the
+// harmonics' and respiration's phases differ) and the baseline on each.
+TEST(CancellationTest, CardiacTwoRhythmsBeatTheFourierEkfBaseline) {
+  const SimulationConfig base = FromCompose("cardiac.pbtxt");
+  ASSERT_EQ(base.learn.rhythms, 2);
+  ASSERT_FALSE(base.occlusions.empty()) << "the compose file occludes a point";
+  const SimulationConfig fourier = FromCompose("cardiac-fourier-ekf.pbtxt");
+  ASSERT_TRUE(fourier.fourier_ekf);
+  double sum = 0, sum_fourier = 0;
+  for (uint64_t seed = 1; seed <= 5; ++seed) {
+    SimulationConfig c = base, f = fourier;
+    c.seed = f.seed = c.motion.seed = f.motion.seed = seed;
+    const double rho = Rho(c, "cardiac seed " + std::to_string(seed) + " (two rhythms)");
+    const double rho_fourier = Rho(f, "cardiac seed " + std::to_string(seed) + " (Fourier-EKF)");
+    EXPECT_LE(rho, 0.1) << "seed " << seed;
+    EXPECT_LT(rho, rho_fourier) << "seed " << seed;
+    sum += rho;
+    sum_fourier += rho_fourier;
+  }
+  std::printf("[cancellation] cardiac mean rho over 5 seeds: two rhythms %.4f, Fourier-EKF %.4f\n", sum / 5,
+              sum_fourier / 5);
 }
 
 }  // namespace

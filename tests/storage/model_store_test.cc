@@ -168,6 +168,32 @@ TEST_F(ModelStoreTest, RoundTripIsBitExact) {
   EXPECT_EQ(ParseModelFileName("model-00000000x3.nrmcm"), std::nullopt);
 }
 
+// A two-rhythm model (docs/design.md, "Two rhythms") keeps its torus bit for
+// bit; a torus whose control points do not fill K_1 x K_2 is refused by name.
+TEST_F(ModelStoreTest, TwoRhythmModelRoundTripsItsTorus) {
+  auto store = ModelStore::Open(dir_ + "/torus");
+  ASSERT_TRUE(store.ok()) << store.status().ToString();
+  StoredModel saved = MakeModel(1, 16, 4, 8, 0, 21);
+  auto torus = TorusManifold::FromControlPoints(Gaussian(4, 20 * 8, 23), 20, 0.81, 4.05, 0.0042);
+  ASSERT_TRUE(torus.ok()) << torus.status().ToString();
+  saved.model.torus.emplace(*torus);
+  ASSERT_TRUE(store->Save(saved).ok());
+  auto loaded = ReadModelFile(store->PathOf(1), 1u);
+  ASSERT_TRUE(loaded.ok()) << loaded.status().ToString();
+  ExpectSameModel(*loaded, saved);
+  ASSERT_TRUE(loaded->model.torus.has_value());
+  EXPECT_TRUE(BitEqual(loaded->model.torus->control_points(), saved.model.torus->control_points()));
+  EXPECT_EQ(loaded->model.torus->knots_fast(), 20);
+  EXPECT_EQ(loaded->model.torus->knots_slow(), 8);
+  EXPECT_TRUE(BitEqual(loaded->model.torus->period_fast(), 0.81));
+  EXPECT_TRUE(BitEqual(loaded->model.torus->period_slow(), 4.05));
+  EXPECT_TRUE(BitEqual(loaded->model.torus->fit_rms(), 0.0042));
+  // 20 x 8 knots need 320 learned frames: a model of 300 frames is refused naming them.
+  saved.learned_frames = 300;
+  saved.version = 2;
+  EXPECT_FALSE(store->Save(saved).ok());
+}
+
 TEST_F(ModelStoreTest, LoadLatestPicksTheHighestVersion) {
   auto store = ModelStore::Open(dir_);
   ASSERT_TRUE(store.ok());

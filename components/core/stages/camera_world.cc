@@ -44,6 +44,12 @@ RunPhase CameraWorld::PhaseOf(int64_t k) const {
   return k < learn_frames_ ? RunPhase::kLearning : RunPhase::kWaiting;
 }
 
+bool CameraWorld::Occluded(int point, double t) const {
+  for (const Occlusion& o : options_.occlusions)
+    if (o.point == point && t >= o.at_s && t < o.at_s + o.duration_s) return true;
+  return false;
+}
+
 Result<WorldFrame> CameraWorld::Render() {
   const double t = k_ * dt_;
   const RunPhase phase = PhaseOf(k_);
@@ -51,8 +57,10 @@ Result<WorldFrame> CameraWorld::Render() {
   const Eigen::Matrix3Xd p_w = motion_->Points(t);
   auto px_true = ProjectPixels(true_k_, T_, p_w);
   if (!px_true.ok()) return px_true.status().WithContext(where());
-  std::vector<Eigen::Vector2d> centres(px_true->cols());
-  for (Eigen::Index i = 0; i < px_true->cols(); ++i) centres[i] = px_true->col(i);
+  std::vector<Eigen::Vector2d> centres;
+  centres.reserve(px_true->cols());
+  for (Eigen::Index i = 0; i < px_true->cols(); ++i)
+    if (!Occluded(static_cast<int>(i), t)) centres.push_back(px_true->col(i));
   WorldFrame f;
   // Noise keyed by the frame: a resend renders the same image.
   NRMC_ASSIGN_OR_RETURN(f.image, RenderBlobs(centres, options_.render, Mix64(options_.seed) ^ Mix64(k_)));

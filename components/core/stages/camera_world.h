@@ -23,6 +23,7 @@
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <opencv2/core.hpp>
 
@@ -36,6 +37,13 @@
 
 namespace nrmc {
 
+// An occluder: object point `point` is not rendered during [at_s, at_s + duration_s)
+// (the judge still sees it). docs/design.md, "Occlusion".
+struct Occlusion {
+  int point = 0;
+  double at_s = 0, duration_s = 0.1;
+};
+
 struct WorldOptions {
   ObjectConfig object;
   MotionConfig motion;
@@ -46,6 +54,7 @@ struct WorldOptions {
   double learn_seconds = 10, cancel_seconds = 20, settle_seconds = 2, late_window_s = 8;
   uint64_t seed = 1;  // image noise (keyed by frame); the calibrated K from seed ^ 0x6b65
   RenderOptions render;
+  std::vector<Occlusion> occlusions;
   DepthConfig depth;
   double intrinsics_error = 0;
   int delay_frames = 0;
@@ -105,6 +114,7 @@ class CameraWorld {
  private:
   explicit CameraWorld(const WorldOptions& options);
   void BeginCancelling();
+  bool Occluded(int point, double t) const;
 
   WorldOptions options_;
   std::unique_ptr<MotionModel> motion_;

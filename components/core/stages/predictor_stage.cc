@@ -64,6 +64,25 @@ Result<std::vector<Prediction>> PredictorStage::Adopt(VersionedModel m) {
   auto next = std::make_unique<Active>(std::move(m.model), options_.phase, m.reference_pose, options_.depth);
   // An update keeps the phase origin and the pose: the depths along the manifold carry over.
   if (active_) next->predictor.InheritDepth(active_->predictor);
+  if (options_.fourier_ekf) {
+    std::optional<FourierEkf> f = active_ ? active_->predictor.mutable_predictor().TakeFourierEkf() : std::nullopt;
+    if (!f) {
+      Eigen::MatrixXd a(dim, static_cast<Eigen::Index>(learning_.size()));
+      Eigen::VectorXd times(a.cols());
+      for (Eigen::Index j = 0; j < a.cols(); ++j) {
+        a.col(j) = learning_[j].first;
+        times(j) = learning_[j].second;
+      }
+      auto learned = FourierEkf::Learn(a, times, options_.fourier);
+      if (!learned.ok()) return learned.status().WithContext("predictor (Fourier-EKF baseline)");
+      f.emplace(std::move(learned).value());
+      char line[160];
+      std::snprintf(line, sizeof(line), "Fourier-EKF baseline learned from %d frames (periods %.4f and %.4f s)",
+                    static_cast<int>(a.cols()), f->period_fast(), f->period_slow());
+      Log(false, line);
+    }
+    next->predictor.mutable_predictor().UseFourierEkf(std::move(*f));
+  }
   // Warm the phase tracker on the latest frames: cancelling ones after an update, else the learning window.
   const auto& warm = recent_.empty() ? warm_ : recent_;
   int warmed = 0;
@@ -100,6 +119,8 @@ Result<std::vector<Prediction>> PredictorStage::OnFeatures(const FeatureFrame& f
   } else if (f.camera.phase != RunPhase::kDone && f.all_valid) {
     warm_.emplace_back(Flatten(f.Normalized()), f.camera.t);
     while (static_cast<int>(warm_.size()) > options_.phase.window_frames) warm_.pop_front();
+    if (options_.fourier_ekf && f.camera.phase == RunPhase::kLearning && !active_)
+      learning_.emplace_back(warm_.back());
   }
   NRMC_ASSIGN_OR_RETURN(std::vector<Prediction> drained, Drain());
   for (Prediction& p : drained) out.push_back(std::move(p));
@@ -137,7 +158,7 @@ Result<std::optional<Prediction>> PredictorStage::Process(const FeatureFrame& f)
                          : Result<Observation>(Status::FailedPrecondition("a feature is lost"));
   p.observed = obs.ok();
   if (!obs.ok()) ++rejected_;
-  const PhaseTracker& tracker = vp.predictor().tracker();
+  const AppearancePredictor& tracker = vp.predictor();
   p.phase = obs.ok() ? obs->phase : tracker.PhaseAt(t);
   p.rate_hz = tracker.rate();
   if (vp.predictor().ready()) {

@@ -43,6 +43,11 @@ struct PredictorStageOptions {
   double settle_s = 2;      // the trigger watches the settled loop only
   PhaseTrackerOptions phase;
   ManifoldDepthOptions depth;  // parallax (the default) or the paper's model depths
+  // The baseline (predictor.predictor FOURIER_EKF, docs/design.md "Two
+  // rhythms"): learned from the learning frames when the first model
+  // arrives, then it predicts instead of the manifold.
+  bool fourier_ekf = false;
+  FourierEkfOptions fourier;
   bool update_enabled = false;
   UpdateTriggerOptions trigger;  // window_frames 0: one period (set with the first model)
   bool hold_for_update = true;   // lockstep: frames wait for an update's outcome
@@ -132,6 +137,7 @@ class PredictorStage {
   uint32_t model_version_ = 0;
   int points_ = -1;
   std::deque<std::pair<Eigen::VectorXd, double>> warm_, recent_;  // (reference appearance, t)
+  std::deque<std::pair<Eigen::VectorXd, double>> learning_;       // every learning frame (the baseline's)
   std::deque<FeatureFrame> waiting_;
   std::optional<UpdateTrigger> trigger_;
   std::optional<UpdateRequest> request_;

@@ -19,6 +19,7 @@ WorldOptions WorldOptionsFor(const SimulationConfig& c) {
   w.late_window_s = c.late_window_s;
   w.seed = c.seed;
   w.render = c.render;
+  w.occlusions = c.occlusions;
   w.depth = c.depth;
   w.intrinsics_error = c.intrinsics_error;
   w.delay_frames = c.delay_frames;
@@ -57,6 +58,10 @@ PredictorStageOptions PredictorOptionsFor(const SimulationConfig& c, bool hold_f
   p.settle_s = c.settle_seconds;
   p.phase = c.phase;
   p.depth = c.manifold_depth;
+  p.fourier_ekf = c.fourier_ekf;
+  p.fourier = c.fourier;
+  p.fourier.periods.min_period_s = c.learn.manifold.min_period_s;
+  p.fourier.periods.max_period_s = c.learn.manifold.max_period_s;
   p.update_enabled = c.update_enabled;
   p.trigger = c.trigger;
   p.hold_for_update = hold_for_update;
@@ -96,6 +101,15 @@ Status ValidateSimulationConfig(const SimulationConfig& c) {
   NRMC_RETURN_IF_ERROR(CheckFinite(c.working_pose.matrix(), "working_pose"));
   NRMC_RETURN_IF_ERROR(ValidateManifoldDepthOptions(c.manifold_depth));
   if (c.detect_window_px < 0) return Status::InvalidArgument("detect_window_px must be >= 0");
+  for (size_t i = 0; i < c.occlusions.size(); ++i) {
+    const Occlusion& o = c.occlusions[i];
+    const std::string what = "occlusion[" + std::to_string(i) + "]";
+    if (o.point < 0 || o.point >= c.object.num_points)
+      return Status::InvalidArgument(what + ".point = " + std::to_string(o.point) + " is not an object point (0.." +
+                                     std::to_string(c.object.num_points - 1) + ")");
+    if (!(o.at_s >= 0 && std::isfinite(o.at_s)) || !(o.duration_s > 0 && std::isfinite(o.duration_s)))
+      return Status::InvalidArgument(what + ": at_s must be >= 0 and duration_s > 0");
+  }
   if (c.update_enabled) {
     UpdateTriggerOptions trigger = c.trigger;
     if (trigger.window_frames == 0) trigger.window_frames = 1;  // one period, set with the first model

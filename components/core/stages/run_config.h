@@ -38,11 +38,14 @@ struct SimulationConfig {
   double settle_seconds = 2.0;               // excluded from the metric
   uint64_t seed = 1;                         // image noise; derived seeds elsewhere
   RenderOptions render;
+  std::vector<Occlusion> occlusions;  // camera_sim.occlusion
   DetectOptions detect;
   TrackerOptions tracker;  // gates for 100 Hz; below 100 Hz the loop widens them by 100/rate
   LearnOptions learn;
   PhaseTrackerOptions phase;
   ManifoldDepthOptions manifold_depth;  // predictor.depth: parallax (default) or the paper's model depths
+  bool fourier_ekf = false;             // predictor.method FOURIER_EKF: the baseline predicts
+  FourierEkfOptions fourier;            // predictor.fourier_ekf
   ControlOptions control;
   DepthConfig depth;
   double intrinsics_error = 0.0;  // relative error of the K the controller and predictor use
