@@ -216,6 +216,36 @@ const std::vector<ViewInfo>& Views() {
   return views;
 }
 
+// The graph's topic names (runtime/topic_table.h, runtime::topics; this
+// library has no DDS; tests/bridge/channels_test.cc checks they are the table's).
+constexpr char kImageTopic[] = "nrmc/camera/image", kFeaturesTopic[] = "nrmc/vision/features",
+               kDesiredTopic[] = "nrmc/vision/desired_features", kPredictionTopic[] = "nrmc/control/prediction",
+               kTruthTopic[] = "nrmc/camera/ground_truth";
+
+const std::vector<std::string>& ViewSources(ViewId id) {
+  static const std::vector<std::vector<std::string>> sources = {
+      {kImageTopic},                     // kImage
+      {kImageTopic},                     // kPose: the image's camera state
+      {kFeaturesTopic, kDesiredTopic},   // kFeatures
+      {kPredictionTopic, kFeaturesTopic},  // kPrediction: on its frame's features
+      {kTruthTopic},                     // kResidual
+  };
+  return sources[static_cast<size_t>(id)];
+}
+
+bool FeedsViews(std::string_view topic) {
+  return topic == kImageTopic || topic == kFeaturesTopic || topic == kDesiredTopic || topic == kPredictionTopic ||
+         topic == kTruthTopic;
+}
+
+void ViewConverter::OnSample(std::string_view topic, const void* sample, std::vector<ViewMessage>* out) {
+  if (topic == kImageTopic) OnImage(*static_cast<const nrmc_camera_Image*>(sample), out);
+  if (topic == kFeaturesTopic) OnFeatures(*static_cast<const nrmc_vision_Features*>(sample), out);
+  if (topic == kDesiredTopic) OnDesired(*static_cast<const nrmc_vision_Features*>(sample));
+  if (topic == kPredictionTopic) OnPrediction(*static_cast<const nrmc_control_Prediction*>(sample), out);
+  if (topic == kTruthTopic) OnGroundTruth(*static_cast<const nrmc_camera_GroundTruth*>(sample), out);
+}
+
 void ViewConverter::OnImage(const nrmc_camera_Image& image, std::vector<ViewMessage>* out) {
   const int64_t stamp = image.stamps.capture_ns;
   {

@@ -30,6 +30,7 @@
 #include <cstdint>
 #include <map>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "camera.h"
@@ -48,6 +49,13 @@ struct ViewInfo {
 };
 // Every view, in ViewId order.
 const std::vector<ViewInfo>& Views();
+// The graph topics whose samples view `id` is made from (ViewConverter::OnSample
+// needs them all: the features view also shows the desired features, the
+// prediction view places the prediction on its frame's features). A tool that
+// reads only what its views need reads these (nrmc-bridge).
+const std::vector<std::string>& ViewSources(ViewId id);
+// Whether samples of graph topic `topic` feed any view.
+bool FeedsViews(std::string_view topic);
 
 // One message of a view.
 struct ViewMessage {
@@ -60,6 +68,9 @@ struct ViewMessage {
 // the recent frames' features (for the predicted positions).
 class ViewConverter {
  public:
+  // One decoded sample (the IDL type's C struct) of graph topic `topic`, given
+  // to the On* below by topic; a topic no view uses is ignored.
+  void OnSample(std::string_view topic, const void* sample, std::vector<ViewMessage>* out);
   void OnImage(const nrmc_camera_Image& image, std::vector<ViewMessage>* out);
   void OnFeatures(const nrmc_vision_Features& features, std::vector<ViewMessage>* out);
   void OnDesired(const nrmc_vision_Features& desired);

@@ -200,19 +200,11 @@ class Recorder {
   // The Foxglove views of a sample (foxglove/views.h), written beside it. A
   // sample that does not decode gets none (it is recorded as it came).
   Status View(const TopicInfo& topic, const RawSample& s, int64_t wall) {
-    const std::string name = topic.name;
-    const bool image = name == runtime::topics::kImage, features = name == runtime::topics::kFeatures,
-               desired = name == runtime::topics::kDesiredFeatures, prediction = name == runtime::topics::kPrediction,
-               truth = name == runtime::topics::kGroundTruth;
-    if (!image && !features && !desired && !prediction && !truth) return Status::Ok();
+    if (!foxglove::FeedsViews(topic.name)) return Status::Ok();
     auto d = runtime::DecodeCdr(topic.descriptor, s.cdr);
     if (!d.ok()) return Status::Ok();
     views_.clear();
-    if (image) converter_.OnImage(*d->as<nrmc_camera_Image>(), &views_);
-    if (features) converter_.OnFeatures(*d->as<nrmc_vision_Features>(), &views_);
-    if (desired) converter_.OnDesired(*d->as<nrmc_vision_Features>());
-    if (prediction) converter_.OnPrediction(*d->as<nrmc_control_Prediction>(), &views_);
-    if (truth) converter_.OnGroundTruth(*d->as<nrmc_camera_GroundTruth>(), &views_);
+    converter_.OnSample(topic.name, d->get(), &views_);
     for (const foxglove::ViewMessage& v : views_)
       NRMC_RETURN_IF_ERROR(writer_->AppendView(view_channels_[static_cast<size_t>(v.view)], wall,
                                                v.stamp_ns != 0 ? v.stamp_ns : s.source_timestamp_ns, v.cdr));
