@@ -55,6 +55,7 @@ add_subdirectory(components/security)
 add_subdirectory(components/launcher)
 add_subdirectory(components/monitor)
 add_subdirectory(components/recorder)
+add_subdirectory(components/bridge)
 
 if(NRMC_BUILD_FUZZERS)
   add_subdirectory(tests/fuzz)

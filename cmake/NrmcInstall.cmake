@@ -115,7 +115,7 @@ set(CPACK_PACKAGE_DESCRIPTION "Predictive visual servoing that cancels a periodi
 Non-Rigid Motion Canceling): five processes (camera-sim, feature-tracker,
 manifold-learner, predictor, servo-controller) over Eclipse Cyclone DDS, started by
 nrmc-launch from a compose file (/usr/share/nrmc/compose), with the tools
-nrmc-monitor, nrmc-record, nrmc-replay, nrmc-security, nrmc-simulate and
+nrmc-monitor, nrmc-record, nrmc-replay, nrmc-bridge, nrmc-security, nrmc-simulate and
 nrmc-experiment; the libraries and headers for find_package(nrmc) and pkg-config.")
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
 set(CPACK_STRIP_FILES ON)

@@ -20,6 +20,8 @@ packages=(
   iceoryx                           # shared memory: iox-roudi, the daemon Cyclone's iceoryx path needs
   zlib1g-dev libzstd-dev            # MCAP recordings: CRC-32 (zlib's crc32), zstd chunks (components/mcap)
   dpkg-dev file                     # cpack -G DEB: dpkg-shlibdeps finds the package's dependencies (tests/package)
+  libwebsocketpp-dev libasio-dev    # nrmc-bridge: the Foxglove WebSocket server (websocketpp over standalone asio)
+  nlohmann-json3-dev                # nrmc-bridge: its clients' JSON messages (components/bridge)
 )
 # The recordings' third-party judge (deploy/npm-judge.sh, tests/recorder) runs on node and npm:
 # Debian's when there are none (a node from elsewhere that brings its own npm is kept).

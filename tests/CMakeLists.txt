@@ -107,6 +107,16 @@ nrmc_add_tests(recorder PREFIX recorder_ LIBS nrmc_recorder nrmc_runtime nrmc_st
   DEFINES ${NRMC_GRAPH_DEFINES} NRMC_RECORD_BINARY="$<TARGET_FILE:nrmc-record>" NRMC_REPLAY_BINARY="$<TARGET_FILE:nrmc-replay>"
   DEPENDS ${NRMC_GRAPH_BINARIES} nrmc-record nrmc-replay)
 
+# tests/bridge: nrmc-bridge (the channel table, client sessions and hostile
+# messages; the npm client @foxglove/ws-protocol as the judge during a lockstep
+# run, deploy/npm-judge.sh installing it). DDS domains 70..74.
+find_package(nlohmann_json 3 CONFIG REQUIRED)
+nrmc_add_tests(bridge PREFIX bridge_ LIBS nrmc_bridge nrmc_recorder nrmc_runtime nlohmann_json::nlohmann_json TIMEOUT 400
+  LABEL integration SERIAL
+  DEFINES ${NRMC_GRAPH_DEFINES} NRMC_BRIDGE_BINARY="$<TARGET_FILE:nrmc-bridge>" NRMC_RECORD_BINARY="$<TARGET_FILE:nrmc-record>"
+  DEPENDS ${NRMC_GRAPH_BINARIES} nrmc-bridge nrmc-record)
+target_link_libraries(bridge_channels_test PRIVATE nrmc_idl_text)
+
 # tests/security: DDS Security (deploy/security-pki.sh credentials, an intruder of
 # another CA, a writer without permission, the read-only monitor, tshark finding
 # no plaintext, the launcher's credential check). DDS domains 200..209.

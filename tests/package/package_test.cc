@@ -41,7 +41,8 @@ TEST(PackageTest, ConsumerOutsideTheTreeBuildsAgainstTheInstalledPackage) {
   for (const char* file :
        {"bin/nrmc-launch", "bin/nrmc-camera-sim", "bin/nrmc-feature-tracker", "bin/nrmc-manifold-learner",
         "bin/nrmc-predictor", "bin/nrmc-servo-controller", "bin/nrmc-monitor", "bin/nrmc-record", "bin/nrmc-replay",
-        "share/nrmc/compose/oscillatory.pbtxt", "share/nrmc/idl/camera.idl", "share/nrmc/cyclonedds-loopback.xml",
+        "bin/nrmc-bridge", "share/nrmc/compose/oscillatory.pbtxt", "share/nrmc/idl/camera.idl",
+        "share/nrmc/cyclonedds-loopback.xml",
         "share/nrmc/security-pki.sh", "share/doc/nrmc/README.md", "include/nrmc/core/subspace.h",
         "include/nrmc/runtime/topic_table.h", "include/nrmc/camera.h", "include/nrmc/config.pb.h",
         "lib/libnrmc_core.a", "lib/cmake/nrmc/nrmcConfig.cmake", "lib/cmake/nrmc/nrmcConfigVersion.cmake",
