@@ -92,7 +92,7 @@ class Bridge {
     h.on_close = [this](ConnId id) { OnClose(id); };
     h.on_text = [this](ConnId id, std::string_view text) { Apply(id, clients_[id].session.OnText(text)); };
     h.on_binary = [this](ConnId id, std::string_view data) { Apply(id, clients_[id].session.OnBinary(data)); };
-    const std::string error = server_.Listen(options_.host, options_.port, std::move(h));
+    const std::string error = server_.Listen(options_.host, options_.port, kMaxClients, std::move(h));
     if (!error.empty()) return Status::Io(error);
     std::printf("nrmc-bridge: serving domain %u on ws://%s:%u (%s, %zu channels)\n", options_.domain,
                 options_.host.c_str(), server_.port(), kSubprotocol, Channels().size());

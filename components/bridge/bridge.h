@@ -51,6 +51,9 @@ struct BridgeOptions {
   bool help = false;
 };
 
+// Clients served at once: each may hold up to a queue per channel (images
+// among them); a handshake beyond is refused (HTTP 503).
+inline constexpr size_t kMaxClients = 32;
 // Bytes a client may have waiting in websocketpp's write buffer before its
 // queue waits (a few 640 x 480 images).
 inline constexpr size_t kInFlightBytes = 1 << 20;

@@ -60,7 +60,7 @@ struct WsServer::Impl {
 WsServer::WsServer() : impl_(std::make_unique<Impl>()) {}
 WsServer::~WsServer() = default;
 
-std::string WsServer::Listen(const std::string& host, uint16_t port, Handlers handlers) {
+std::string WsServer::Listen(const std::string& host, uint16_t port, size_t max_connections, Handlers handlers) {
   Impl& m = *impl_;
   m.handlers = std::move(handlers);
   websocketpp::lib::error_code ec;
@@ -71,10 +71,15 @@ std::string WsServer::Listen(const std::string& host, uint16_t port, Handlers ha
   m.server.set_reuse_addr(true);
   m.server.set_max_message_size(kMaxClientMessageBytes);
   m.server.set_close_handshake_timeout(kCloseTimeoutMs);
-  m.server.set_validate_handler([&m](Hdl hdl) {
+  m.server.set_validate_handler([&m, max_connections](Hdl hdl) {
     websocketpp::lib::error_code e;
     Server::connection_ptr c = m.server.get_con_from_hdl(hdl, e);
     if (e) return false;
+    if (m.by_id.size() >= max_connections) {
+      c->set_status(websocketpp::http::status_code::service_unavailable);
+      c->set_body("nrmc-bridge serves " + std::to_string(max_connections) + " clients at most\n");
+      return false;
+    }
     const std::vector<std::string>& offered = c->get_requested_subprotocols();
     if (std::find(offered.begin(), offered.end(), kSubprotocol) == offered.end()) {
       c->set_status(websocketpp::http::status_code::bad_request);

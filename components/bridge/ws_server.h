@@ -37,9 +37,10 @@ class WsServer {
   WsServer(const WsServer&) = delete;
   WsServer& operator=(const WsServer&) = delete;
 
-  // Binds host:port (port 0: a free one, see port()) and starts accepting.
+  // Binds host:port (port 0: a free one, see port()) and starts accepting, at
+  // most `max_connections` at once (a handshake beyond is refused with 503).
   // Returns "" or the reason it failed (address, bind).
-  std::string Listen(const std::string& host, uint16_t port, Handlers handlers);
+  std::string Listen(const std::string& host, uint16_t port, size_t max_connections, Handlers handlers);
   // The bound port (after Listen).
   uint16_t port() const;
   // Serves until Stop(); returns once every connection is closed (a client

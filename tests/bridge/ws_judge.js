@@ -24,7 +24,8 @@
 //   node ws_judge.js hostile URL
 //     Malformed and unoffered client messages each get an error status and the
 //     connection stays usable; a handshake without the subprotocol is refused; an
-//     oversized message closes only that connection; the bridge serves a new client after.
+//     oversized message closes only that connection; 32 clients are served at once and a
+//     33rd is refused (503); the bridge serves a new client after.
 // Prints "judge: ..." lines; exit 0 when the claim holds, 1 with the reason.
 "use strict";
 const fs = require("fs");
@@ -298,6 +299,15 @@ async function hostile(url) {
   await waitFor(() => big.closed !== null, 10000, "the oversized message's close");
   console.log(`judge: a 2 MiB message: that connection closed with ${big.closed}`);
   if (c.closed !== null) fail("the first connection closed too");
+  // At most 32 clients at once (c is one): the 33rd is refused, and one more is served once one left.
+  const many = [];
+  for (let i = 0; i < 31; ++i) many.push(await raw(url));
+  if (many.some((x) => x.error)) fail(`client ${many.findIndex((x) => x.error) + 2} of 32 refused`);
+  const extra = await raw(url);
+  if (!extra.error) fail("a 33rd client was accepted");
+  console.log(`judge: 32 clients at once served, the 33rd refused (${extra.error.message})`);
+  for (const x of many) x.ws.close();
+  await waitFor(() => many.every((x) => x.closed !== null), 10000, "31 closes");
   // A new client is served.
   const fresh = await raw(url);
   await waitFor(() => fresh.texts.length >= 2, 10000, "a new client's advertise");
