@@ -3,9 +3,9 @@
 // connects during a lockstep run, lists the channels, subscribes and decodes
 // with @foxglove/omgidl-serialization (tests/bridge/ws_judge.js); a recording
 // of the same run (nrmc-record, `inspect --json`: Cyclone's own decoding) says
-// what the C++ side wrote. The bridge's "readers:" lines say which DDS readers
-// exist: none before a subscription while the graph runs, the image's only
-// while it is subscribed. A slow client fills its queue (drops counted) and
+// what the C++ side wrote. The bridge's "readers:" lines and DDS discovery
+// (DCPSSubscription) say which DDS readers exist: none before a subscription
+// while the graph runs, the image's only while it is subscribed. A slow client fills its queue (drops counted) and
 // vanishes without a close; hostile clients get statuses; the bridge serves
 // on and stops cleanly on SIGTERM.
 //
@@ -17,11 +17,16 @@
 #include <cstdio>
 #include <filesystem>
 #include <memory>
+#include <optional>
 #include <regex>
+#include <set>
 #include <string>
 #include <vector>
 
 #include "process_util.h"
+#include "runtime/builtin.h"
+#include "runtime/participant.h"
+#include "runtime/topic_table.h"
 
 namespace nrmc::itest {
 namespace {
@@ -71,6 +76,46 @@ std::vector<std::string> ReaderLines(const Process& bridge, size_t from = 0) {
   return out;
 }
 
+// DDS discovery's own word on the bridge's readers (DCPSSubscription, as
+// nrmc-monitor reads it): the topics read by participants of `component`.
+class DiscoveredReaders {
+ public:
+  bool Init(unsigned domain) {
+    auto p = runtime::Participant::Create(domain, "bridge-judge-test");
+    if (!p.ok()) return false;
+    participant_.emplace(std::move(*p));
+    auto r = runtime::DiscoveryReader::Create(*participant_);
+    if (!r.ok()) return false;
+    reader_ = std::move(*r);
+    return true;
+  }
+  std::set<std::string> Of(const std::string& component) {
+    if (auto events = reader_.Take(); events.ok())
+      for (const runtime::DiscoveryEvent& e : *events) snapshot_.Apply(e);
+    std::set<std::string> topics;
+    for (const auto& [handle, r] : snapshot_.readers)
+      if (const runtime::ParticipantInfo* owner = snapshot_.Owner(r);
+          owner != nullptr && runtime::ParticipantComponent(*owner) == component)
+        topics.insert(r.topic);
+    return topics;
+  }
+  // Waits up to `seconds` (reading `pump`'s output meanwhile) until `pred` holds for `component`'s readers.
+  template <typename Pred>
+  bool WaitFor(const std::string& component, Process* pump, double seconds, Pred pred) {
+    const auto t0 = Clock::now();
+    while (!pred(Of(component))) {
+      if (SecondsSince(t0) > seconds) return false;
+      pump->ReadFor(0.05);
+    }
+    return true;
+  }
+
+ private:
+  std::optional<runtime::Participant> participant_;
+  runtime::DiscoveryReader reader_;
+  runtime::DiscoverySnapshot snapshot_;
+};
+
 // "nrmc-bridge: client N gone: sent S messages, dropped D".
 std::optional<std::string> FindGone(const Process& bridge, int client) {
   const std::string prefix = "nrmc-bridge: client " + std::to_string(client) + " gone:";
@@ -114,6 +159,9 @@ TEST(BridgeJudgeTest, FoxgloveClientDecodesALiveRunAndReadersFollowSubscriptions
       Process::Start({LaunchBinary(), tmp / "short.pbtxt", "--domain", std::to_string(kDomainRun), "--out", tmp / "out",
                       "--timeout", "300", "--quiet"});
   ASSERT_TRUE(launch);
+  DiscoveredReaders discovered;
+  ASSERT_TRUE(discovered.Init(kDomainRun));
+  const std::string image = runtime::topics::kImage;
 
   // The graph runs (images are being recorded) while the client is connected and subscribes to nothing.
   const auto t0 = Clock::now();
@@ -128,9 +176,16 @@ TEST(BridgeJudgeTest, FoxgloveClientDecodesALiveRunAndReadersFollowSubscriptions
   EXPECT_EQ(idle.back(),
             "nrmc-bridge: readers: none; clients 1; from DDS 0 samples (0 bytes), sent 0 messages (0 bytes), dropped 0")
       << "a reader without a subscription while images flow";
+  // Discovery agrees: the tracker's image reader is there, none of the bridge's.
+  EXPECT_TRUE(discovered.WaitFor("feature-tracker", bridge.get(), 10, [&](const auto& t) { return t.count(image); }));
+  EXPECT_EQ(discovered.Of("nrmc-bridge"), std::set<std::string>{}) << "the bridge has readers nobody asked for";
   const size_t subscribed_from = bridge->lines().size();
   WriteFile(tmp / "go", "");
   ASSERT_TRUE(judge->WaitForLine("judge: subscribed", 30)) << judge->output();
+  EXPECT_TRUE(discovered.WaitFor("nrmc-bridge", bridge.get(), 10, [&](const auto& t) {
+    return t == std::set<std::string>{image, "nrmc/camera/ground_truth", "nrmc/vision/features",
+                                      "nrmc/vision/desired_features", "nrmc/control/twist"};
+  })) << "discovery does not show the subscribed topics' readers";
   std::unique_ptr<Process> slow = Process::Start(NodeJudge({"slow", url, "3"}));
   ASSERT_TRUE(slow);
 
@@ -150,6 +205,8 @@ TEST(BridgeJudgeTest, FoxgloveClientDecodesALiveRunAndReadersFollowSubscriptions
   ASSERT_TRUE(judge->Wait(300));
   std::printf("[bridge] node ws_judge.js live: exit %d\n%s", judge->exit_code(), judge->output().c_str());
   ASSERT_EQ(judge->exit_code(), 0) << judge->output();
+  EXPECT_TRUE(discovered.WaitFor("nrmc-bridge", bridge.get(), 10, [](const auto& t) { return t.empty(); }))
+      << "the bridge's readers outlive its last client";
   bridge->ReadFor(1.5);
 
   // Readers: created at the subscription, the image's deleted at its unsubscribe
