@@ -246,7 +246,7 @@ TEST(BridgeJudgeTest, FoxgloveClientDecodesALiveRunAndReadersFollowSubscriptions
   EXPECT_NE(bridge->output().find("nrmc-bridge: stopped by SIGTERM"), std::string::npos) << bridge->output();
 }
 
-TEST(BridgeJudgeTest, HostileClientsGetStatusesAndTheBridgeServesOn) {
+TEST(BridgeJudgeTest, HostileClientsGetStatusesAndTheBridgeServesOnThenStopsCleanly) {
   ASSERT_TRUE(InstallJudge());
   std::string url;
   std::unique_ptr<Process> bridge = StartBridge(kDomainHostile, &url);
@@ -259,10 +259,18 @@ TEST(BridgeJudgeTest, HostileClientsGetStatusesAndTheBridgeServesOn) {
   const std::vector<std::string> lines = ReaderLines(*bridge);
   ASSERT_FALSE(lines.empty());
   EXPECT_NE(lines.back().find("readers: none; clients 0;"), std::string::npos) << bridge->output();
+  // SIGINT with a client connected: it is told (1001 going away), the bridge exits 0.
+  std::unique_ptr<Process> waiting = Process::Start(NodeJudge({"wait", url}));
+  ASSERT_TRUE(waiting);
+  ASSERT_TRUE(waiting->WaitForLine("judge: waiting", 20)) << waiting->output();
   ASSERT_EQ(bridge->Signal(SIGINT), 0);
   ASSERT_TRUE(bridge->Wait(20));
   EXPECT_EQ(bridge->exit_code(), 0) << bridge->output();
   EXPECT_NE(bridge->output().find("nrmc-bridge: stopped by SIGINT"), std::string::npos) << bridge->output();
+  ASSERT_TRUE(waiting->Wait(20));
+  EXPECT_EQ(waiting->exit_code(), 0) << waiting->output();
+  EXPECT_NE(waiting->output().find("judge: closed by the bridge: 1001 nrmc-bridge stopping"), std::string::npos)
+      << waiting->output();
 }
 
 }  // namespace

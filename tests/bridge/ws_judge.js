@@ -26,6 +26,8 @@
 //     connection stays usable; a handshake without the subprotocol is refused; an
 //     oversized message closes only that connection; 32 clients are served at once and a
 //     33rd is refused (503); the bridge serves a new client after.
+//   node ws_judge.js wait URL
+//     Stays connected until the bridge closes the connection (its SIGINT: 1001).
 // Prints "judge: ..." lines; exit 0 when the claim holds, 1 with the reason.
 "use strict";
 const fs = require("fs");
@@ -317,7 +319,21 @@ async function hostile(url) {
   await waitFor(() => c.closed !== null && fresh.closed !== null, 10000, "the closes");
 }
 
+// Stays connected until the bridge closes the connection; prints its close code and reason.
+async function wait(url) {
+  const c = await raw(url);
+  if (c.error) fail(`connect: ${c.error.message}`);
+  c.ws.on("close", (code, reason) => console.log(`judge: closed by the bridge: ${code} ${reason}`));
+  console.log("judge: waiting");
+  await waitFor(() => c.closed !== null, 60000, "the bridge to close the connection");
+}
+
 const [mode, url, arg] = process.argv.slice(2);
-const run = { live: () => live(url, arg), slow: () => slow(url, Number(arg)), hostile: () => hostile(url) }[mode];
-if (!run || !url) fail("usage: node ws_judge.js live URL DIR | slow URL SECONDS | hostile URL");
+const run = {
+  live: () => live(url, arg),
+  slow: () => slow(url, Number(arg)),
+  hostile: () => hostile(url),
+  wait: () => wait(url),
+}[mode];
+if (!run || !url) fail("usage: node ws_judge.js live URL DIR | slow URL SECONDS | hostile URL | wait URL");
 run().then(() => process.exit(0), (e) => fail(e.stack || String(e)));
