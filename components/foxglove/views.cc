@@ -307,30 +307,69 @@ void ViewConverter::OnImage(const nrmc_camera_Image& image, std::vector<ViewMess
   }
 }
 
+std::vector<OverlayPoint> ViewConverter::Tracked(const nrmc_vision_Features& f) {
+  std::vector<OverlayPoint> points;
+  for (uint32_t i = 0; i < f.points._length; ++i) {
+    const nrmc_vision_Feature& p = f.points._buffer[i];
+    if (p.valid) points.push_back({p.u, p.v, p.measured});
+  }
+  return points;
+}
+
+std::vector<OverlayPoint> ViewConverter::Desired() const {
+  std::vector<OverlayPoint> points;
+  for (const Point& p : desired_) points.push_back({p.u, p.v, p.measured});
+  return points;
+}
+
+std::optional<std::vector<OverlayPoint>> ViewConverter::Predicted(const nrmc_control_Prediction& p) const {
+  const auto it = frames_.find(p.frame);
+  if (!p.usable || it == frames_.end()) return std::nullopt;  // nothing predicted, or the frame's features are unknown
+  const Frame& f = it->second;
+  const size_t n = f.points.size();
+  if (p.feedforward._length != 2 * n || (p.object_lead._length != 0 && p.object_lead._length != 2 * n))
+    return std::nullopt;
+  std::vector<OverlayPoint> points;
+  for (size_t i = 0; i < n; ++i) {
+    if (!f.points[i].valid) continue;
+    // Normalised displacement until the twist has acted: lead + s_obj' dt (docs/design.md, "Prediction").
+    double dx = p.feedforward._buffer[2 * i] * f.dt, dy = p.feedforward._buffer[2 * i + 1] * f.dt;
+    if (p.object_lead._length != 0) {
+      dx += p.object_lead._buffer[2 * i];
+      dy += p.object_lead._buffer[2 * i + 1];
+    }
+    points.push_back({f.points[i].u + f.fx * dx, f.points[i].v + f.fy * dy, true});
+  }
+  return points;
+}
+
+namespace {
+PointSet Annotated(const std::vector<OverlayPoint>& points, const Rgba& color, bool coasting_colours) {
+  PointSet set;
+  set.color = color;
+  for (const OverlayPoint& p : points) {
+    set.points.emplace_back(p.u + kPixelOrigin, p.v + kPixelOrigin);
+    if (coasting_colours) set.colors.push_back(p.measured ? kMeasured : kCoasting);
+  }
+  return set;
+}
+}  // namespace
+
 void ViewConverter::OnFeatures(const nrmc_vision_Features& f, std::vector<ViewMessage>* out) {
   Frame frame;
   frame.fx = f.state.intrinsics.fx;
   frame.fy = f.state.intrinsics.fy;
   frame.dt = f.state.frame > 0 ? f.state.t / static_cast<double>(f.state.frame) : 0;
-  PointSet tracked;
-  tracked.color = kMeasured;
   for (uint32_t i = 0; i < f.points._length; ++i) {
     const nrmc_vision_Feature& p = f.points._buffer[i];
     frame.points.push_back({p.u, p.v, p.measured, p.valid});
-    if (!p.valid) continue;
-    tracked.points.emplace_back(p.u + kPixelOrigin, p.v + kPixelOrigin);
-    tracked.colors.push_back(p.measured ? kMeasured : kCoasting);
   }
-  std::vector<PointSet> sets = {tracked};
-  if (!desired_.empty()) {
-    PointSet d;
-    d.color = kDesired;
-    for (const Point& p : desired_) d.points.emplace_back(p.u + kPixelOrigin, p.v + kPixelOrigin);
-    sets.push_back(std::move(d));
-  }
-  out->push_back({ViewId::kFeatures, f.stamps.capture_ns, Annotations(f.stamps.capture_ns, sets)});
   frames_[f.state.frame] = std::move(frame);
   while (frames_.size() > kKeptFrames) frames_.erase(frames_.begin());
+  if (out == nullptr) return;
+  std::vector<PointSet> sets = {Annotated(Tracked(f), kMeasured, true)};
+  if (!desired_.empty()) sets.push_back(Annotated(Desired(), kDesired, false));
+  out->push_back({ViewId::kFeatures, f.stamps.capture_ns, Annotations(f.stamps.capture_ns, sets)});
 }
 
 void ViewConverter::OnDesired(const nrmc_vision_Features& d) {
@@ -342,24 +381,10 @@ void ViewConverter::OnDesired(const nrmc_vision_Features& d) {
 }
 
 void ViewConverter::OnPrediction(const nrmc_control_Prediction& p, std::vector<ViewMessage>* out) {
-  const auto it = frames_.find(p.frame);
-  if (!p.usable || it == frames_.end()) return;  // nothing predicted, or the frame's features are unknown
-  const Frame& f = it->second;
-  const size_t n = f.points.size();
-  if (p.feedforward._length != 2 * n || (p.object_lead._length != 0 && p.object_lead._length != 2 * n)) return;
-  PointSet predicted;
-  predicted.color = kPredicted;
-  for (size_t i = 0; i < n; ++i) {
-    if (!f.points[i].valid) continue;
-    // Normalised displacement until the twist has acted: lead + s_obj' dt (docs/design.md, "Prediction").
-    double dx = p.feedforward._buffer[2 * i] * f.dt, dy = p.feedforward._buffer[2 * i + 1] * f.dt;
-    if (p.object_lead._length != 0) {
-      dx += p.object_lead._buffer[2 * i];
-      dy += p.object_lead._buffer[2 * i + 1];
-    }
-    predicted.points.emplace_back(f.points[i].u + f.fx * dx + kPixelOrigin, f.points[i].v + f.fy * dy + kPixelOrigin);
-  }
-  out->push_back({ViewId::kPrediction, p.stamps.capture_ns, Annotations(p.stamps.capture_ns, {predicted})});
+  const std::optional<std::vector<OverlayPoint>> predicted = Predicted(p);
+  if (!predicted) return;
+  out->push_back({ViewId::kPrediction, p.stamps.capture_ns,
+                  Annotations(p.stamps.capture_ns, {Annotated(*predicted, kPredicted, false)})});
 }
 
 void ViewConverter::OnGroundTruth(const nrmc_camera_GroundTruth& g, std::vector<ViewMessage>* out) {

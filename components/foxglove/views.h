@@ -29,6 +29,7 @@
 
 #include <cstdint>
 #include <map>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -64,6 +65,13 @@ struct ViewMessage {
   std::string cdr;   // encapsulation header + XCDR1 payload
 };
 
+// A point of the image overlays in our pixel convention (pixel centres at
+// integers; the annotation views add 0.5 for Foxglove's).
+struct OverlayPoint {
+  double u, v;
+  bool measured;  // a tracked feature measured in its frame (false: coasting)
+};
+
 // Converts graph samples into view messages. Keeps the desired features and
 // the recent frames' features (for the predicted positions).
 class ViewConverter {
@@ -72,10 +80,21 @@ class ViewConverter {
   // to the On* below by topic; a topic no view uses is ignored.
   void OnSample(std::string_view topic, const void* sample, std::vector<ViewMessage>* out);
   void OnImage(const nrmc_camera_Image& image, std::vector<ViewMessage>* out);
+  // out == nullptr: the frame is only kept (for Predicted), no view message.
   void OnFeatures(const nrmc_vision_Features& features, std::vector<ViewMessage>* out);
   void OnDesired(const nrmc_vision_Features& desired);
   void OnPrediction(const nrmc_control_Prediction& prediction, std::vector<ViewMessage>* out);
   void OnGroundTruth(const nrmc_camera_GroundTruth& truth, std::vector<ViewMessage>* out);
+
+  // The geometry the annotation views carry, for other pictures of a run
+  // (nrmc-record video): the valid tracked features of a frame;
+  static std::vector<OverlayPoint> Tracked(const nrmc_vision_Features& features);
+  // the desired features s_d (empty before OnDesired);
+  std::vector<OverlayPoint> Desired() const;
+  // where the prediction puts its frame's valid features when the twist has
+  // acted, s + lead + s_obj' dt (docs/design.md, "Prediction"); nullopt when
+  // it is not usable or its frame's features were not seen (OnFeatures first).
+  std::optional<std::vector<OverlayPoint>> Predicted(const nrmc_control_Prediction& prediction) const;
 
   // Frames of features kept for the predictions (a prediction follows its features closely).
   static constexpr size_t kKeptFrames = 64;

@@ -139,11 +139,32 @@ TEST(FoxgloveViewsTest, FeaturesDesiredAndPredictedPoints) {
   EXPECT_NEAR(q.Get<double>(), 50 + 400 * (0.002 + 2 * 0.01) + 0.5, 1e-12);
   EXPECT_NEAR(q.Get<double>(), 200 + 800 * (0.003 + 3 * 0.01) + 0.5, 1e-12);
   EXPECT_NEAR(q.Get<double>(), 60 + 400 * (0.004 + 4 * 0.01) + 0.5, 1e-12);
+  // The geometry other pictures of the run draw (nrmc-record video) is the views' less 0.5 px.
+  const std::vector<OverlayPoint> tracked = ViewConverter::Tracked(f), desired = c.Desired();
+  ASSERT_EQ(tracked.size(), 2u);
+  EXPECT_EQ(tracked[1].u, 200);
+  EXPECT_EQ(tracked[1].v, 60);
+  EXPECT_FALSE(tracked[1].measured);
+  ASSERT_EQ(desired.size(), 3u);  // s_d whole, as the view carries it
+  const auto predicted = c.Predicted(pr);
+  ASSERT_TRUE(predicted.has_value());
+  ASSERT_EQ(predicted->size(), 2u);
+  EXPECT_NEAR((*predicted)[1].u, 200 + 800 * (0.003 + 3 * 0.01), 1e-12);
+  EXPECT_NEAR((*predicted)[1].v, 60 + 400 * (0.004 + 4 * 0.01), 1e-12);
+  // Only kept, no view message, when there is nowhere to put it.
+  f.state.frame = 12;
+  c.OnFeatures(f, nullptr);
+  pr.frame = 12;
+  EXPECT_TRUE(c.Predicted(pr).has_value());
   // A prediction of a frame whose features were not seen gives nothing.
   pr.frame = 11;
   out.clear();
   c.OnPrediction(pr, &out);
   EXPECT_TRUE(out.empty());
+  EXPECT_FALSE(c.Predicted(pr).has_value());
+  pr.frame = 10;
+  pr.usable = false;
+  EXPECT_FALSE(c.Predicted(pr).has_value());
 }
 
 TEST(FoxgloveViewsTest, ResidualAndSchemas) {
