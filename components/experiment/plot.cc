@@ -19,6 +19,7 @@
 #include <limits>
 #include <string>
 #include <system_error>
+#include <tuple>
 #include <utility>
 #include <vector>
 
@@ -569,7 +570,7 @@ void DrawLegend(cv::Mat& img, const Layout& l, const std::vector<Series>& series
   }
 }
 
-Result<cv::Mat> RenderFigure(const PlotOptions& o, const std::vector<Series>& series) {
+Result<cv::Mat> RenderFigure(const PlotOptions& o, const AxisRanges& fixed, const std::vector<Series>& series) {
   if (o.width < kMinWidth || o.height < kMinHeight || o.width > kMaxSide || o.height > kMaxSide)
     return Status::InvalidArgument("figure size " + std::to_string(o.width) + "x" + std::to_string(o.height) +
                                    " is outside " + std::to_string(kMinWidth) + "x" + std::to_string(kMinHeight) +
@@ -605,6 +606,15 @@ Result<cv::Mat> RenderFigure(const PlotOptions& o, const std::vector<Series>& se
   }
   NRMC_RETURN_IF_ERROR(PadRange(x, "x", false));
   NRMC_RETURN_IF_ERROR(PadRange(y, o.log_y ? "log10(y)" : "y", o.log_y));
+  for (auto [given, range, axis] : {std::tuple{&fixed.x, &x, "x range"}, std::tuple{&fixed.y, &y, "y range"}}) {
+    if (!given->has_value()) continue;
+    const auto [lo, hi] = **given;
+    if (!std::isfinite(lo) || !std::isfinite(hi) || !(lo < hi))
+      return Status::InvalidArgument(std::string(axis) + " [" + FormatNumber(lo) + ", " + FormatNumber(hi) +
+                                     "] is not a finite range with lo < hi");
+    range->lo = lo;
+    range->hi = hi;
+  }
 
   NRMC_ASSIGN_OR_RETURN(const Layout layout, ComputeLayout(o, x, y));
 
@@ -681,7 +691,7 @@ Status Plot::Add(Series series) {
 
 Result<cv::Mat> Plot::Render() const {
   try {
-    return RenderFigure(options_, series_);
+    return RenderFigure(options_, ranges_, series_);
   } catch (const cv::Exception& e) {
     return Status::Internal(std::string("OpenCV failed while drawing the plot: ") + e.what());
   } catch (const std::exception& e) {

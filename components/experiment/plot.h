@@ -11,7 +11,9 @@
 // per Plot object.
 #pragma once
 
+#include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -41,6 +43,13 @@ struct PlotOptions {
                                    // hiding the least data (top-right wins ties)
 };
 
+// Fixed axis ranges {lo, hi} (axis space: log10(y) with log_y), used as given,
+// without padding; what lies outside is clipped (a strip chart's moving window,
+// one scale across frames). Render fails unless lo < hi, both finite.
+struct AxisRanges {
+  std::optional<std::pair<double, double>> x, y;
+};
+
 class Plot {
  public:
   explicit Plot(PlotOptions options);
@@ -49,6 +58,8 @@ class Plot {
   // error-bar size mismatch, non-finite values, negative error bars. A
   // rejected series is not added.
   Status Add(Series series);
+  // Axes fixed to these ranges instead of the data's (padded) ones.
+  void SetRanges(AxisRanges ranges) { ranges_ = std::move(ranges); }
   // Draws the figure as CV_8UC3 (BGR), width x height. Errors: no series
   // (FailedPrecondition); no points, no positive y with log_y, a size outside
   // the limits or too small for the labels (InvalidArgument).
@@ -60,6 +71,7 @@ class Plot {
 
  private:
   PlotOptions options_;
+  AxisRanges ranges_;
   std::vector<Series> series_;
 };
 

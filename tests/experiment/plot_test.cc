@@ -165,6 +165,27 @@ TEST(PlotTest, LegendBestCornerMovesTheLegendOffTheData) {
   EXPECT_GT(frame_pixels_in_left_half(*b), 100);
 }
 
+TEST(PlotTest, FixedRangesClipWhatLiesOutside) {
+  // One unlabelled marker series at x = 20: inside a fixed x range [0, 30] it is drawn,
+  // outside [0, 10] nothing of its colour is (the data's own range would hold it).
+  const auto render = [](std::pair<double, double> x) {
+    Plot plot(PlotOptions{});
+    EXPECT_TRUE(plot.Add({"", {20, 21}, {5, 5}, {}, true, false, 0}).ok());
+    plot.SetRanges({x, std::pair{0.0, 10.0}});
+    auto img = plot.Render();
+    EXPECT_TRUE(img.ok()) << img.status().ToString();
+    return img.ok() ? *img : cv::Mat();
+  };
+  EXPECT_GT(CountNear(render({0, 30}), kBlue), 10);
+  EXPECT_EQ(CountNear(render({0, 10}), kBlue), 0);
+  Plot bad(PlotOptions{});
+  ASSERT_TRUE(bad.Add({"a", {0, 1}, {0, 1}, {}, true, true, -1}).ok());
+  bad.SetRanges({std::pair{1.0, 1.0}, std::nullopt});
+  const auto r = bad.Render();
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("x range [1, 1]"), std::string::npos) << r.status().ToString();
+}
+
 TEST(PlotTest, LogYSkipsNonPositivePoints) {
   PlotOptions o;
   o.log_y = true;
