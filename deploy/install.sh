@@ -10,6 +10,8 @@ packages=(
   python3-sklearn                   # deploy/bench-pca.sh: the scikit-learn side of the PCA table
   libopencv-core-dev libopencv-imgproc-dev libopencv-imgcodecs-dev
   libopencv-calib3d-dev   # tests compare our projection with cv::projectPoints
+  libopencv-videoio-dev   # nrmc-record video: cv::VideoWriter (its FFmpeg back-end writes H.264 with libx264)
+  ffmpeg                  # ffprobe: tests/recorder judges the video of a run with it
   libgtest-dev libgmock-dev libbenchmark-dev
   cyclonedds-dev cyclonedds-tools   # DDS transport (C API, idlc) and ddsperf
   libprotobuf-dev protobuf-compiler # configuration, compose files, persisted data

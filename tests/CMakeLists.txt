@@ -101,8 +101,10 @@ nrmc_add_tests(monitor PREFIX monitor_ LIBS nrmc_monitor nrmc_runtime nrmc_confi
   DEPENDS ${NRMC_GRAPH_BINARIES})
 # tests/recorder: nrmc-record / nrmc-replay / nrmc-record inspect (framed
 # recordings of serialized samples, SIGKILLed recorders, truncated files,
-# bit-identical lockstep replay through tracker and predictor). DDS domains 190..199.
-nrmc_add_tests(recorder PREFIX recorder_ LIBS nrmc_recorder nrmc_runtime nrmc_storage nrmc_config nrmc_core TIMEOUT 300
+# bit-identical lockstep replay through tracker and predictor, the video of a
+# run judged by ffprobe). DDS domains 190..199, 20 and 75.
+nrmc_add_tests(recorder PREFIX recorder_ LIBS nrmc_recorder nrmc_foxglove nrmc_runtime nrmc_storage nrmc_config nrmc_core
+  nrmc::opencv_imgcodecs TIMEOUT 300
   LABEL integration SERIAL
   DEFINES ${NRMC_GRAPH_DEFINES} NRMC_RECORD_BINARY="$<TARGET_FILE:nrmc-record>" NRMC_REPLAY_BINARY="$<TARGET_FILE:nrmc-replay>"
   DEPENDS ${NRMC_GRAPH_BINARIES} nrmc-record nrmc-replay)

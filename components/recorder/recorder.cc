@@ -29,6 +29,7 @@ constexpr char kUsage[] = R"(usage: nrmc-record --out FILE [--domain N] [--topic
                    [--compression none|zstd] [--no-views]
        nrmc-record inspect [--json] FILE
        nrmc-record recover FILE
+       nrmc-record video [--every K] [--fps F] [--window S] [--still PNG] RUN.mcap OUT.mp4
 
 Records the graph's DDS topics to FILE, an MCAP file: one channel per topic
 (its IDL type as the omgidl schema), Cyclone's serialized samples unchanged as
@@ -53,6 +54,9 @@ summary line.
                   count, bytes, first/last time, mean rate, the view channels; exit 1
                   if it is unreadable; --json: every sample decoded, one JSON line each
   recover FILE    rebuild the summary of a recording whose recorder was killed
+  video RUN OUT   the recording as an MP4: the images with the tracked, predicted and
+                  desired features above a strip chart of the residual against the
+                  passive residual (`nrmc-record video --help`)
 
 Exit codes: 0 done, 1 failed (I/O, DDS), 2 usage error.
 )";

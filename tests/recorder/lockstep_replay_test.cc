@@ -20,8 +20,9 @@
 // cancelling, a 320x240 camera): 700 frames, 300 of them predicted.
 //
 // DDS domains: 190 the original run, 191 the replay, 192 the truncated replay;
-// 20 RecorderMcapJudgeTest's run.
+// 20 RecorderMcapJudgeTest's run; 75 RecorderVideoTest's run.
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -29,8 +30,10 @@
 #include <vector>
 
 #include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
 
 #include "process_util.h"
+#include "foxglove/views.h"
 #include "recorder/recording.h"
 #include "runtime/participant.h"
 #include "runtime/raw_topic.h"
@@ -43,6 +46,7 @@ constexpr unsigned kDomainGraph = 190;
 constexpr unsigned kDomainReplay = 191;
 constexpr unsigned kDomainTruncated = 192;
 constexpr unsigned kDomainJudge = 20;
+constexpr unsigned kDomainVideo = 75;
 
 namespace topics = runtime::topics;
 
@@ -214,26 +218,37 @@ ReplayRun ReplayThrough(const std::string& recording, unsigned domain, const std
   return out;
 }
 
+// The shortened run (ShortCompose) on `domain`, recorded from before its start to
+// tmp/run.mcap by nrmc-record with `flags`, which closed it cleanly on SIGINT; its
+// output in *recorder_output. Use under ASSERT_NO_FATAL_FAILURE.
+void RecordShortRun(const TempDir& tmp, unsigned domain, const std::vector<std::string>& flags,
+                    std::string* recorder_output) {
+  WriteFile(tmp / "short.pbtxt", ShortCompose());
+  std::vector<std::string> argv = {RecordBinary(), "--domain", std::to_string(domain), "--out", tmp / "run.mcap"};
+  argv.insert(argv.end(), flags.begin(), flags.end());
+  std::unique_ptr<Process> recorder = Process::Start(argv);
+  ASSERT_TRUE(recorder);
+  ASSERT_TRUE(recorder->WaitForLine("nrmc-record: recording 12 topics", 20)) << recorder->output();
+  const LaunchResult run = Launch(tmp / "short.pbtxt", domain, tmp / "out", 120, {"--quiet"});
+  ASSERT_EQ(run.run.exit_code, 0) << Tail(run.lines);
+  ASSERT_EQ(recorder->Signal(SIGINT), 0);
+  ASSERT_TRUE(recorder->Wait(30));
+  *recorder_output = recorder->output();
+  ASSERT_EQ(recorder->exit_code(), 0) << recorder->output();
+  EXPECT_NE(recorder->output().find("stopped by SIGINT; closed cleanly"), std::string::npos) << recorder->output();
+}
+
 TEST(RecorderLockstepReplayTest, TrackerAndPredictorReproduceTheRunBitForBit) {
   TempDir tmp("nrmc-lockstep-replay");
   ASSERT_TRUE(tmp.ok());
   const auto t0 = Clock::now();
-  WriteFile(tmp / "short.pbtxt", ShortCompose());
 
   // 1. The original run, recorded from before its start (the samples alone: this test is
   // about the replay; RecorderMcapJudgeTest records the views too).
   const std::string recording = tmp / "run.mcap";
-  std::unique_ptr<Process> recorder =
-      Process::Start({RecordBinary(), "--domain", std::to_string(kDomainGraph), "--out", recording, "--no-views"});
-  ASSERT_TRUE(recorder);
-  ASSERT_TRUE(recorder->WaitForLine("nrmc-record: recording 12 topics", 20)) << recorder->output();
-  const LaunchResult run = Launch(tmp / "short.pbtxt", kDomainGraph, tmp / "out", 120, {"--quiet"});
-  ASSERT_EQ(run.run.exit_code, 0) << Tail(run.lines);
-  ASSERT_EQ(recorder->Signal(SIGINT), 0);
-  ASSERT_TRUE(recorder->Wait(30));
-  EXPECT_EQ(recorder->exit_code(), 0) << recorder->output();
-  EXPECT_NE(recorder->output().find("stopped by SIGINT; closed cleanly"), std::string::npos) << recorder->output();
-  std::printf("[recorder] original run recorded in %.1f s: %s", SecondsSince(t0), recorder->output().c_str());
+  std::string recorded;
+  ASSERT_NO_FATAL_FAILURE(RecordShortRun(tmp, kDomainGraph, {"--no-views"}, &recorded));
+  std::printf("[recorder] original run recorded in %.1f s: %s", SecondsSince(t0), recorded.c_str());
 
   const Recorded original = Load(recording);
   // The recording is complete: every frame's image and features, a prediction per cancelling frame.
@@ -325,17 +340,9 @@ TEST(RecorderMcapJudgeTest, ThirdPartyReaderDecodesEveryMessage) {
 
   TempDir tmp("nrmc-mcap-judge");
   ASSERT_TRUE(tmp.ok());
-  WriteFile(tmp / "short.pbtxt", ShortCompose());
   const std::string recording = tmp / "run.mcap";
-  std::unique_ptr<Process> recorder =
-      Process::Start({RecordBinary(), "--domain", std::to_string(kDomainJudge), "--out", recording});
-  ASSERT_TRUE(recorder);
-  ASSERT_TRUE(recorder->WaitForLine("nrmc-record: recording 12 topics", 20)) << recorder->output();
-  const LaunchResult run = Launch(tmp / "short.pbtxt", kDomainJudge, tmp / "out", 120, {"--quiet"});
-  ASSERT_EQ(run.run.exit_code, 0) << Tail(run.lines);
-  ASSERT_EQ(recorder->Signal(SIGINT), 0);
-  ASSERT_TRUE(recorder->Wait(30));
-  ASSERT_EQ(recorder->exit_code(), 0) << recorder->output();
+  std::string recorded;
+  ASSERT_NO_FATAL_FAILURE(RecordShortRun(tmp, kDomainJudge, {}, &recorded));
   const Recorded original = Load(recording);
   ASSERT_EQ(original.images.size(), 700u);
   ASSERT_EQ(original.predictions.size(), 300u);
@@ -381,6 +388,186 @@ TEST(RecorderMcapJudgeTest, ThirdPartyReaderDecodesEveryMessage) {
   EXPECT_NE(torn.output.find("judge: stream reader: " + std::to_string(before) + " whole samples before the cut"),
             std::string::npos)
       << torn.output;
+}
+
+// ffprobe's value of `key` in its JSON ("" when absent): `"key": "v"` or `"key": 12`.
+std::string ProbeField(const std::string& json, const std::string& key) {
+  const size_t at = json.find("\"" + key + "\": ");
+  if (at == std::string::npos) return "";
+  size_t b = at + key.size() + 4;
+  const bool quoted = json[b] == '"';
+  b += quoted;
+  const size_t e = json.find_first_of(quoted ? "\"" : ",\n}", b);
+  return json.substr(b, e - b);
+}
+
+// The feature's colour in the still: within `tolerance` of the drawn BGR colour.
+bool Near(const cv::Vec3b& p, const cv::Vec3b& c, int tolerance) {
+  return std::abs(p[0] - c[0]) <= tolerance && std::abs(p[1] - c[1]) <= tolerance && std::abs(p[2] - c[2]) <= tolerance;
+}
+
+// The video of a run (docs/design.md, "Recordings", Video of a run): a lockstep
+// run recorded (the graph's topics alone, --no-views: the video decodes the
+// samples, not the views) is turned into an MP4 by `nrmc-record video`, and
+// ffprobe (Debian ffmpeg, deploy/install.sh) is the judge: the codec, as many
+// frames as were rendered, the composed frame's size, the run's frame rate;
+// --every 7 thins to 100 frames. A lossless still (PNG) of a cancelling frame
+// shows the recorded features where the recording has them: green at the
+// tracked features, red on the ring of the predicted ones, blue at the desired
+// squares' corners, and the strip chart's two series. Then the failures: a
+// missing, a damaged and an image-less recording, an output that cannot be
+// written, a wrong extension (nothing left behind); a torn recording gives the
+// video of its whole frames with the warning.
+TEST(RecorderVideoTest, FfprobeReadsTheVideoOfALockstepRun) {
+  TempDir tmp("nrmc-video");
+  ASSERT_TRUE(tmp.ok());
+  const std::string recording = tmp / "run.mcap";
+  std::string recorded;
+  ASSERT_NO_FATAL_FAILURE(RecordShortRun(tmp, kDomainVideo, {"--no-views"}, &recorded));
+  const Recorded original = Load(recording);
+  ASSERT_EQ(original.images.size(), 700u) << "the recorder lost images";
+
+  // 1. The video, and a still of frame 600 (cancelling, after the 400 learning frames).
+  const std::string video = tmp / "run.mp4", still = tmp / "still.png";
+  const RunResult made =
+      RunCommand({RecordBinary(), "video", recording, video, "--still", still, "--still-frame", "600"}, 300);
+  std::printf("[recorder] nrmc-record video: exit %d after %.1f s\n%s", made.exit_code, made.seconds, made.output.c_str());
+  ASSERT_EQ(made.exit_code, 0) << made.output;
+  // 320 x 240 images above a 200 px strip chart.
+  EXPECT_NE(made.output.find("700 frames (of 700 recorded, every 1) 320x440 at 100 fps (run 100 Hz)"), std::string::npos)
+      << made.output;
+  const bool h264 = made.output.find("h264 (avc1)") != std::string::npos;
+  EXPECT_TRUE(h264 || made.output.find("mpeg4 (mp4v)") != std::string::npos) << made.output;
+  std::printf("[recorder] codec found: %s\n", h264 ? "H.264 (avc1)" : "MPEG-4 Part 2 (mp4v): no H.264 encoder");
+
+  // 2. ffprobe judges.
+  const RunResult which = RunCommand({"/bin/sh", "-c", "command -v ffprobe"}, 10);
+  if (which.exit_code != 0) {
+    if (std::getenv("CI") != nullptr) FAIL() << "ffprobe is missing in CI: deploy/install.sh installs it (Debian ffmpeg)";
+    GTEST_SKIP() << "ffprobe is missing: `bash deploy/install.sh` installs it (Debian package ffmpeg)";
+  }
+  const std::string ffprobe = which.output.substr(0, which.output.find('\n'));
+  const auto probe = [&](const std::string& file) {
+    const RunResult r = RunCommand({ffprobe, "-v", "error", "-select_streams", "v:0", "-show_streams", "-count_frames",
+                                    "-of", "json", file},
+                                   120);
+    EXPECT_EQ(r.exit_code, 0) << r.output;
+    return r.output;
+  };
+  const std::string json = probe(video);
+  std::printf("[recorder] ffprobe: codec_name %s, nb_read_frames %s, %sx%s, r_frame_rate %s, pix_fmt %s\n",
+              ProbeField(json, "codec_name").c_str(), ProbeField(json, "nb_read_frames").c_str(),
+              ProbeField(json, "width").c_str(), ProbeField(json, "height").c_str(),
+              ProbeField(json, "r_frame_rate").c_str(), ProbeField(json, "pix_fmt").c_str());
+  EXPECT_EQ(ProbeField(json, "codec_name"), h264 ? "h264" : "mpeg4") << json;
+  EXPECT_EQ(ProbeField(json, "nb_read_frames"), "700") << json;
+  EXPECT_EQ(ProbeField(json, "width"), "320") << json;
+  EXPECT_EQ(ProbeField(json, "height"), "440") << json;
+  EXPECT_EQ(ProbeField(json, "r_frame_rate"), "100/1") << json;
+  const std::string thinned = tmp / "every7.mp4";
+  const RunResult every = RunCommand({RecordBinary(), "video", "--every", "7", recording, thinned}, 300);
+  ASSERT_EQ(every.exit_code, 0) << every.output;
+  EXPECT_NE(every.output.find("100 frames (of 700 recorded, every 7)"), std::string::npos) << every.output;
+  EXPECT_EQ(ProbeField(probe(thinned), "nb_read_frames"), "100");
+
+  // 3. The still shows frame 600's recorded features (pixel centres at integers, the image at the top left).
+  const cv::Mat img = cv::imread(still, cv::IMREAD_COLOR);
+  ASSERT_EQ(img.cols, 320);
+  ASSERT_EQ(img.rows, 440);
+  foxglove::ViewConverter views;
+  std::vector<foxglove::OverlayPoint> tracked, predicted, desired;
+  {
+    auto reader = recorder::RecordingReader::Open(recording);
+    ASSERT_TRUE(reader.ok());
+    recording::Sample s;
+    while (*reader->Next(&s)) {
+      const std::string& topic = reader->header().topics(static_cast<int>(s.topic())).name();
+      if (topic != topics::kFeatures && topic != topics::kPrediction && topic != topics::kDesiredFeatures) continue;
+      auto d = runtime::DecodeCdr(Desc(topic.c_str()), s.cdr());
+      ASSERT_TRUE(d.ok());
+      if (topic == topics::kDesiredFeatures) {
+        views.OnDesired(*d->as<nrmc_vision_Features>());
+        desired = views.Desired();
+      } else if (topic == topics::kFeatures) {
+        views.OnFeatures(*d->as<nrmc_vision_Features>(), nullptr);
+        if (d->as<nrmc_vision_Features>()->state.frame == 600) tracked = foxglove::ViewConverter::Tracked(*d->as<nrmc_vision_Features>());
+      } else if (d->as<nrmc_control_Prediction>()->frame == 600) {
+        predicted = views.Predicted(*d->as<nrmc_control_Prediction>()).value_or(predicted);
+      }
+    }
+  }
+  ASSERT_EQ(tracked.size(), 4u);
+  ASSERT_EQ(predicted.size(), 4u);
+  ASSERT_EQ(desired.size(), 4u);
+  const cv::Vec3b green(51, 230, 26), red(51, 51, 255), blue(255, 128, 51);
+  const auto at = [&](double u, double v) { return img.at<cv::Vec3b>(static_cast<int>(std::lround(v)), static_cast<int>(std::lround(u))); };
+  for (const auto& p : tracked) EXPECT_TRUE(Near(at(p.u, p.v), green, 10)) << "tracked (" << p.u << ", " << p.v << "): " << at(p.u, p.v);
+  for (const auto& p : predicted) {
+    int on_ring = 0;  // the ring of radius 4 px (2 r at this size) around the predicted position
+    for (int deg = 0; deg < 360; deg += 10)
+      on_ring += Near(at(p.u + 4 * std::cos(deg * M_PI / 180), p.v + 4 * std::sin(deg * M_PI / 180)), red, 90);
+    EXPECT_GE(on_ring, 6) << "predicted (" << p.u << ", " << p.v << ")";
+  }
+  for (const auto& p : desired) EXPECT_TRUE(Near(at(p.u - 6, p.v - 6), blue, 60)) << "desired (" << p.u << ", " << p.v << ")";
+  int passive = 0, residual = 0;  // the chart's series (tab10 orange and blue, experiment/plot.h)
+  for (int r = 240; r < img.rows; ++r)
+    for (int c = 0; c < img.cols; ++c) {
+      passive += Near(img.at<cv::Vec3b>(r, c), cv::Vec3b(14, 127, 255), 8);
+      residual += Near(img.at<cv::Vec3b>(r, c), cv::Vec3b(180, 119, 31), 8);
+    }
+  EXPECT_GT(passive, 200);
+  EXPECT_GT(residual, 200);
+
+  // 4. Failures: a clear message, exit 1 (2 for usage), nothing left behind.
+  const auto fails = [&](const std::vector<std::string>& args, int code, const std::string& says) {
+    std::vector<std::string> argv = {RecordBinary(), "video"};
+    argv.insert(argv.end(), args.begin(), args.end());
+    const RunResult r = RunCommand(argv, 120);
+    EXPECT_EQ(r.exit_code, code) << r.output;
+    EXPECT_NE(r.output.find(says), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(tmp / "bad.mp4"));
+  };
+  fails({tmp / "missing.mcap", tmp / "bad.mp4"}, 1, tmp / "missing.mcap");
+  std::vector<uint64_t> chunks = original.offsets;
+  chunks.erase(std::unique(chunks.begin(), chunks.end()), chunks.end());
+  ASSERT_GT(chunks.size(), 4u);
+  {
+    std::string bytes = ReadFile(recording);
+    bytes[chunks[chunks.size() / 2] + 9 + 40 + 1000] ^= 0x10;
+    WriteFile(tmp / "flipped.mcap", bytes);
+  }
+  fails({tmp / "flipped.mcap", tmp / "bad.mp4"}, 1, "corrupt chunk: CRC mismatch at offset " + std::to_string(chunks[chunks.size() / 2]));
+  {
+    recording::Header header;
+    recording::Topic* t = header.add_topics();
+    t->set_name(topics::kCameraState);
+    t->set_type_name(runtime::FindTopic(topics::kCameraState)->descriptor->m_typename);
+    auto w = recorder::RecordingWriter::Create(tmp / "no-image.mcap", header);
+    ASSERT_TRUE(w.ok()) << w.status().ToString();
+    ASSERT_TRUE(w->Close({}).ok());
+  }
+  fails({tmp / "no-image.mcap", tmp / "bad.mp4"}, 1, "no nrmc/camera/image channel");
+  fails({recording, tmp / "no-such-dir/bad.mp4"}, 1, "directory " + std::string(tmp / "no-such-dir") + " does not exist");
+  fails({recording, tmp / "bad.avi"}, 2, "must end in .mp4");
+  fails({recording, recording + ".mp4", "--every", "0"}, 2, "--every 0");
+  for (const auto& e : fs::directory_iterator(tmp.path())) EXPECT_EQ(e.path().string().find(".partial-"), std::string::npos) << e.path();
+
+  // 5. A torn recording (a killed recorder): the video of its whole frames, with the warning.
+  const size_t victim = chunks.size() * 3 / 4;
+  const std::string cut = tmp / "cut.mcap";
+  fs::copy_file(recording, cut);
+  fs::resize_file(cut, chunks[victim] + (chunks[victim + 1] - chunks[victim]) / 2);
+  size_t images_before = 0;
+  for (size_t i = 0; i < original.offsets.size(); ++i)
+    images_before += original.offsets[i] < chunks[victim] && original.topic_of[i] == topics::kImage;
+  const RunResult torn = RunCommand({RecordBinary(), "video", cut, tmp / "cut.mp4"}, 300);
+  EXPECT_EQ(torn.exit_code, 0) << torn.output;
+  EXPECT_NE(torn.output.find("warning: " + cut + ": truncated record at offset " + std::to_string(chunks[victim])),
+            std::string::npos)
+      << torn.output;
+  EXPECT_NE(torn.output.find(std::to_string(images_before) + " frames (of " + std::to_string(images_before)), std::string::npos)
+      << torn.output;
+  EXPECT_EQ(ProbeField(probe(tmp / "cut.mp4"), "nb_read_frames"), std::to_string(images_before));
 }
 
 }  // namespace
