@@ -21,6 +21,8 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 # Debian's split OpenCV packages ship no CMake config; cmake/FindNrmcOpenCV.cmake
 # makes imported targets nrmc::opencv_<module> for the modules we use.
 find_package(NrmcOpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+# videoio (its FFmpeg back-end: libavcodec, libx264): nrmc-record video, the video source.
+find_package(NrmcOpenCV REQUIRED COMPONENTS videoio)
 
 find_package(CycloneDDS REQUIRED)   # C API and idlc (Debian cyclonedds-dev)
 find_package(Protobuf REQUIRED)     # configuration and compose files
@@ -56,6 +58,8 @@ add_subdirectory(components/launcher)
 add_subdirectory(components/monitor)
 add_subdirectory(components/recorder)
 add_subdirectory(components/bridge)
+
+add_subdirectory(components/video_source)
 
 if(NRMC_BUILD_FUZZERS)
   add_subdirectory(tests/fuzz)

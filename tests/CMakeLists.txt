@@ -49,6 +49,9 @@ nrmc_add_tests(storage LIBS nrmc_storage TIMEOUT 300)
 # tests/mcap: the MCAP writer and reader (layout, torn and damaged files, recovery).
 find_package(ZLIB REQUIRED)
 nrmc_add_tests(mcap LIBS nrmc_mcap ZLIB::ZLIB TIMEOUT 120)
+# tests/video_source: the calibration file and the frames of a video the test
+# writes (real video in; no DDS).
+nrmc_add_tests(video_source PREFIX video_source_ LIBS nrmc_video_source nrmc_core nrmc::opencv_videoio TIMEOUT 120)
 # tests/foxglove: the Foxglove views' bytes (foxglove/views.h).
 nrmc_add_tests(foxglove PREFIX foxglove_ LIBS nrmc_foxglove TIMEOUT 60)
 # tests/experiment: the experiment library (plots, reduced suites).

@@ -9,7 +9,6 @@ target_link_libraries(nrmc_recorder PUBLIC nrmc_runtime nrmc_mcap nrmc_proto PRI
 # nrmc_record_video: `nrmc-record video`, a recording as an MP4 (video.h): the
 # views' geometry (foxglove), the plots' strip chart (experiment), OpenCV's
 # videoio (its FFmpeg back-end: libavcodec's H.264).
-find_package(NrmcOpenCV REQUIRED COMPONENTS videoio)
 add_library(nrmc_record_video STATIC video.cc)
 target_link_libraries(nrmc_record_video PUBLIC nrmc_recorder PRIVATE nrmc_foxglove nrmc_experiment nrmc::opencv_videoio
                       nrmc::opencv_imgproc nrmc::opencv_imgcodecs)
