@@ -78,7 +78,8 @@ nrmc_add_tests(runtime LIBS nrmc_runtime TIMEOUT 120 DEFINES NRMC_SOURCE_DIR="${
 # Run them alone with `ctest -L integration`.
 # The executables of the graph, for the tests that spawn it (integration,
 # multihost): their paths as compile definitions (tests/integration/process_util.h).
-set(NRMC_GRAPH_BINARIES nrmc-camera-sim nrmc-feature-tracker nrmc-manifold-learner nrmc-predictor nrmc-servo-controller nrmc-launch)
+set(NRMC_GRAPH_BINARIES nrmc-camera-sim nrmc-feature-tracker nrmc-manifold-learner nrmc-predictor nrmc-servo-controller nrmc-launch
+    nrmc-video-source)
 set(NRMC_GRAPH_DEFINES
   NRMC_BUILD_DIR="${PROJECT_BINARY_DIR}"
   NRMC_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
@@ -91,7 +92,7 @@ set(NRMC_GRAPH_DEFINES
   NRMC_MONITOR_BINARY="$<TARGET_FILE:nrmc-monitor>")
 # nrmc-launch --inventory starts nrmc-monitor as each host's watcher.
 list(APPEND NRMC_GRAPH_BINARIES nrmc-monitor)
-nrmc_add_tests(integration PREFIX integration_ LIBS nrmc_runtime nrmc_config nrmc_core nrmc_storage TIMEOUT 300
+nrmc_add_tests(integration PREFIX integration_ LIBS nrmc_runtime nrmc_config nrmc_core nrmc_storage nrmc::opencv_videoio TIMEOUT 300
   LABEL integration SERIAL
   DEFINES ${NRMC_GRAPH_DEFINES}
   DEPENDS ${NRMC_GRAPH_BINARIES})

@@ -415,13 +415,23 @@ Status ServoControllerRules(const ServoControllerConfig& c, const Run& run, cons
   return Status::Ok();
 }
 
+Status VideoSourceRules(const VideoSourceConfig& c, const Run& run, const Locator& loc, const std::string& s) {
+  NRMC_RETURN_IF_ERROR(RunRules(run, loc));
+  if (c.source().empty()) return loc.Error(s + "source", "empty: a video file, camera:N or /dev/videoN");
+  if (c.intrinsics().empty())
+    return loc.Error(s + "intrinsics", "empty: the camera's calibration file (OpenCV's YAML: camera_matrix, ...)");
+  return Status::Ok();
+}
+
 // The compose-level rules: the component list, and no run inside a section.
 Status ComponentRules(Compose* compose, const Locator& loc) {
-  const auto& known = KnownComponents();
   if (compose->component_size() == 0) {
-    for (const auto& name : known) compose->add_component()->set_name(name);
+    for (const auto& name : KnownComponents()) compose->add_component()->set_name(name);
     return Status::Ok();
   }
+  // video-source may stand in for camera-sim (docs/design.md, "Real video in").
+  std::vector<std::string> known = KnownComponents();
+  known.push_back(kVideoSource);
   std::string known_text;
   for (const auto& k : known) known_text += (known_text.empty() ? "" : ", ") + k;
   std::vector<std::string> seen;
@@ -439,12 +449,19 @@ Status ComponentRules(Compose* compose, const Locator& loc) {
     }
     seen.push_back(c.name());
   }
-  const int sim = static_cast<int>(std::find(seen.begin(), seen.end(), "camera-sim") - seen.begin());
+  const bool video = std::find(seen.begin(), seen.end(), kVideoSource) != seen.end();
+  if (video && std::find(seen.begin(), seen.end(), "camera-sim") != seen.end())
+    return loc.Error("component", "camera-sim and video-source exclude each other (one source drives the run)");
+  const std::string source = video ? kVideoSource : "camera-sim";
+  const int sim = static_cast<int>(std::find(seen.begin(), seen.end(), source) - seen.begin());
   if (sim == static_cast<int>(seen.size()))
-    return loc.Error("component", "no camera-sim component (it drives the run; the run ends when it exits)");
+    return loc.Error("component", "no camera-sim component (or video-source: it drives the run; the run ends when it exits)");
   if (!compose->component(sim).enabled())
     return loc.Error("component[" + std::to_string(sim) + "].enabled",
-                     "camera-sim cannot be disabled (the run ends when it exits)");
+                     source + " cannot be disabled (the run ends when it exits)");
+  if (video && compose->security())
+    return loc.Error("security", "not with video-source yet (the permissions name camera-sim as the image's writer)");
+  if (video && compose->shared_memory()) return loc.Error("shared_memory", "not with video-source yet");
   return Status::Ok();
 }
 
@@ -452,7 +469,7 @@ Status NoRunInSections(const Compose& c, const Locator& loc) {
   const std::pair<const char*, bool> sections[] = {
       {"camera_sim", c.camera_sim().has_run()},           {"feature_tracker", c.feature_tracker().has_run()},
       {"manifold_learner", c.manifold_learner().has_run()}, {"predictor", c.predictor().has_run()},
-      {"servo_controller", c.servo_controller().has_run()},
+      {"servo_controller", c.servo_controller().has_run()},   {"video_source", c.video_source().has_run()},
   };
   for (const auto& [name, has_run] : sections) {
     if (has_run) return loc.Error(std::string(name) + ".run", "set run in the compose file's top-level run section");
@@ -463,6 +480,7 @@ Status NoRunInSections(const Compose& c, const Locator& loc) {
 Status ComposeRules(Compose* c, const Locator& loc) {
   NRMC_RETURN_IF_ERROR(ComponentRules(c, loc));
   NRMC_RETURN_IF_ERROR(NoRunInSections(*c, loc));
+  if (RunSource(*c) == kVideoSource) NRMC_RETURN_IF_ERROR(VideoSourceRules(c->video_source(), c->run(), loc, "video_source."));
   NRMC_RETURN_IF_ERROR(CameraSimRules(c->camera_sim(), c->run(), loc, "camera_sim."));
   NRMC_RETURN_IF_ERROR(FeatureTrackerRules(c->feature_tracker(), c->run(), loc, "feature_tracker."));
   NRMC_RETURN_IF_ERROR(ManifoldLearnerRules(c->manifold_learner(), c->run(), loc, "manifold_learner."));
@@ -551,6 +569,12 @@ Result<std::string> ComponentConfigText(const Compose& compose, const std::strin
           if (name != "camera-sim") c.add_await_components(name);
     }
     print(std::move(c));
+  } else if (component == kVideoSource) {
+    VideoSourceConfig c = compose.video_source();
+    if (c.await_components_size() == 0)
+      for (const Component& comp : compose.component())
+        if (comp.enabled() && comp.name() != kVideoSource && comp.start_delay_s() == 0) c.add_await_components(comp.name());
+    print(std::move(c));
   } else if (component == "feature-tracker") {
     print(compose.feature_tracker());
   } else if (component == "manifold-learner") {
@@ -568,6 +592,14 @@ Result<std::string> ComponentConfigText(const Compose& compose, const std::strin
 
 Status ValidateCameraSim(const CameraSimConfig& c, const std::string& source) {
   return ValidateStandalone(c, source, CameraSimRules);
+}
+Status ValidateVideoSource(const VideoSourceConfig& c, const std::string& source) {
+  return ValidateStandalone(c, source, VideoSourceRules);
+}
+std::string RunSource(const Compose& compose) {
+  for (const Component& c : compose.component())
+    if (c.name() == kVideoSource) return kVideoSource;
+  return "camera-sim";
 }
 Status ValidateFeatureTracker(const FeatureTrackerConfig& c, const std::string& source) {
   return ValidateStandalone(c, source, FeatureTrackerRules);

@@ -61,6 +61,12 @@ Result<std::string> ComponentConfigText(const Compose& compose, const std::strin
 // Each executable's config with the cross-field rules that concern it checked
 // (source names the file in messages).
 Status ValidateCameraSim(const CameraSimConfig& c, const std::string& source);
+Status ValidateVideoSource(const VideoSourceConfig& c, const std::string& source);
+// video-source: a video file or camera in place of camera-sim, accepted in a
+// compose file's component list besides KnownComponents() (docs/design.md, "Real video in").
+inline constexpr char kVideoSource[] = "video-source";
+// The component that drives the run and ends it when it exits: camera-sim, or video-source.
+std::string RunSource(const Compose& compose);
 Status ValidateFeatureTracker(const FeatureTrackerConfig& c, const std::string& source);
 Status ValidateManifoldLearner(const ManifoldLearnerConfig& c, const std::string& source);
 Status ValidatePredictor(const PredictorConfig& c, const std::string& source);

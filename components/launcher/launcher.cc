@@ -83,7 +83,7 @@ last stderr line is the cause) or 2 ends the run at once, naming the component a
 Exit status: 0 complete, 1 run failed, 2 usage or setup error, 130/143 SIGINT/SIGTERM.
 )";
 
-constexpr const char* kEndsRun = "camera-sim";
+constexpr const char* kEndsRun = "camera-sim";  // or video-source (config::RunSource)
 
 Result<double> ParseSeconds(const std::string& flag, const std::string& v) {
   char* end = nullptr;
@@ -339,6 +339,7 @@ Result<Plan> MakePlan(const LaunchOptions& options, const config::Compose& loade
   plan.summary_json = (out / "summary.json").string();
   plan.summary_txt = (out / "summary.txt").string();
   compose.mutable_camera_sim()->set_summary_path(plan.summary_json);
+  compose.mutable_video_source()->set_summary_path(plan.summary_json);
   // The learner's model store lives with the run: a restarted learner re-publishes from it.
   if (compose.manifold_learner().store_dir().empty())
     compose.mutable_manifold_learner()->set_store_dir((out / "models").string());
@@ -465,7 +466,7 @@ Result<Plan> MakePlan(const LaunchOptions& options, const config::Compose& loade
     commands += ShellJoin(spec.argv) + "\n";
     spec.restart = ToPolicy(component.restart());
     spec.start_delay_s = component.start_delay_s();
-    spec.ends_run = component.name() == kEndsRun;
+    spec.ends_run = component.name() == config::RunSource(compose);
     names += (names.empty() ? "" : ", ") + (spec.label.empty() ? spec.name : spec.label);
     plan.children.push_back(std::move(spec));
   }

@@ -298,6 +298,32 @@ TEST(ComposeTest, DisabledCameraSim) {
               "file.pbtxt:3: field component[0].enabled: camera-sim cannot be disabled"));
 }
 
+TEST(ComposeTest, VideoSourceInPlaceOfCameraSim) {
+  const std::string video = "video_source { source: \"v.mp4\" intrinsics: \"cam.yaml\" }\n";
+  auto ok = ParseCompose(video + "component { name: \"video-source\" }\ncomponent { name: \"feature-tracker\" }\n",
+                         "file.pbtxt");
+  ASSERT_TRUE(ok.ok()) << ok.status().message();
+  EXPECT_EQ(RunSource(*ok), "video-source");
+  // Its configuration waits for the others, as camera-sim's does.
+  auto text = ComponentConfigText(*ok, "video-source");
+  ASSERT_TRUE(text.ok());
+  VideoSourceConfig c;
+  ASSERT_TRUE(ParseTextConfig(*text, "v", &c).ok());
+  EXPECT_EQ(c.source(), "v.mp4");
+  ASSERT_EQ(c.await_components_size(), 1);
+  EXPECT_EQ(c.await_components(0), "feature-tracker");
+  EXPECT_TRUE(Contains(ComposeError(video + "component { name: \"video-source\" }\ncomponent { name: \"camera-sim\" }\n"),
+                       "camera-sim and video-source exclude each other"));
+  EXPECT_TRUE(Contains(ComposeError("component { name: \"video-source\" }\n"),
+                       "field video_source.source: empty: a video file, camera:N or /dev/videoN"));
+  EXPECT_TRUE(Contains(ComposeError("video_source { source: \"v.mp4\" }\ncomponent { name: \"video-source\" }\n"),
+                       "field video_source.intrinsics: empty"));
+  EXPECT_TRUE(Contains(ComposeError(video + "security: true\ncomponent { name: \"video-source\" }\n"),
+                       "not with video-source yet"));
+  EXPECT_TRUE(Contains(ComposeError(video + "component { name: \"video-source\" enabled: false }\n"),
+                       "video-source cannot be disabled"));
+}
+
 TEST(ComposeTest, RunInsideAComponentSection) {
   const std::string e = ComposeError(
       "run { rate_hz: 100 }\n"

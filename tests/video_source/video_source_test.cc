@@ -13,12 +13,10 @@
 #include <vector>
 
 #include <gtest/gtest.h>
-#include <opencv2/videoio.hpp>
 
 #include "core/camera.h"
 #include "core/detect.h"
-#include "core/motion.h"
-#include "core/render.h"
+#include "blob_video.h"
 #include "temp_dir.h"
 #include "video_source/calibration.h"
 #include "video_source/frame_source.h"
@@ -104,30 +102,12 @@ TEST(CalibrationTest, MissingOrMalformedFilesAreNamed) {
         "distortion_coefficients has 3 values");
 }
 
-// The test's video: the default oscillatory motion (4 blobs) seen from the reference pose.
+// The test's video: the default oscillatory motion's blobs at the reference pose.
 struct Truth {
   std::vector<std::vector<Eigen::Vector2d>> centres;  // per frame
 };
 Truth MakeVideo(const std::string& path, const Intrinsics& k, int frames, double rate_hz) {
-  Truth truth;
-  auto motion = MakeMotion(MotionConfig{}, ObjectConfig{});
-  EXPECT_TRUE(motion.ok());
-  cv::VideoWriter w(path, cv::VideoWriter::fourcc('a', 'v', 'c', '1'), rate_hz, cv::Size(k.width, k.height), false);
-  EXPECT_TRUE(w.isOpened()) << "cv::VideoWriter cannot write " << path << " with avc1";
-  RenderOptions ro;
-  ro.width = k.width;
-  ro.height = k.height;
-  for (int f = 0; f < frames; ++f) {
-    auto px = ProjectPixels(k, Pose::Identity(), (*motion)->Points(f / rate_hz));
-    EXPECT_TRUE(px.ok());
-    std::vector<Eigen::Vector2d> c;
-    for (int i = 0; i < px->cols(); ++i) c.push_back(px->col(i));
-    auto img = RenderBlobs(c, ro, 1);
-    EXPECT_TRUE(img.ok());
-    w.write(*img);
-    truth.centres.push_back(c);
-  }
-  return truth;
+  return {WriteBlobVideo(path, k, frames, rate_hz)};
 }
 
 TEST(FrameSourceTest, ReadsTheGeneratedVideoBackToTheEnd) {

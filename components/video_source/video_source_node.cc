@@ -1,0 +1,358 @@
+#include "video_source/video_source_node.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <utility>
+
+#include "config/config.h"
+#include "core/detect.h"
+#include "core/json.h"
+
+namespace nrmc::video_source {
+namespace {
+
+namespace topics = runtime::topics;
+constexpr char kSpeaksFor[] = "camera-sim";  // the table's writer of the image, camera state and object model
+
+}  // namespace
+
+runtime::NodeInfo VideoSourceNode::Info() {
+  return {"video-source",
+          "A video file or a camera in place of camera-sim (open loop, no robot): publishes its frames\n"
+          "with the calibration's intrinsics, and judges the one-frame prediction error.",
+          "VideoSourceConfig",
+          {{"out", topics::kImage, "(as camera-sim)"},
+           {"out", topics::kCameraState, "(as camera-sim)"},
+           {"out", topics::kObjectModel, "(as camera-sim)"},
+           {"in", topics::kFeatures},
+           {"in", topics::kPrediction},
+           {"in", topics::kModel},
+           {"in", topics::kStatus, "(start gate)"},
+           {"out", topics::kStatus}}};
+}
+
+Status VideoSourceNode::Validate(const Config& c, const std::string& source) {
+  NRMC_RETURN_IF_ERROR(config::ValidateVideoSource(c, source));
+  NRMC_ASSIGN_OR_RETURN(const Calibration cal, LoadCalibration(c.intrinsics()));
+  return runtime::CheckImageCapacity(cal.intrinsics.width, cal.intrinsics.height, 3, c.intrinsics() + ": image_width x image_height",
+                                     "points");
+}
+
+Result<std::unique_ptr<VideoSourceNode>> VideoSourceNode::Create(const Config& config,
+                                                                 const runtime::Participant& participant) {
+  NRMC_ASSIGN_OR_RETURN(Calibration cal, LoadCalibration(config.intrinsics()));
+  NRMC_ASSIGN_OR_RETURN(FrameSource source, FrameSource::Open(config.source(), cal));
+  NRMC_ASSIGN_OR_RETURN(std::optional<cv::Mat> first, source.Next());
+  if (!first) return Status::FailedPrecondition("video source " + config.source() + ": no frame (an empty video?)");
+  // The partial 3-D model: the first frame's features on a plane at depth_m, seen from the reference pose.
+  NRMC_ASSIGN_OR_RETURN(std::vector<Detection> found, DetectBlobs(*first, config::ToCore(config.detect())));
+  if (found.size() < 3)
+    return Status::FailedPrecondition("video source " + config.source() + ": " + std::to_string(found.size()) +
+                                      " features in the first frame (at least 3 are needed; detect.threshold?)");
+  if (found.size() > nrmc_camera_IMAGE_MAX_POINTS)
+    return Status::FailedPrecondition("video source " + config.source() + ": " + std::to_string(found.size()) +
+                                      " features in the first frame (the image type carries " +
+                                      std::to_string(nrmc_camera_IMAGE_MAX_POINTS) + ")");
+  Eigen::Matrix2Xd px(2, static_cast<Eigen::Index>(found.size()));
+  for (size_t i = 0; i < found.size(); ++i) px.col(static_cast<Eigen::Index>(i)) = found[i].center_px;
+  const Eigen::VectorXd depth = Eigen::VectorXd::Constant(px.cols(), config.depth_m());
+  NRMC_ASSIGN_OR_RETURN(Eigen::Matrix3Xd model, BackProject(PixelsToNormalized(cal.intrinsics, px), depth));
+  std::printf("video-source: %s: %d x %d at %g fps; %zu features in frame 0, at %g m\n", config.source().c_str(),
+              cal.intrinsics.width, cal.intrinsics.height, source.fps(), found.size(), config.depth_m());
+  if (source.fps() > 0 && std::abs(source.fps() - config.run().rate_hz()) > 0.01 * config.run().rate_hz())
+    std::printf("video-source: warning: the video says %g fps, run.rate_hz is %g: t = frame / rate_hz\n", source.fps(),
+                config.run().rate_hz());
+  std::fflush(stdout);
+  return Make<VideoSourceNode>(config, participant, std::move(cal), std::move(source), std::move(*first),
+                               std::move(model));
+}
+
+VideoSourceNode::VideoSourceNode(const Config& config, const runtime::Participant& participant, Calibration calibration,
+                                 FrameSource source, cv::Mat first, Eigen::Matrix3Xd model)
+    : Component(participant, "video-source", runtime::RunQosOf(config.run())), config_(config),
+      calibration_(std::move(calibration)), source_(std::move(source)), image_(std::move(first)),
+      model_(std::move(model)), start_timer_(loop_.NewTimer()), resend_timer_(loop_.NewTimer()),
+      tick_timer_(loop_.NewTimer()) {
+  learn_frames_ = std::llround(config_.run().learn_seconds() * config_.run().rate_hz());
+  cancel_frames_ = std::llround(config_.run().cancel_seconds() * config_.run().rate_hz());
+}
+
+Status VideoSourceNode::Init() {
+  const auto out = [this](auto* writer, const char* topic) -> Status {
+    NRMC_ASSIGN_OR_RETURN(runtime::Port port, runtime::PortFor(topic, run_qos()));
+    NRMC_ASSIGN_OR_RETURN(*writer, std::remove_pointer_t<decltype(writer)>::Create(participant_, port, kSpeaksFor));
+    return Status::Ok();
+  };
+  NRMC_RETURN_IF_ERROR(out(&image_w_, topics::kImage));
+  NRMC_RETURN_IF_ERROR(out(&state_w_, topics::kCameraState));
+  NRMC_RETURN_IF_ERROR(out(&object_w_, topics::kObjectModel));
+  NRMC_RETURN_IF_ERROR(In(&features_r_, topics::kFeatures, [this] { return OnFeatures(); }));
+  NRMC_RETURN_IF_ERROR(In(&prediction_r_, topics::kPrediction, [this] { return OnPrediction(); }));
+  NRMC_RETURN_IF_ERROR(In(&model_r_, topics::kModel, [this] { return OnModel(); }));
+  NRMC_RETURN_IF_ERROR(In(&status_r_, topics::kStatus, [this] {
+    (void)status_r_.Take([&](const nrmc_system_ComponentStatus& s, const dds_sample_info_t&) {
+      if (s.component != nullptr) peers_[s.component] = s.state;
+    });
+    return Status::Ok();
+  }));
+  std::vector<double> points(model_.data(), model_.data() + model_.size());
+  nrmc_camera_ObjectModel om{};
+  runtime::Borrow(&om.points_w, points);
+  return object_w_.Write(om);
+}
+
+bool VideoSourceNode::GraphReady() {
+  (void)status_r_.Take([&](const nrmc_system_ComponentStatus& s, const dds_sample_info_t&) {
+    if (s.component != nullptr) peers_[s.component] = s.state;
+  });
+  for (const std::string& name : config_.await_components()) {
+    auto it = peers_.find(name);
+    if (it == peers_.end() || it->second == nrmc_system_STATE_STARTING || it->second == nrmc_system_STATE_FAILED)
+      return false;
+  }
+  return image_w_.Matched() > 0;
+}
+
+Status VideoSourceNode::OnReady() {
+  runtime::WhenReady(
+      &loop_, [this] { return GraphReady(); },
+      [this] {
+        start_timer_.Set(dds_time() + static_cast<dds_duration_t>(config_.start_settle_s() * 1e9),
+                         [this] { return StartRun(); });
+        return Status::Ok();
+      });
+  return Status::Ok();
+}
+
+Status VideoSourceNode::StartRun() {
+  NRMC_RETURN_IF_ERROR(status().Set(nrmc_system_STATE_RUNNING, "learning", 0));
+  Say("video-source: graph ready; learning for " + std::to_string(learn_frames_) + " frames (" +
+      (Lockstep() ? "lockstep" : "realtime") + ", open loop)");
+  NRMC_RETURN_IF_ERROR(Publish());
+  if (Lockstep()) {
+    resend_timer_.Set(dds_time() + static_cast<dds_duration_t>(0.25e9), [this] { return OnResend(); });
+  } else {
+    tick_timer_.Set(sent_ns_ + static_cast<dds_duration_t>(Dt() * 1e9), [this] { return OnTick(); });
+  }
+  return Status::Ok();
+}
+
+Status VideoSourceNode::Publish() {
+  runtime::CameraFrame camera;
+  camera.frame = static_cast<uint64_t>(k_);
+  camera.t = static_cast<double>(k_) * Dt();
+  camera.phase = phase_;
+  camera.cancel_start = cancel_start_;
+  camera.intrinsics = calibration_.intrinsics;
+  camera.depth = model_.row(2).transpose();
+  runtime::CameraStateMsg state(camera);
+  NRMC_RETURN_IF_ERROR(state_w_.Write(state.msg));
+  NRMC_ASSIGN_OR_RETURN(nrmc_camera_Image * img, image_w_.Loan());
+  if (Status st = runtime::FillImage(camera, image_, img); !st.ok()) {
+    image_w_.Release(img);
+    return st;
+  }
+  const bool first = fresh_;
+  fresh_ = false;
+  img->stamps.capture_ns = dds_time();
+  sent_ns_ = img->stamps.capture_ns;
+  return Emit(image_w_, *img, !first);  // a lockstep resend is not counted twice
+}
+
+Status VideoSourceNode::Step() {
+  const int64_t next = k_ + 1;
+  if (phase_ == RunPhase::kCancelling && next - cancel_start_ >= cancel_frames_)
+    return Finish("the cancelling frames are done (" + std::to_string(cancel_frames_) + ")");
+  RunPhase phase = next < learn_frames_ ? RunPhase::kLearning : have_model_ ? RunPhase::kCancelling : RunPhase::kWaiting;
+  if (phase == RunPhase::kWaiting && Lockstep()) {
+    // No frames until the model is there (as camera-sim's WAITING); OnModel goes on.
+    if (!waiting_) {
+      waiting_ = true;
+      waiting_since_ns_ = dds_time();
+      NRMC_RETURN_IF_ERROR(status().Set(nrmc_system_STATE_RUNNING, "waiting for the model"));
+      Say("video-source: learning frames done; waiting for the model");
+    }
+    return Status::Ok();
+  }
+  NRMC_ASSIGN_OR_RETURN(std::optional<cv::Mat> frame, source_.Next());
+  if (!frame) return Finish("the video ended after " + std::to_string(source_.frames_read()) + " frames");
+  if (phase == RunPhase::kCancelling && cancel_start_ < 0) {
+    cancel_start_ = next;
+    NRMC_RETURN_IF_ERROR(status().Set(nrmc_system_STATE_RUNNING, "predicting"));
+    Say("video-source: model v" + std::to_string(model_version_) + "; predicting from frame " + std::to_string(next));
+  }
+  if (phase == RunPhase::kWaiting && !waiting_) waiting_since_ns_ = dds_time();
+  waiting_ = phase == RunPhase::kWaiting;
+  phase_ = phase;
+  k_ = next;
+  image_ = std::move(*frame);
+  answered_features_ = answered_prediction_ = false;
+  fresh_ = true;
+  return Publish();
+}
+
+Status VideoSourceNode::OnFeatures() {
+  NRMC_ASSIGN_OR_RETURN(std::vector<runtime::FeatureFrame> frames,
+                        runtime::TakeChecked(features_r_, status(), "features",
+                                             [](const nrmc_vision_Features& m) { return runtime::FromMsg(m, 0); }));
+  for (const runtime::FeatureFrame& f : frames) {
+    const uint64_t frame = f.camera.frame;
+    if (static_cast<int64_t>(frame) == k_) answered_features_ = true;
+    if (cancel_start_ >= 0 && static_cast<int64_t>(frame) > cancel_start_) {
+      const Eigen::Matrix2Xd xy = f.Normalized();
+      features_[frame] = Eigen::Map<const Eigen::VectorXd>(xy.data(), xy.size());
+      Judge(frame);
+    }
+  }
+  return Lockstep() ? TryAdvance() : Status::Ok();
+}
+
+Status VideoSourceNode::OnPrediction() {
+  std::vector<nrmc_control_Prediction> got;
+  std::vector<std::vector<double>> reference;
+  NRMC_RETURN_IF_ERROR(prediction_r_
+                           .Take([&](const nrmc_control_Prediction& p, const dds_sample_info_t&) {
+                             got.push_back(p);
+                             reference.emplace_back(p.predicted_reference._buffer,
+                                                    p.predicted_reference._buffer + p.predicted_reference._length);
+                           })
+                           .status());
+  for (size_t i = 0; i < got.size(); ++i) {
+    const nrmc_control_Prediction& p = got[i];
+    if (static_cast<int64_t>(p.frame) == k_) answered_prediction_ = true;
+    if (!p.usable || reference[i].empty() || predicted_.count(p.frame + 1) != 0) continue;
+    ++predictions_;
+    // a_hat(t + dt): the appearance of the next frame (docs/design.md, "Prediction").
+    predicted_[p.frame + 1] = Eigen::Map<const Eigen::VectorXd>(reference[i].data(), static_cast<Eigen::Index>(reference[i].size()));
+    Judge(p.frame + 1);
+  }
+  return Lockstep() ? TryAdvance() : Status::Ok();
+}
+
+void VideoSourceNode::Judge(uint64_t frame) {
+  const auto f = features_.find(frame), p = predicted_.find(frame);
+  if (f == features_.end() || p == predicted_.end()) {
+    while (features_.size() > 256) features_.erase(features_.begin());
+    while (predicted_.size() > 256) predicted_.erase(predicted_.begin());
+    return;
+  }
+  // The metric window (docs/design.md, "Metric"): settle_seconds into cancelling.
+  const double since = (static_cast<double>(frame) - 1 - static_cast<double>(cancel_start_)) * Dt();
+  if (f->second.size() == p->second.size() && since >= config_.run().settle_seconds() - 1e-9) {
+    double sum2 = 0;
+    const Eigen::Index n = f->second.size() / 2;
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double du = (p->second[2 * i] - f->second[2 * i]) * calibration_.intrinsics.fx;
+      const double dv = (p->second[2 * i + 1] - f->second[2 * i + 1]) * calibration_.intrinsics.fy;
+      sum2 += du * du + dv * dv;
+    }
+    const double rms = std::sqrt(sum2 / static_cast<double>(n));
+    error_sum2_ += rms * rms;
+    error_max_ = std::max(error_max_, rms);
+    ++error_frames_;
+  }
+  features_.erase(f);
+  predicted_.erase(p);
+}
+
+Status VideoSourceNode::OnModel() {
+  NRMC_ASSIGN_OR_RETURN(std::vector<runtime::ModelSample> models,
+                        runtime::TakeChecked(model_r_, status(), "model", runtime::FromModelMsg));
+  if (models.empty() || models.back().version <= model_version_) return Status::Ok();
+  model_version_ = models.back().version;
+  Say("video-source: model v" + std::to_string(model_version_) + " received at t = " +
+      std::to_string(static_cast<double>(k_) * Dt()) + " s");
+  have_model_ = true;
+  if (waiting_ && Lockstep()) return Step();
+  return Status::Ok();
+}
+
+Status VideoSourceNode::TryAdvance() {
+  if (summarized_ || waiting_ || !answered_features_) return Status::Ok();
+  if (phase_ == RunPhase::kCancelling && !answered_prediction_) return Status::Ok();
+  return Step();
+}
+
+Status VideoSourceNode::OnResend() {
+  if (summarized_) return Status::Ok();
+  resend_timer_.Set(dds_time() + static_cast<dds_duration_t>(0.25e9), [this] { return OnResend(); });
+  const double since = (dds_time() - sent_ns_) * 1e-9;
+  if (waiting_) {
+    if ((dds_time() - waiting_since_ns_) * 1e-9 > config_.run().model_timeout_s())
+      return Status::FailedPrecondition("no model on " + std::string(topics::kModel) + " after " +
+                                        std::to_string(config_.run().model_timeout_s()) + " s (model_timeout_s)");
+    return Status::Ok();
+  }
+  if (since > config_.run().lockstep_timeout_s())
+    return Status::FailedPrecondition("lockstep: video-source waited " + std::to_string(since) + " s for the " +
+                                      (answered_features_ ? "prediction" : "features") + " of frame " + std::to_string(k_));
+  if (since > config_.run().lockstep_resend_s()) {
+    ++resends_;
+    Say("lockstep: no answer for frame " + std::to_string(k_) + "; sending it again");
+    return Publish();
+  }
+  return Status::Ok();
+}
+
+Status VideoSourceNode::OnTick() {
+  if (summarized_) return Status::Ok();
+  NRMC_RETURN_IF_ERROR(Step());
+  if (waiting_ && (dds_time() - waiting_since_ns_) * 1e-9 > config_.run().model_timeout_s())
+    return Status::FailedPrecondition("no model on " + std::string(topics::kModel) + " after " +
+                                      std::to_string(config_.run().model_timeout_s()) + " s (model_timeout_s)");
+  if (!summarized_) tick_timer_.Set(sent_ns_ + static_cast<dds_duration_t>(Dt() * 1e9), [this] { return OnTick(); });
+  return Status::Ok();
+}
+
+Status VideoSourceNode::Finish(const std::string& why) {
+  const double rms = error_frames_ > 0 ? std::sqrt(error_sum2_ / static_cast<double>(error_frames_)) : NAN;
+  JsonObject j;
+  j.Add("source", config_.source()).Add("intrinsics", config_.intrinsics()).Add("ended", why);
+  j.Add("clock", Lockstep() ? "lockstep" : "realtime").Add("rate_hz", config_.run().rate_hz());
+  j.Add("frames", static_cast<double>(k_ + 1)).Add("learn_frames", static_cast<double>(learn_frames_));
+  j.Add("cancel_start", static_cast<double>(cancel_start_)).Add("model_version", static_cast<double>(model_version_));
+  j.Add("predictions", static_cast<double>(predictions_)).Add("prediction_error_frames", static_cast<double>(error_frames_));
+  j.Add("prediction_error_px", rms).Add("prediction_error_max_px", error_max_);
+  j.Add("lockstep_resends", static_cast<double>(resends_));
+  char text[640];
+  std::snprintf(text, sizeof(text),
+                "video-source summary: %s\n  %lld frames of %s (%s at %g Hz, open loop); %lld learning, model v%u, "
+                "predicting from frame %lld\n  one-frame prediction error %.4f px RMS (max %.4f) over %lld frames "
+                "from settle_seconds %g on; %lld predictions\n",
+                why.c_str(), static_cast<long long>(k_ + 1), config_.source().c_str(), Lockstep() ? "lockstep" : "realtime",
+                config_.run().rate_hz(), static_cast<long long>(learn_frames_), model_version_,
+                static_cast<long long>(cancel_start_), rms, error_max_, static_cast<long long>(error_frames_),
+                config_.run().settle_seconds(), static_cast<long long>(predictions_));
+  std::fputs(text, stdout);
+  std::fflush(stdout);
+  if (!config_.summary_path().empty()) {
+    const std::string json_path = config_.summary_path();
+    std::string txt_path = json_path;
+    const size_t dot = txt_path.rfind(".json");
+    txt_path = (dot != std::string::npos ? txt_path.substr(0, dot) : txt_path) + ".txt";
+    std::ofstream(json_path) << j.ToString() << "\n";
+    std::ofstream(txt_path) << text;
+    if (!std::ifstream(json_path)) return Status::Io("cannot write the summary to " + json_path);
+  }
+  runtime::CameraFrame done;
+  done.frame = static_cast<uint64_t>(k_);
+  done.t = static_cast<double>(k_) * Dt();
+  done.phase = RunPhase::kDone;
+  done.intrinsics = calibration_.intrinsics;
+  runtime::CameraStateMsg state(done);
+  NRMC_RETURN_IF_ERROR(state_w_.Write(state.msg));
+  NRMC_RETURN_IF_ERROR(status().Set(nrmc_system_STATE_STOPPING, "run complete: " + why));
+  summarized_ = true;
+  loop_.Stop();
+  return Status::Ok();
+}
+
+Status VideoSourceNode::AfterLoop(Status loop_status) {
+  NRMC_RETURN_IF_ERROR(loop_status);
+  if (summarized_) return Status::Ok();
+  return Status::FailedPrecondition("stopped before the run ended");
+}
+
+}  // namespace nrmc::video_source
