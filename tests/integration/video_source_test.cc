@@ -115,5 +115,24 @@ TEST(VideoSourceTest, BadIntrinsicsOrCameraFailTheRunNamingIt) {
   fails("no-camera", "camera:97", tmp / "camera.yaml", "video source camera:97: the camera cannot be opened");
 }
 
+// As every component's (cli_test.cc): a bad configuration is file:line and field, exit 2.
+TEST(VideoSourceTest, CliRejectsBadConfigurationsAndFlags) {
+  const std::string binary = std::string(NRMC_BUILD_DIR) + "/bin/nrmc-video-source";
+  const RunResult range = RunCommand({binary, "--config", DataFile("bad-range-component.pbtxt"), "--domain", "79"}, 20);
+  ASSERT_TRUE(range.started) << range.output;
+  EXPECT_EQ(range.exit_code, 2) << range.output;
+  EXPECT_NE(range.output.find("bad-range-component.pbtxt:4:"), std::string::npos) << range.output;
+  EXPECT_NE(range.output.find("run.rate_hz"), std::string::npos) << range.output;
+  TempDir tmp("nrmc-video-source");
+  ASSERT_TRUE(tmp.ok());
+  WriteFile(tmp / "empty-source.pbtxt", "intrinsics: \"camera.yaml\"\n");
+  const RunResult empty = RunCommand({binary, "--config", tmp / "empty-source.pbtxt", "--domain", "79"}, 20);
+  EXPECT_EQ(empty.exit_code, 2) << empty.output;
+  EXPECT_NE(empty.output.find("source: empty: a video file, camera:N or /dev/videoN"), std::string::npos) << empty.output;
+  const RunResult unknown = RunCommand({binary, "--bogus"}, 20);
+  EXPECT_EQ(unknown.exit_code, 2) << unknown.output;
+  EXPECT_NE(unknown.output.find("unknown argument '--bogus'"), std::string::npos) << unknown.output;
+}
+
 }  // namespace
 }  // namespace nrmc::itest
