@@ -58,7 +58,6 @@ add_subdirectory(components/launcher)
 add_subdirectory(components/monitor)
 add_subdirectory(components/recorder)
 add_subdirectory(components/bridge)
-
 add_subdirectory(components/video_source)
 
 if(NRMC_BUILD_FUZZERS)
