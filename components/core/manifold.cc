@@ -326,19 +326,28 @@ Projection PhaseTracker::Update(const Eigen::VectorXd& c, double t) {
   phase_ = WrapPhase(phase_);
   last_t_ = t;
   // Track the coefficient noise actually seen, so the prior keeps its weight.
-  const double a = std::clamp(options_.sigma_smoothing, 0.0, 1.0);
-  const double floor = std::max(options_.min_measurement_sigma, manifold_->fit_rms());
-  const double seen2 = delta > 0 ? std::min(distance * distance, delta * delta * sigma2_) : distance * distance;
-  sigma2_ = std::max((1 - a) * sigma2_ + a * seen2, floor * floor);
-  if (options_.reacquire_distance > 0 && distance > options_.reacquire_distance) {
-    if (++far_frames_ >= options_.reacquire_frames) {
-      Acquire(t);
-      ++reacquisitions_;
-    }
-  } else {
-    far_frames_ = 0;
+  if (internal::AfterPhaseUpdate(options_, manifold_->fit_rms(), distance, &sigma2_, &far_frames_)) {
+    Acquire(t);
+    ++reacquisitions_;
   }
   return {WrapPhase(map), distance};
+}
+
+bool internal::AfterPhaseUpdate(const PhaseTrackerOptions& options, double fit_rms, double distance, double* sigma2,
+                                int* far_frames) {
+  const double a = std::clamp(options.sigma_smoothing, 0.0, 1.0), delta = options.huber_delta;
+  const double floor = std::max(options.min_measurement_sigma, fit_rms);
+  const double seen2 = delta > 0 ? std::min(distance * distance, delta * delta * *sigma2) : distance * distance;
+  *sigma2 = std::max((1 - a) * *sigma2 + a * seen2, floor * floor);
+  if (options.reacquire_distance > 0 && distance > options.reacquire_distance) {
+    if (++*far_frames >= options.reacquire_frames) {
+      *far_frames = 0;
+      return true;
+    }
+  } else {
+    *far_frames = 0;
+  }
+  return false;
 }
 
 }  // namespace nrmc

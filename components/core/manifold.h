@@ -97,6 +97,17 @@ void LocatePhase(double phase, int knots, int* segment, double* t);
 inline int Mod(int i, int n) { return ((i % n) + n) % n; }
 }  // namespace internal
 
+struct PhaseTrackerOptions;
+namespace internal {
+// What both phase trackers do after a frame: the coefficient noise actually
+// seen (an EMA of the squared distance, clipped at the Huber threshold,
+// floored at max(min_measurement_sigma, fit_rms)^2) into *sigma2, and the
+// count of frames farther than reacquire_distance; true when it reaches
+// reacquire_frames (reacquire now).
+bool AfterPhaseUpdate(const PhaseTrackerOptions& options, double fit_rms, double distance, double* sigma2,
+                      int* far_frames);
+}  // namespace internal
+
 // Wraps to [0, 1).
 double WrapPhase(double phase);
 // Wraps a phase difference to [-0.5, 0.5).

@@ -392,18 +392,10 @@ Projection TwoPhaseTracker::Update(const Eigen::VectorXd& c, double t) {
   state_.x(0) = WrapPhase(state_.x(0));
   state_.x(2) = WrapPhase(state_.x(2));
   last_t_ = t;
-  // The coefficient noise actually seen (as the one-phase tracker).
-  const double a = std::clamp(options_.sigma_smoothing, 0.0, 1.0), delta = options_.huber_delta;
-  const double floor = std::max(options_.min_measurement_sigma, torus_->fit_rms());
-  const double seen2 = delta > 0 ? std::min(distance * distance, delta * delta * sigma2_) : distance * distance;
-  sigma2_ = std::max((1 - a) * sigma2_ + a * seen2, floor * floor);
-  if (options_.reacquire_distance > 0 && distance > options_.reacquire_distance) {
-    if (++far_frames_ >= options_.reacquire_frames) {
-      Acquire(t);
-      ++reacquisitions_;
-    }
-  } else {
-    far_frames_ = 0;
+  // The coefficient noise actually seen, and a loss (as the one-phase tracker).
+  if (internal::AfterPhaseUpdate(options_, torus_->fit_rms(), distance, &sigma2_, &far_frames_)) {
+    Acquire(t);
+    ++reacquisitions_;
   }
   return {WrapPhase(state_.x(0)), distance};
 }
