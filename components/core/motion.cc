@@ -262,12 +262,12 @@ struct ChangeSchedule {
 // numbers, so a run is bit-identical to the unchanged motion until at_s.
 class ChangedMotion final : public MotionModel {
  public:
-  ChangedMotion(std::unique_ptr<MotionModel> base, const MotionChange& change)
+  ChangedMotion(std::unique_ptr<MotionModel> base, const MotionChange& change, const Eigen::Vector3d& centroid)
       : MotionModel(base->rest_shape()),
         base_(std::move(base)),
         change_(change),
         schedule_{change.at_s, change.transition_s, change.frequency_scale},
-        breathing_(rest_.colwise() - rest_.rowwise().mean()) {}
+        breathing_(rest_.colwise() - centroid) {}
   const std::string& kind() const override { return base_->kind(); }
   Eigen::Matrix3Xd Points(double t) const override {
     if (t <= change_.at_s) return base_->Points(t);
@@ -362,8 +362,17 @@ Result<Eigen::Matrix3Xd> MakeRestShape(const ObjectConfig& object) {
 }
 
 Result<std::unique_ptr<MotionModel>> MakeMotion(const MotionConfig& m, const ObjectConfig& object) {
-  NRMC_RETURN_IF_ERROR(Validate(m));
+  NRMC_RETURN_IF_ERROR(Validate(m));  // before the object's errors, as always
   NRMC_ASSIGN_OR_RETURN(Eigen::Matrix3Xd rest, MakeRestShape(object));
+  const Eigen::Vector3d centroid = rest.rowwise().mean();
+  return MakeMotionOn(m, object, std::move(rest), centroid);
+}
+
+Result<std::unique_ptr<MotionModel>> MakeMotionOn(const MotionConfig& m, const ObjectConfig& object,
+                                                  Eigen::Matrix3Xd rest, const Eigen::Vector3d& centroid) {
+  NRMC_RETURN_IF_ERROR(Validate(m));
+  if (rest.cols() == 0 || !rest.allFinite() || !centroid.allFinite())
+    return Status::InvalidArgument("motion: the rest points must be finite and not empty");
   const Eigen::Vector3d center = object.center_w;
   Sway sway{center + m.pivot_offset_m, m.axis_w.normalized(), m.amplitude_deg * M_PI / 180.0, m.frequency_hz};
   std::unique_ptr<MotionModel> model;
@@ -381,7 +390,7 @@ Result<std::unique_ptr<MotionModel>> MakeMotion(const MotionConfig& m, const Obj
     for (const auto& k : MotionKinds()) known += (known.empty() ? "" : ", ") + k;
     return Status::InvalidArgument("motion.kind '" + m.kind + "' is unknown (known: " + known + ")");
   }
-  if (m.change.at_s >= 0) model = std::make_unique<ChangedMotion>(std::move(model), m.change);
+  if (m.change.at_s >= 0) model = std::make_unique<ChangedMotion>(std::move(model), m.change, centroid);
   return model;
 }
 

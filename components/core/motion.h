@@ -105,6 +105,14 @@ Result<Eigen::Matrix3Xd> MakeRestShape(const ObjectConfig& object);
 // (each names the field and the value).
 Result<std::unique_ptr<MotionModel>> MakeMotion(const MotionConfig& motion, const ObjectConfig& object);
 
+// The same motion on any rest points of the object (e.g. a dense mesh over
+// the object's square, or points picked on it): a point moves as it would in
+// MakeMotion, given where it is at rest. `centroid` is the centre of the new
+// mode of a MotionChange (MakeMotion: the rest shape's centroid). Errors: as
+// MakeMotion, empty or non-finite points.
+Result<std::unique_ptr<MotionModel>> MakeMotionOn(const MotionConfig& motion, const ObjectConfig& object,
+                                                  Eigen::Matrix3Xd rest, const Eigen::Vector3d& centroid);
+
 // Time-average of the points over [t0, t1] (the partial 3-D model's mean shape).
 Eigen::Matrix3Xd MeanShape(const MotionModel& motion, double t0, double t1, int samples = 2000);
 

@@ -137,14 +137,6 @@ std::vector<cv::Rect> MergeOverlapping(std::vector<cv::Rect> rects) {
 // Adds N(0, sigma^2) per pixel from OpenCV's RNG (a fixed multiply-with-carry
 // generator with a Ziggurat normal, so the same seed gives the same image on
 // every platform, unlike std::normal_distribution), ~10x faster than hashing
-// per pixel: noise covers the whole image every frame.
-void AddNoise(double sigma, uint64_t seed, cv::Mat* acc) {
-  cv::Mat noise(acc->size(), CV_32F);
-  cv::RNG rng(Mix64(seed) | 1u);  // cv::RNG maps a zero state to a fixed one
-  rng.fill(noise, cv::RNG::NORMAL, 0.0, sigma);
-  *acc += noise;
-}
-
 // True if the centre lies on a pixel of the image (pixel centres are integers).
 bool InsideImage(const Eigen::Vector2d& c, int width, int height) {
   return c.x() >= -0.5 && c.x() < width - 0.5 && c.y() >= -0.5 && c.y() < height - 0.5;
@@ -163,13 +155,24 @@ cv::Mat FullFrame(const std::vector<Eigen::Vector2d>& centers_px, const RenderOp
     cv::GaussianBlur(acc, acc, cv::Size(0, 0), options.blur_sigma_px, options.blur_sigma_px,
                      cv::BORDER_REPLICATE);
   }
-  if (options.noise_sigma > 0) AddNoise(options.noise_sigma, noise_seed, &acc);
+  if (options.noise_sigma > 0) AddImageNoise(options.noise_sigma, noise_seed, &acc);
   cv::Mat image;
   acc.convertTo(image, CV_8UC1);  // rounds to nearest and saturates to [0, 255]
   return image;
 }
 
 }  // namespace
+
+// OpenCV's RNG: a fixed multiply-with-carry generator with a Ziggurat normal,
+// so the same seed gives the same image on every platform, unlike
+// std::normal_distribution; ~10x faster than hashing per pixel (noise covers
+// the whole image every frame).
+void AddImageNoise(double sigma, uint64_t seed, cv::Mat* acc) {
+  cv::Mat noise(acc->size(), CV_32F);
+  cv::RNG rng(Mix64(seed) | 1u);  // cv::RNG maps a zero state to a fixed one
+  rng.fill(noise, cv::RNG::NORMAL, 0.0, sigma);
+  *acc += noise;
+}
 
 Result<cv::Mat> RenderBlobs(const std::vector<Eigen::Vector2d>& centers_px,
                             const RenderOptions& options, uint64_t noise_seed) {
