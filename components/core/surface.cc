@@ -59,6 +59,32 @@ inline double Edge(const Eigen::Vector2d& a, const Eigen::Vector2d& b, double px
   return (b.x() - a.x()) * (py - a.y()) - (b.y() - a.y()) * (px - a.x());
 }
 
+// Calls f(a, b, c) with the vertex indices of each of the mesh's triangles
+// (two per grid cell of a side x side vertex grid).
+template <typename F>
+void ForEachTriangle(int side, F&& f) {
+  for (int row = 0; row + 1 < side; ++row)
+    for (int col = 0; col + 1 < side; ++col) {
+      const Eigen::Index v00 = static_cast<Eigen::Index>(row) * side + col, v01 = v00 + 1, v10 = v00 + side,
+                         v11 = v10 + 1;
+      f(v00, v01, v11);
+      f(v00, v11, v10);
+    }
+}
+
+// Barycentric coordinates of (x, y) in the projected triangle; false when
+// outside or degenerate.
+bool Barycentric(const Eigen::Matrix2Xd& px, Eigen::Index ia, Eigen::Index ib, Eigen::Index ic, double x, double y,
+                 Eigen::Vector3d* w) {
+  const Eigen::Vector2d a = px.col(ia), b = px.col(ib), c = px.col(ic);
+  const double area = Edge(a, b, c.x(), c.y());
+  if (std::abs(area) < 1e-12) return false;
+  const double wa = Edge(b, c, x, y) / area, wb = Edge(c, a, x, y) / area, wc = 1.0 - wa - wb;
+  if (wa < -1e-9 || wb < -1e-9 || wc < -1e-9) return false;
+  *w = Eigen::Vector3d(wa, wb, wc);
+  return true;
+}
+
 }  // namespace
 
 cv::Mat MakeSurfaceTexture(int side, uint64_t seed) {
@@ -198,38 +224,29 @@ Result<SurfaceRenderer::Projected> SurfaceRenderer::Project(const Pose& T_cw, do
 void SurfaceRenderer::Rasterise(const Projected& p, cv::Mat* acc) const {
   const int w = options_.width, h = options_.height;
   cv::Mat zbuf(h, w, CV_32FC1, cv::Scalar(std::numeric_limits<float>::infinity()));
-  const int cells = side_ - 1;
-  for (int row = 0; row < cells; ++row)
-    for (int col = 0; col < cells; ++col) {
-      const Eigen::Index v00 = static_cast<Eigen::Index>(row) * side_ + col, v01 = v00 + 1, v10 = v00 + side_,
-                         v11 = v10 + 1;
-      const Eigen::Index tris[2][3] = {{v00, v01, v11}, {v00, v11, v10}};
-      for (const auto& tri : tris) {
-        const Eigen::Vector2d a = p.px.col(tri[0]), b = p.px.col(tri[1]), c = p.px.col(tri[2]);
-        const double area = Edge(a, b, c.x(), c.y());
-        if (std::abs(area) < 1e-12) continue;
-        // Pixel centres at integer coordinates inside the triangle's box.
-        const int x0 = std::max(0, static_cast<int>(std::ceil(std::min({a.x(), b.x(), c.x()}))));
-        const int x1 = std::min(w - 1, static_cast<int>(std::floor(std::max({a.x(), b.x(), c.x()}))));
-        const int y0 = std::max(0, static_cast<int>(std::ceil(std::min({a.y(), b.y(), c.y()}))));
-        const int y1 = std::min(h - 1, static_cast<int>(std::floor(std::max({a.y(), b.y(), c.y()}))));
-        for (int y = y0; y <= y1; ++y) {
-          float* out = acc->ptr<float>(y);
-          float* zrow = zbuf.ptr<float>(y);
-          for (int x = x0; x <= x1; ++x) {
-            const double wa = Edge(b, c, x, y) / area, wb = Edge(c, a, x, y) / area, wc = 1.0 - wa - wb;
-            if (wa < -1e-9 || wb < -1e-9 || wc < -1e-9) continue;
-            const float z = static_cast<float>(wa * p.z[tri[0]] + wb * p.z[tri[1]] + wc * p.z[tri[2]]);
-            if (!(z < zrow[x])) continue;
-            zrow[x] = z;
-            const Eigen::Vector2d tc = wa * texcoord_.col(tri[0]) + wb * texcoord_.col(tri[1]) + wc * texcoord_.col(tri[2]);
-            const float shade = static_cast<float>(wa * p.shade[tri[0]] + wb * p.shade[tri[1]] + wc * p.shade[tri[2]]);
-            const float spec = static_cast<float>(wa * p.spec[tri[0]] + wb * p.spec[tri[1]] + wc * p.spec[tri[2]]);
-            out[x] = Bilinear(texture_, tc.x(), tc.y()) * shade + spec;
-          }
-        }
+  ForEachTriangle(side_, [&](Eigen::Index ia, Eigen::Index ib, Eigen::Index ic) {
+    const Eigen::Vector2d a = p.px.col(ia), b = p.px.col(ib), c = p.px.col(ic);
+    // Pixel centres at integer coordinates inside the triangle's box.
+    const int x0 = std::max(0, static_cast<int>(std::ceil(std::min({a.x(), b.x(), c.x()}))));
+    const int x1 = std::min(w - 1, static_cast<int>(std::floor(std::max({a.x(), b.x(), c.x()}))));
+    const int y0 = std::max(0, static_cast<int>(std::ceil(std::min({a.y(), b.y(), c.y()}))));
+    const int y1 = std::min(h - 1, static_cast<int>(std::floor(std::max({a.y(), b.y(), c.y()}))));
+    for (int y = y0; y <= y1; ++y) {
+      float* out = acc->ptr<float>(y);
+      float* zrow = zbuf.ptr<float>(y);
+      for (int x = x0; x <= x1; ++x) {
+        Eigen::Vector3d bw;
+        if (!Barycentric(p.px, ia, ib, ic, x, y, &bw)) continue;
+        const float z = static_cast<float>(bw[0] * p.z[ia] + bw[1] * p.z[ib] + bw[2] * p.z[ic]);
+        if (!(z < zrow[x])) continue;
+        zrow[x] = z;
+        const Eigen::Vector2d tc = bw[0] * texcoord_.col(ia) + bw[1] * texcoord_.col(ib) + bw[2] * texcoord_.col(ic);
+        const float shade = static_cast<float>(bw[0] * p.shade[ia] + bw[1] * p.shade[ib] + bw[2] * p.shade[ic]);
+        const float spec = static_cast<float>(bw[0] * p.spec[ia] + bw[1] * p.spec[ib] + bw[2] * p.spec[ic]);
+        out[x] = Bilinear(texture_, tc.x(), tc.y()) * shade + spec;
       }
     }
+  });
 }
 
 Result<cv::Mat> SurfaceRenderer::Render(const Pose& T_cw, double t, uint64_t noise_seed) const {
@@ -257,27 +274,17 @@ Result<Eigen::Matrix3Xd> SurfaceRenderer::RestPointsAt(const Pose& T_cw, double 
   NRMC_ASSIGN_OR_RETURN(Projected p, Project(T_cw, t));
   const Eigen::Matrix3Xd& rest = mesh_->rest_shape();
   Eigen::Matrix3Xd out(3, static_cast<Eigen::Index>(px.size()));
-  const int cells = side_ - 1;
   for (size_t q = 0; q < px.size(); ++q) {
     const Eigen::Vector2d& x = px[q];
     double best_z = std::numeric_limits<double>::infinity();
-    for (int row = 0; row < cells; ++row)
-      for (int col = 0; col < cells; ++col) {
-        const Eigen::Index v00 = static_cast<Eigen::Index>(row) * side_ + col, v01 = v00 + 1, v10 = v00 + side_,
-                           v11 = v10 + 1;
-        const Eigen::Index tris[2][3] = {{v00, v01, v11}, {v00, v11, v10}};
-        for (const auto& tri : tris) {
-          const Eigen::Vector2d a = p.px.col(tri[0]), b = p.px.col(tri[1]), c = p.px.col(tri[2]);
-          const double area = Edge(a, b, c.x(), c.y());
-          if (std::abs(area) < 1e-12) continue;
-          const double wa = Edge(b, c, x.x(), x.y()) / area, wb = Edge(c, a, x.x(), x.y()) / area, wc = 1 - wa - wb;
-          if (wa < -1e-9 || wb < -1e-9 || wc < -1e-9) continue;
-          const double z = wa * p.z[tri[0]] + wb * p.z[tri[1]] + wc * p.z[tri[2]];
-          if (z >= best_z) continue;
-          best_z = z;
-          out.col(static_cast<Eigen::Index>(q)) = wa * rest.col(tri[0]) + wb * rest.col(tri[1]) + wc * rest.col(tri[2]);
-        }
-      }
+    ForEachTriangle(side_, [&](Eigen::Index ia, Eigen::Index ib, Eigen::Index ic) {
+      Eigen::Vector3d bw;
+      if (!Barycentric(p.px, ia, ib, ic, x.x(), x.y(), &bw)) return;
+      const double z = bw[0] * p.z[ia] + bw[1] * p.z[ib] + bw[2] * p.z[ic];
+      if (z >= best_z) return;
+      best_z = z;
+      out.col(static_cast<Eigen::Index>(q)) = bw[0] * rest.col(ia) + bw[1] * rest.col(ib) + bw[2] * rest.col(ic);
+    });
     if (!std::isfinite(best_z)) {
       std::ostringstream m;
       m << "surface: pixel (" << x.x() << ", " << x.y() << ") does not see the surface";
