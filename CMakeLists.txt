@@ -20,7 +20,7 @@ option(NRMC_BUILD_FUZZERS "Build the libFuzzer harnesses (clang)" OFF)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 # Debian's split OpenCV packages ship no CMake config; cmake/FindNrmcOpenCV.cmake
 # makes imported targets nrmc::opencv_<module> for the modules we use.
-find_package(NrmcOpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d)
+find_package(NrmcOpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d video)
 # videoio (its FFmpeg back-end: libavcodec, libx264): nrmc-record video, the video source.
 find_package(NrmcOpenCV REQUIRED COMPONENTS videoio)
 

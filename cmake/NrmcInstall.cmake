@@ -125,7 +125,7 @@ set(CPACK_DEBIAN_PACKAGE_SECTION science)
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
 set(CPACK_DEBIAN_PACKAGE_DEPENDS "iceoryx, openssl")
 set(CPACK_DEBIAN_PACKAGE_SUGGESTS
-    "iproute2, openssh-client, cyclonedds-dev, libeigen3-dev, libopenblas-dev, libopencv-core-dev, libopencv-imgproc-dev, libprotobuf-dev, libssl-dev")
+    "iproute2, openssh-client, cyclonedds-dev, libeigen3-dev, libopenblas-dev, libopencv-core-dev, libopencv-imgproc-dev, libopencv-video-dev, libprotobuf-dev, libssl-dev")
 include(CPack)
 
 # tests/package installs everything: every installed target first.

@@ -12,6 +12,7 @@ packages=(
   libopencv-calib3d-dev   # tests compare our projection with cv::projectPoints
   libopencv-videoio-dev   # nrmc-record video: cv::VideoWriter (its FFmpeg back-end writes H.264 with libx264)
   ffmpeg                  # ffprobe: tests/recorder judges the video of a run with it
+  libopencv-video-dev     # natural features: pyramidal Lucas-Kanade (core/lk_tracker.cc)
   libgtest-dev libgmock-dev libbenchmark-dev
   cyclonedds-dev cyclonedds-tools   # DDS transport (C API, idlc) and ddsperf
   libprotobuf-dev protobuf-compiler # configuration, compose files, persisted data

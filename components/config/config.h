@@ -81,6 +81,7 @@ Status ValidateServoController(const ServoControllerConfig& c, const std::string
 ::nrmc::RenderOptions ToCore(const RenderConfig& c, const CameraModel& camera);
 ::nrmc::DetectOptions ToCore(const DetectConfig& c);
 ::nrmc::TrackerOptions ToCore(const TrackingConfig& c);
+::nrmc::LkOptions ToCore(const LkConfig& c, int max_lost_frames);
 ::nrmc::LearnOptions ToCore(const PcaConfig& pca, const ManifoldConfig& manifold);
 ::nrmc::PhaseTrackerOptions ToCore(const PhaseTrackerConfig& c);
 ::nrmc::ControlOptions ToCore(const ControlConfig& c);

@@ -79,6 +79,19 @@ Eigen::Vector3d ToEigen(const Vec3& v) { return Eigen::Vector3d(v.x(), v.y(), v.
   r.peak = c.peak();
   r.noise_sigma = c.noise_sigma();
   r.blur_sigma_px = c.blur_sigma_px();
+  r.mode = c.mode() == RenderConfig::TEXTURED ? ::nrmc::RenderOptions::Mode::kTextured
+                                              : ::nrmc::RenderOptions::Mode::kBlobs;  // UNSPECIFIED: rejected before
+  const SurfaceConfig& s = c.surface();
+  r.surface.mesh_cells = s.mesh_cells();
+  r.surface.texture_px = s.texture_px();
+  r.surface.texture_seed = s.texture_seed();
+  r.surface.ambient = s.ambient();
+  r.surface.diffuse = s.diffuse();
+  r.surface.specular = s.specular();
+  r.surface.shininess = s.shininess();
+  r.surface.light_circle_hz = s.light_circle_hz();
+  r.surface.blur_samples = s.blur_samples();
+  r.surface.exposure_s = s.exposure_s();
   return r;
 }
 
@@ -107,6 +120,18 @@ Eigen::Vector3d ToEigen(const Vec3& v) { return Eigen::Vector3d(v.x(), v.y(), v.
   t.min_gate_px = c.min_gate_px();
   t.max_gate_px = c.max_gate_px();
   return t;
+}
+
+::nrmc::LkOptions ToCore(const LkConfig& c, int max_lost_frames) {
+  ::nrmc::LkOptions l;
+  l.window_px = c.window_px();
+  l.pyramid_levels = c.pyramid_levels();
+  l.max_fb_error_px = c.max_fb_error_px();
+  l.max_flow_deviation_px = c.max_flow_deviation_px();
+  l.neighbours = c.neighbours();
+  l.reacquire_gate_px = c.reacquire_gate_px();
+  l.max_lost_frames = max_lost_frames;
+  return l;
 }
 
 ::nrmc::LearnOptions ToCore(const PcaConfig& pca, const ManifoldConfig& manifold) {
@@ -219,6 +244,15 @@ Result<::nrmc::SimulationConfig> ToSimulationConfig(const Compose& compose) {
     return Status::InvalidArgument("field predictor.depth.method: METHOD_UNSPECIFIED has no core equivalent");
   if (compose.predictor().method() == PredictorConfig::METHOD_UNSPECIFIED)
     return Status::InvalidArgument("field predictor.method: METHOD_UNSPECIFIED has no core equivalent");
+
+  if (sim.render().mode() == RenderConfig::MODE_UNSPECIFIED)
+    return Status::InvalidArgument("field camera_sim.render.mode: MODE_UNSPECIFIED has no core equivalent");
+  if (compose.feature_tracker().tracking().mode() == TrackingConfig::MODE_UNSPECIFIED)
+    return Status::InvalidArgument("field feature_tracker.tracking.mode: MODE_UNSPECIFIED has no core equivalent");
+  if (compose.feature_tracker().tracking().lk().window_px() % 2 == 0)
+    return Status::InvalidArgument("field feature_tracker.tracking.lk.window_px: " +
+                                   std::to_string(compose.feature_tracker().tracking().lk().window_px()) +
+                                   " must be odd");
   ::nrmc::SimulationConfig s;
   s.object = ToCore(sim.object());
   s.motion = ToCore(sim.motion());
@@ -235,6 +269,9 @@ Result<::nrmc::SimulationConfig> ToSimulationConfig(const Compose& compose) {
     s.occlusions.push_back({.point = o.point(), .at_s = o.at_s(), .duration_s = o.duration_s()});
   s.detect = ToCore(compose.feature_tracker().detect());
   s.tracker = ToCore(compose.feature_tracker().tracking());
+  s.tracking_mode = compose.feature_tracker().tracking().mode() == TrackingConfig::LK ? ::nrmc::TrackingMode::kLk
+                                                                                    : ::nrmc::TrackingMode::kBlobs;
+  s.lk = ToCore(compose.feature_tracker().tracking().lk(), s.tracker.max_lost_frames);
   s.learn = ToCore(compose.manifold_learner().pca(), compose.manifold_learner().manifold());
   s.phase = ToCore(compose.predictor().phase());
   s.manifold_depth = ToCore(compose.predictor().depth());

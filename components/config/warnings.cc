@@ -27,6 +27,10 @@ std::string Fixed(double v, int digits) {
 // is lost for good and the run fails (docs/design.md, "Failing fast").
 std::optional<std::string> LeavesTheImage(const Compose& compose) {
   const CameraSimConfig& sim = compose.camera_sim();
+  // A textured surface's points are picked on the reference frame's image, in
+  // its central half (docs/design.md, "Natural features"), not the object's
+  // grid; only the run knows them, and its tracker reports a loss.
+  if (sim.render().mode() == RenderConfig::TEXTURED) return std::nullopt;
   const ::nrmc::ObjectConfig object = ToCore(sim.object());
   auto motion = ::nrmc::MakeMotion(ToCore(sim.motion()), object);
   if (!motion.ok()) return std::nullopt;  // an error of validation, not a warning

@@ -1,5 +1,6 @@
 #include "core/closed_loop.h"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -55,6 +56,7 @@ class Driver {
   LoopCounters counters_;
   double trace_prediction_error_ = std::numeric_limits<double>::quiet_NaN();
   double trace_phase_ = 0;
+  double max_track_error_px_ = 0;
   std::vector<FrameTrace> trace_;
 };
 
@@ -62,6 +64,9 @@ Result<FeatureFrame> Driver::Track(const WorldFrame& wf) {
   NRMC_ASSIGN_OR_RETURN(std::optional<TrackerOutput> out, tracker_.Process({wf.camera, wf.image}));
   NRMC_RETURN_IF_ERROR(tracker_.Healthy());
   if (!out) return Status::Internal("the tracker gave no features");
+  if (out->features.px.cols() == wf.true_px.cols())
+    for (Eigen::Index i = 0; i < wf.true_px.cols(); ++i)
+      max_track_error_px_ = std::max(max_track_error_px_, (out->features.px.col(i) - wf.true_px.col(i)).norm());
   if (out->desired) servo_.SetDesired(out->features);
   return std::move(out->features);
 }
@@ -177,6 +182,7 @@ Result<SimulationResult> Driver::Run() {
                         world_->judge().Summary(ControlModeName(c_.control.mode), world_->frame(),
                                                 world_->learn_frames(), world_->cancel_frames(), counters_));
   r.trace = std::move(trace_);
+  r.max_track_error_px = max_track_error_px_;
   return r;
 }
 

@@ -175,6 +175,8 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::fputs(nrmc::SummaryText(*result).c_str(), stdout);
+  std::printf("  tracked features within %.2f px of their true projections (every frame)\n",
+              result->max_track_error_px);
   if (!options.json_path.empty()) {
     if (!WriteFile(options.json_path, nrmc::SummaryJson(*result).ToString() + "\n")) {
       std::fprintf(stderr, "nrmc-simulate: cannot write %s\n", options.json_path.c_str());

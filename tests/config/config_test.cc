@@ -937,6 +937,57 @@ TEST(ToSimulationConfigTest, UnspecifiedEnumsHaveNoCoreEquivalent) {
   EXPECT_TRUE(Contains(r.status().message(), "servo_controller.control.mode"));
 }
 
+// The textured surface and natural features (docs/design.md, "Textured
+// surface", "Natural features"): every field carried; the two modes only together.
+TEST(ToSimulationConfigTest, TexturedSurfaceAndNaturalFeaturesAreCarried) {
+  const std::string text = R"pb(
+    camera_sim { render { mode: TEXTURED surface { mesh_cells: 40 texture_px: 512 texture_seed: 3 ambient: 0.2
+                                                   diffuse: 0.8 specular: 50 shininess: 12 light_circle_hz: 0.4
+                                                   blur_samples: 3 exposure_s: 0.02 } } }
+    feature_tracker { tracking { mode: LK max_lost_frames: 7
+                                 lk { window_px: 15 pyramid_levels: 2 max_fb_error_px: 0.7
+                                      max_flow_deviation_px: 3 neighbours: 5 reacquire_gate_px: 4 } } }
+  )pb";
+  auto compose = ParseCompose(text, "textured.pbtxt");
+  ASSERT_TRUE(compose.ok()) << compose.status().message();
+  auto r = ToSimulationConfig(*compose);
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  const ::nrmc::SurfaceOptions& f = r->render.surface;
+  EXPECT_EQ(r->render.mode, ::nrmc::RenderOptions::Mode::kTextured);
+  EXPECT_EQ(f.mesh_cells, 40);
+  EXPECT_EQ(f.texture_px, 512);
+  EXPECT_EQ(f.texture_seed, 3u);
+  EXPECT_EQ(f.ambient, 0.2);
+  EXPECT_EQ(f.diffuse, 0.8);
+  EXPECT_EQ(f.specular, 50);
+  EXPECT_EQ(f.shininess, 12);
+  EXPECT_EQ(f.light_circle_hz, 0.4);
+  EXPECT_EQ(f.blur_samples, 3);
+  EXPECT_EQ(f.exposure_s, 0.02);
+  EXPECT_EQ(r->tracking_mode, ::nrmc::TrackingMode::kLk);
+  EXPECT_EQ(r->lk.window_px, 15);
+  EXPECT_EQ(r->lk.pyramid_levels, 2);
+  EXPECT_EQ(r->lk.max_fb_error_px, 0.7);
+  EXPECT_EQ(r->lk.max_flow_deviation_px, 3);
+  EXPECT_EQ(r->lk.neighbours, 5);
+  EXPECT_EQ(r->lk.reacquire_gate_px, 4);
+  EXPECT_EQ(r->lk.max_lost_frames, 7);
+  EXPECT_TRUE(::nrmc::ValidateSimulationConfig(*r).ok());
+  // The defaults: blobs both ways.
+  auto d = ToSimulationConfig(Compose());
+  ASSERT_TRUE(d.ok());
+  EXPECT_EQ(d->render.mode, ::nrmc::RenderOptions::Mode::kBlobs);
+  EXPECT_EQ(d->tracking_mode, ::nrmc::TrackingMode::kBlobs);
+}
+
+TEST(ToSimulationConfigTest, TexturedSurfaceNeedsNaturalFeaturesAndAnOddWindow) {
+  for (const char* text : {"camera_sim { render { mode: TEXTURED } }", "feature_tracker { tracking { mode: LK } }"})
+    EXPECT_TRUE(Contains(ComposeError(text),
+                         "camera_sim.render.mode TEXTURED goes with feature_tracker.tracking.mode LK"));
+  EXPECT_TRUE(Contains(ComposeError("feature_tracker { tracking { lk { window_px: 20 } } }"),
+                       "feature_tracker.tracking.lk.window_px: 20 must be odd"));
+}
+
 // ---------------------------------------------------------------- warnings
 
 TEST(ComposeWarningsTest, TheShippedComposeFilesHaveNone) {

@@ -45,6 +45,25 @@ TEST(ScenarioTest, OscillatoryCancels) {
   EXPECT_EQ(r.model_updates, 0) << "a steady motion asks for no update";
 }
 
+// The must-hold of the textured surface (docs/design.md, "Natural features"):
+// the same sway seen on a textured surface through 50 natural features (LK)
+// cancels within 2x of the blobs' rho, every feature stays within 4 px of the
+// true projection of its own surface point in every frame (features are >= 10
+// px apart: a swapped id would be further; translation-only LK under the
+// sway's rotation accounts for up to ~2.7 px), and none is ever lost.
+TEST(ScenarioTest, TexturedSurfaceWithinTwiceTheBlobsAndNoIdSwapped) {
+  const SimulationResult& blobs = RunCompose(ComposePath("oscillatory.pbtxt"));
+  const SimulationResult& r = RunCompose(ComposePath("textured.pbtxt"));
+  EXPECT_EQ(r.points, 50);
+  EXPECT_EQ(r.frames, 3000);
+  EXPECT_LT(r.ratio, 2 * blobs.ratio);
+  EXPECT_LT(r.max_track_error_px, 4.0);
+  EXPECT_GT(r.max_track_error_px, 0.0) << "the truth must be the simulator's, not the tracker's";
+  EXPECT_EQ(r.lost_feature_frames, 0);
+  std::printf("[scenario] textured: rho %.6g against the blobs' %.6g (x%.3f); features within %.3f px of the truth\n",
+              r.ratio, blobs.ratio, r.ratio / blobs.ratio, r.max_track_error_px);
+}
+
 // 10 dB of noise: near the noise floor (~0.30), far from passive (1).
 TEST(ScenarioTest, ThrobbingApproachesTheNoiseFloor) {
   const SimulationResult& r = RunCompose(ComposePath("throbbing.pbtxt"));

@@ -5,6 +5,7 @@
 #include <utility>
 #include <vector>
 
+#include "core/lk_tracker.h"
 #include "core/random.h"
 
 namespace nrmc {
@@ -26,7 +27,20 @@ Result<std::unique_ptr<CameraWorld>> CameraWorld::Make(const WorldOptions& o) {
     return Status::InvalidArgument("learn_seconds and cancel_seconds must be > 0");
   if (o.delay_frames < 0) return Status::InvalidArgument("delay_frames = " + std::to_string(o.delay_frames) + " < 0");
   std::unique_ptr<CameraWorld> w(new CameraWorld(o));
-  NRMC_ASSIGN_OR_RETURN(w->motion_, MakeMotion(o.motion, o.object));
+  if (o.render.mode == RenderOptions::Mode::kTextured) {
+    // The object's points are the surface's points under the natural features
+    // the tracker will choose on the reference frame (the same selection on
+    // the same image: docs/design.md, "Natural features").
+    NRMC_ASSIGN_OR_RETURN(w->surface_, SurfaceRenderer::Make(o.render, o.object, o.motion, o.camera));
+    auto first = w->surface_->Render(o.reference_pose, 0, Mix64(o.seed) ^ Mix64(0));
+    if (!first.ok()) return first.status().WithContext("reference frame");
+    auto chosen = SelectSurfaceFeatures(*first, o.object.num_points);
+    if (!chosen.ok()) return chosen.status().WithContext("reference frame");
+    NRMC_ASSIGN_OR_RETURN(Eigen::Matrix3Xd rest, w->surface_->RestPointsAt(o.reference_pose, 0, *chosen));
+    NRMC_ASSIGN_OR_RETURN(w->motion_, MakeMotionOn(o.motion, o.object, std::move(rest), o.object.center_w));
+  } else {
+    NRMC_ASSIGN_OR_RETURN(w->motion_, MakeMotion(o.motion, o.object));
+  }
   // The K the controller and the predictor believe; its own seed so image noise does not move it.
   w->calibrated_k_ = PerturbedIntrinsics(o.camera, o.intrinsics_error, o.seed ^ 0x6b65ull);
   w->mean_shape_ = MeanShape(*w->motion_, 0, o.learn_seconds);
@@ -57,13 +71,20 @@ Result<WorldFrame> CameraWorld::Render() {
   const Eigen::Matrix3Xd p_w = motion_->Points(t);
   auto px_true = ProjectPixels(true_k_, T_, p_w);
   if (!px_true.ok()) return px_true.status().WithContext(where());
-  std::vector<Eigen::Vector2d> centres;
-  centres.reserve(px_true->cols());
-  for (Eigen::Index i = 0; i < px_true->cols(); ++i)
-    if (!Occluded(static_cast<int>(i), t)) centres.push_back(px_true->col(i));
   WorldFrame f;
   // Noise keyed by the frame: a resend renders the same image.
-  NRMC_ASSIGN_OR_RETURN(f.image, RenderBlobs(centres, options_.render, Mix64(options_.seed) ^ Mix64(k_)));
+  const uint64_t noise_seed = Mix64(options_.seed) ^ Mix64(k_);
+  if (surface_) {
+    auto image = surface_->Render(T_, t, noise_seed);
+    if (!image.ok()) return image.status().WithContext(where());
+    f.image = std::move(image).value();
+  } else {
+    std::vector<Eigen::Vector2d> centres;
+    centres.reserve(px_true->cols());
+    for (Eigen::Index i = 0; i < px_true->cols(); ++i)
+      if (!Occluded(static_cast<int>(i), t)) centres.push_back(px_true->col(i));
+    NRMC_ASSIGN_OR_RETURN(f.image, RenderBlobs(centres, options_.render, noise_seed));
+  }
   auto depth = depth_->Depths(T_, p_w, static_cast<uint64_t>(k_));
   if (!depth.ok()) return depth.status().WithContext(where());
 
@@ -100,6 +121,7 @@ Result<WorldFrame> CameraWorld::Render() {
       f.oracle_feedforward = TrueFeatureVelocity(*motion_, T_, t0, t1, dt_);
     }
   }
+  f.true_px = std::move(px_true).value();
   last_rendered_ = k_;
   return f;
 }

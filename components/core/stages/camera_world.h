@@ -2,7 +2,9 @@
 // camera, and the run's metrics from ground truth.
 //
 // CameraWorld moves the object (core/motion), renders what the camera sees
-// (core/render), gives each frame's camera state (pose, calibrated K, the
+// (core/render; render.mode TEXTURED: the textured surface of core/surface,
+// whose points under the natural features chosen on the reference frame are
+// then the object's points: docs/design.md, "Natural features"), gives each frame's camera state (pose, calibrated K, the
 // depths of the partial 3-D model or the sensor), applies the twist of each
 // frame (after delay_frames: an actuation delay) and walks the run's phases:
 // LEARNING at the reference pose for learn_frames; then, once the model is
@@ -32,6 +34,7 @@
 #include "core/motion.h"
 #include "core/render.h"
 #include "core/stages/frame.h"
+#include "core/surface.h"
 #include "core/stages/judge.h"
 #include "core/status.h"
 
@@ -66,6 +69,7 @@ struct WorldOptions {
 struct WorldFrame {
   CameraFrame camera;
   cv::Mat image;
+  Eigen::Matrix2Xd true_px;  // the object points' true projections (true K, this pose): the judge's truth
   double residual_px = 0, passive_px = 0;  // cancelling frames only
   Eigen::VectorXd oracle_feedforward, oracle_lead;  // cancelling frames, when oracle
   bool first_render = true;  // false: a resend of the same frame
@@ -118,6 +122,7 @@ class CameraWorld {
 
   WorldOptions options_;
   std::unique_ptr<MotionModel> motion_;
+  std::unique_ptr<SurfaceRenderer> surface_;  // render.mode TEXTURED
   Intrinsics true_k_, calibrated_k_;
   Eigen::Matrix3Xd mean_shape_;
   std::optional<DepthEstimator> depth_;

@@ -48,6 +48,10 @@ struct SimulationResult {
   bool motion_changes = false;
   double rho_before_change = 0, rho_after_change = 0;
   int model_updates = 0;                  // versions after the first that reached the judge
+  // In process only (RunSimulation; not in the summary): the largest distance
+  // of a tracked feature from the true projection of its object point, over
+  // every frame and feature (px): an id swap or a drifting track shows here.
+  double max_track_error_px = 0;
   std::vector<FrameTrace> trace;          // when record_trace
 };
 

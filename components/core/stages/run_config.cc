@@ -31,6 +31,8 @@ WorldOptions WorldOptionsFor(const SimulationConfig& c) {
 TrackerStageOptions TrackerOptionsFor(const SimulationConfig& c) {
   TrackerStageOptions t;
   t.tracking = c.tracker;
+  t.mode = c.tracking_mode;
+  t.lk = c.lk;
   t.detect = c.detect;
   t.window_px = c.detect_window_px;
   t.rate_hz = c.frame_rate_hz;
@@ -110,6 +112,13 @@ Status ValidateSimulationConfig(const SimulationConfig& c) {
     if (!(o.at_s >= 0 && std::isfinite(o.at_s)) || !(o.duration_s > 0 && std::isfinite(o.duration_s)))
       return Status::InvalidArgument(what + ": at_s must be >= 0 and duration_s > 0");
   }
+
+  if (c.render.mode == RenderOptions::Mode::kTextured && !c.occlusions.empty())
+    return Status::InvalidArgument("camera_sim.occlusion hides a blob; the textured surface has no occluder (yet)");
+  // Natural features need the textured surface and the other way round (docs/design.md, "Natural features").
+  if ((c.render.mode == RenderOptions::Mode::kTextured) != (c.tracking_mode == TrackingMode::kLk))
+    return Status::InvalidArgument(
+        "camera_sim.render.mode TEXTURED goes with feature_tracker.tracking.mode LK, BLOBS with BLOBS");
   if (c.update_enabled) {
     UpdateTriggerOptions trigger = c.trigger;
     if (trigger.window_frames == 0) trigger.window_frames = 1;  // one period, set with the first model

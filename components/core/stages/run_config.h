@@ -41,6 +41,8 @@ struct SimulationConfig {
   std::vector<Occlusion> occlusions;  // camera_sim.occlusion
   DetectOptions detect;
   TrackerOptions tracker;  // gates for 100 Hz; below 100 Hz the loop widens them by 100/rate
+  TrackingMode tracking_mode = TrackingMode::kBlobs;  // feature_tracker.tracking.mode
+  LkOptions lk;                                        // feature_tracker.tracking.lk (mode LK)
   LearnOptions learn;
   PhaseTrackerOptions phase;
   ManifoldDepthOptions manifold_depth;  // predictor.depth: parallax (default) or the paper's model depths

@@ -32,6 +32,8 @@ TrackerStage::TrackerStage(TrackerStageOptions options) : options_(std::move(opt
   // The gates are tuned for 100 Hz; keep the widened ones for every re-registration.
   options_.tracking = TrackerForRate(options_.tracking, options_.rate_hz);
   tracker_ = FeatureTracker(options_.tracking);
+  options_.lk.max_lost_frames = options_.tracking.max_lost_frames;
+  lk_ = LkTracker(options_.lk);
 }
 
 Result<std::optional<TrackerOutput>> TrackerStage::SetObjectModel(const Eigen::Matrix3Xd& points_w) {
@@ -64,6 +66,7 @@ Result<std::optional<TrackerOutput>> TrackerStage::Process(TrackerInput in) {
 }
 
 Result<std::optional<TrackerOutput>> TrackerStage::Track(TrackerInput in) {
+  if (options_.mode == TrackingMode::kLk) return TrackNatural(std::move(in));
   const uint64_t k = in.camera.frame;
   // A jump forgets the old registration even if this frame fails: the next
   // frame re-registers (the ids cannot be carried across the jump).
@@ -112,14 +115,51 @@ Result<std::optional<TrackerOutput>> TrackerStage::Track(TrackerInput in) {
   if (!tracker_.initialized()) NRMC_RETURN_IF_ERROR(tracker_.Initialize(templ, *detections).WithContext(Where(k)));
   auto tracked = tracker_.Update(*detections, ego, frames);
   if (!tracked.ok()) return tracked.status().WithContext(Where(k));
+  return Publish(std::move(in), *tracked);
+}
 
+Result<std::optional<TrackerOutput>> TrackerStage::TrackNatural(TrackerInput in) {
+  const uint64_t k = in.camera.frame;
+  // The registration carries over a camera jump: the camera's own motion
+  // (eq. 2 with the last depths) says where each feature went.
+  std::vector<Eigen::Vector2d> ego;
+  if (lk_.initialized() && last_ && last_->features.px.cols() == lk_.size())
+    ego = EgoDisplacement(last_->features, in.camera);
+  const Eigen::Index n = lk_.initialized() ? lk_.size() : object_points_.cols();
+  if (in.camera.depth.size() != 0 && in.camera.depth.size() != n)
+    return Status::InvalidArgument(Where(k) + ": depth for " + std::to_string(in.camera.depth.size()) +
+                                   " points, tracking " + std::to_string(n));
+  if (!lk_.initialized()) {
+    // Feature i is the model's point i: the same selection camera-sim made on
+    // this image. A feature far from the model's projection means the two did
+    // not see the same surface (docs/design.md, "Natural features").
+    auto chosen = SelectSurfaceFeatures(in.image, static_cast<int>(n));
+    if (!chosen.ok()) return chosen.status().WithContext(Where(k));
+    auto model_px = ProjectPixels(in.camera.intrinsics, in.camera.pose, object_points_);
+    if (!model_px.ok()) return model_px.status().WithContext(Where(k));
+    for (Eigen::Index i = 0; i < n; ++i) {
+      const double d = ((*chosen)[static_cast<size_t>(i)] - model_px->col(i)).norm();
+      if (!(d <= options_.tracking.init_gate_px))
+        return Status::FailedPrecondition(Where(k) + ": natural feature " + std::to_string(i) + " is " +
+                                          std::to_string(d) + " px from the model's point " + std::to_string(i) +
+                                          " (more than init_gate_px): does camera-sim render TEXTURED?");
+    }
+    NRMC_RETURN_IF_ERROR(lk_.Initialize(in.image, *chosen).WithContext(Where(k)));
+  }
+  auto tracked = lk_.Update(in.image, ego);
+  if (!tracked.ok()) return tracked.status().WithContext(Where(k));
+  return Publish(std::move(in), *tracked);
+}
+
+std::optional<TrackerOutput> TrackerStage::Publish(TrackerInput in, const std::vector<TrackedFeature>& tracked) {
+  const uint64_t k = in.camera.frame;
   TrackerOutput out;
   FeatureFrame& f = out.features;
-  f.px.resize(2, static_cast<Eigen::Index>(tracked->size()));
-  f.measured.assign(tracked->size(), false);
-  f.valid.assign(tracked->size(), true);
+  f.px.resize(2, static_cast<Eigen::Index>(tracked.size()));
+  f.measured.assign(tracked.size(), false);
+  f.valid.assign(tracked.size(), true);
   const TrackedFeature* lost = nullptr;
-  for (const TrackedFeature& t : *tracked) {
+  for (const TrackedFeature& t : tracked) {
     f.px.col(t.id) = t.px;
     f.measured[static_cast<size_t>(t.id)] = t.measured;
     if (!t.measured) ++f.unmeasured;
@@ -145,7 +185,7 @@ Result<std::optional<TrackerOutput>> TrackerStage::Track(TrackerInput in) {
   f.camera = std::move(in.camera);
   last_frame_ = static_cast<int64_t>(k);
   last_ = out;
-  return std::optional<TrackerOutput>(std::move(out));
+  return out;
 }
 
 }  // namespace nrmc

@@ -21,12 +21,21 @@
 
 #include "core/detect.h"
 #include "core/feature_tracker.h"
+#include "core/lk_tracker.h"
 #include "core/stages/frame.h"
 #include "core/status.h"
 
 namespace nrmc {
 
+// BLOBS: the blob detector and the gated tracker; LK: natural features
+// (core/lk_tracker: the partial 3-D model's N points are the N strongest
+// corners of the first frame, tracked by Lucas-Kanade; docs/design.md,
+// "Natural features").
+enum class TrackingMode { kBlobs, kLk };
+
 struct TrackerStageOptions {
+  TrackingMode mode = TrackingMode::kBlobs;
+  LkOptions lk;             // mode LK (max_lost_frames: tracking's)
   TrackerOptions tracking;  // gates for 100 Hz (widened below 100 Hz by TrackerForRate)
   DetectOptions detect;
   int window_px = 0;        // > 0: detect only in windows of this half-size (grown with the gate) around the predictions
@@ -64,9 +73,13 @@ class TrackerStage {
 
  private:
   Result<std::optional<TrackerOutput>> Track(TrackerInput in);
+  Result<std::optional<TrackerOutput>> TrackNatural(TrackerInput in);
+  // The frame's output from the tracked features (both modes); health and s_d.
+  std::optional<TrackerOutput> Publish(TrackerInput in, const std::vector<TrackedFeature>& tracked);
 
   TrackerStageOptions options_;
   FeatureTracker tracker_;
+  LkTracker lk_;
   Eigen::Matrix3Xd object_points_;
   std::optional<TrackerInput> pending_;  // a frame that came before the object model
   int64_t last_frame_ = -1;
