@@ -130,6 +130,8 @@ INSTANTIATE_TEST_SUITE_P(
                     Case{"oracle", ComposeFile("oscillatory-oracle.pbtxt"), 104, 120},
                     Case{"windowed", DataFile("oscillatory-windowed.pbtxt"), 106, 120},
                     Case{"delay", ComposeFile("oscillatory-delay.pbtxt"), 107, 120},
+                    // The textured surface and 50 natural features (docs/design.md, "Natural features").
+                    Case{"textured", ComposeFile("textured.pbtxt"), 80, 240},
                     Case{"change_with_update", ComposeFile("oscillatory-change.pbtxt"), 170, 240, UpdatedOverDds},
                     Case{"oscillatory_secured", ComposeFile("oscillatory.pbtxt"), 200, 150, Secured, {"--security"}}),
     [](const testing::TestParamInfo<Case>& info) { return std::string(info.param.name); });
