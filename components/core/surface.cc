@@ -72,18 +72,31 @@ void ForEachTriangle(int side, F&& f) {
     }
 }
 
-// Barycentric coordinates of (x, y) in the projected triangle; false when
-// outside or degenerate.
-bool Barycentric(const Eigen::Matrix2Xd& px, Eigen::Index ia, Eigen::Index ib, Eigen::Index ic, double x, double y,
-                 Eigen::Vector3d* w) {
-  const Eigen::Vector2d a = px.col(ia), b = px.col(ib), c = px.col(ic);
-  const double area = Edge(a, b, c.x(), c.y());
-  if (std::abs(area) < 1e-12) return false;
-  const double wa = Edge(b, c, x, y) / area, wb = Edge(c, a, x, y) / area, wc = 1.0 - wa - wb;
-  if (wa < -1e-9 || wb < -1e-9 || wc < -1e-9) return false;
-  *w = Eigen::Vector3d(wa, wb, wc);
-  return true;
-}
+// A projected triangle's barycentric coordinates, Edge's arithmetic with the
+// per-triangle terms hoisted out of the pixel loop (the same numbers).
+class TriangleWeights {
+ public:
+  TriangleWeights(const Eigen::Matrix2Xd& px, Eigen::Index ia, Eigen::Index ib, Eigen::Index ic)
+      : a_(px.col(ia)), b_(px.col(ib)), c_(px.col(ic)),
+        bc_(c_ - b_), ca_(a_ - c_), area_(Edge(a_, b_, c_.x(), c_.y())) {}
+  bool degenerate() const { return std::abs(area_) < 1e-12; }
+  const Eigen::Vector2d& a() const { return a_; }
+  const Eigen::Vector2d& b() const { return b_; }
+  const Eigen::Vector2d& c() const { return c_; }
+  // False when (x, y) is outside.
+  bool At(double x, double y, Eigen::Vector3d* w) const {
+    const double wa = (bc_.x() * (y - b_.y()) - bc_.y() * (x - b_.x())) / area_;
+    const double wb = (ca_.x() * (y - c_.y()) - ca_.y() * (x - c_.x())) / area_;
+    const double wc = 1.0 - wa - wb;
+    if (wa < -1e-9 || wb < -1e-9 || wc < -1e-9) return false;
+    *w = Eigen::Vector3d(wa, wb, wc);
+    return true;
+  }
+
+ private:
+  Eigen::Vector2d a_, b_, c_, bc_, ca_;
+  double area_;
+};
 
 }  // namespace
 
@@ -225,7 +238,9 @@ void SurfaceRenderer::Rasterise(const Projected& p, cv::Mat* acc) const {
   const int w = options_.width, h = options_.height;
   cv::Mat zbuf(h, w, CV_32FC1, cv::Scalar(std::numeric_limits<float>::infinity()));
   ForEachTriangle(side_, [&](Eigen::Index ia, Eigen::Index ib, Eigen::Index ic) {
-    const Eigen::Vector2d a = p.px.col(ia), b = p.px.col(ib), c = p.px.col(ic);
+    const TriangleWeights tw(p.px, ia, ib, ic);
+    if (tw.degenerate()) return;
+    const Eigen::Vector2d &a = tw.a(), &b = tw.b(), &c = tw.c();
     // Pixel centres at integer coordinates inside the triangle's box.
     const int x0 = std::max(0, static_cast<int>(std::ceil(std::min({a.x(), b.x(), c.x()}))));
     const int x1 = std::min(w - 1, static_cast<int>(std::floor(std::max({a.x(), b.x(), c.x()}))));
@@ -236,7 +251,7 @@ void SurfaceRenderer::Rasterise(const Projected& p, cv::Mat* acc) const {
       float* zrow = zbuf.ptr<float>(y);
       for (int x = x0; x <= x1; ++x) {
         Eigen::Vector3d bw;
-        if (!Barycentric(p.px, ia, ib, ic, x, y, &bw)) continue;
+        if (!tw.At(x, y, &bw)) continue;
         const float z = static_cast<float>(bw[0] * p.z[ia] + bw[1] * p.z[ib] + bw[2] * p.z[ic]);
         if (!(z < zrow[x])) continue;
         zrow[x] = z;
@@ -278,8 +293,9 @@ Result<Eigen::Matrix3Xd> SurfaceRenderer::RestPointsAt(const Pose& T_cw, double 
     const Eigen::Vector2d& x = px[q];
     double best_z = std::numeric_limits<double>::infinity();
     ForEachTriangle(side_, [&](Eigen::Index ia, Eigen::Index ib, Eigen::Index ic) {
+      const TriangleWeights tw(p.px, ia, ib, ic);
       Eigen::Vector3d bw;
-      if (!Barycentric(p.px, ia, ib, ic, x.x(), x.y(), &bw)) return;
+      if (tw.degenerate() || !tw.At(x.x(), x.y(), &bw)) return;
       const double z = bw[0] * p.z[ia] + bw[1] * p.z[ib] + bw[2] * p.z[ic];
       if (z >= best_z) return;
       best_z = z;
