@@ -40,12 +40,14 @@
 #include "core/control.h"
 #include "core/detect.h"
 #include "core/feature_tracker.h"
+#include "core/lk_tracker.h"
 #include "core/manifold.h"
 #include "core/motion.h"
 #include "core/random.h"
 #include "core/render.h"
 #include "core/status.h"
 #include "core/subspace.h"
+#include "core/surface.h"
 
 namespace nrmc {
 namespace {
@@ -418,6 +420,83 @@ void BM_TrackerUpdate(benchmark::State& state) {
 }
 
 BENCHMARK(BM_TrackerUpdate)->ArgName("N")->Arg(100)->Arg(1000)->UseRealTime()->Unit(benchmark::kMicrosecond);
+
+// The textured surface of compose/textured.pbtxt (1.6 m, texture 1536, the
+// default sway) and natural features on it (docs/design.md, "Textured surface",
+// "Natural features").
+Result<std::unique_ptr<SurfaceRenderer>> TexturedSurface(int blur_samples, double noise_sigma) {
+  RenderOptions render;
+  render.mode = RenderOptions::Mode::kTextured;
+  render.surface.texture_px = 1536;
+  render.surface.blur_samples = blur_samples;
+  render.noise_sigma = noise_sigma;
+  ObjectConfig object;
+  object.size_m = 1.6;
+  return SurfaceRenderer::Make(render, object, MotionConfig{}, Intrinsics{});
+}
+
+// One frame of the textured surface at 640 x 480 (t advancing at 100 Hz).
+void BM_RenderTextured(benchmark::State& state) {
+  auto surface = TexturedSurface(static_cast<int>(state.range(0)), static_cast<double>(state.range(1)));
+  if (SkipIfError(state, surface.status())) return;
+  int64_t k = 0;
+  for (auto _ : state) {
+    auto image = (*surface)->Render(Pose::Identity(), 0.01 * static_cast<double>(k), static_cast<uint64_t>(k));
+    ++k;
+    if (SkipIfError(state, image.status())) break;
+    benchmark::DoNotOptimize(image);
+  }
+  state.SetItemsProcessed(state.iterations());
+}
+BENCHMARK(BM_RenderTextured)
+    ->ArgNames({"blur", "noise"})
+    ->ArgsProduct({{1, 4}, {0, 5}})
+    ->UseRealTime()
+    ->Unit(benchmark::kMicrosecond);
+
+// One period of the sway (200 frames, t = 0 ... 1.99 s: the cycle closes).
+const std::vector<cv::Mat>& SwayFrames() {
+  static const std::vector<cv::Mat> frames = [] {
+    std::vector<cv::Mat> f;
+    auto surface = TexturedSurface(1, 0);
+    if (!surface.ok()) return f;
+    for (int k = 0; k < kTrackFrames; ++k) f.push_back(std::move((*surface)->Render(Pose::Identity(), 0.01 * k, 0)).value());
+    return f;
+  }();
+  return frames;
+}
+
+// The reference frame's selection of N natural features.
+void BM_SelectSurfaceFeatures(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  const std::vector<cv::Mat>& frames = SwayFrames();
+  for (auto _ : state) {
+    auto chosen = SelectSurfaceFeatures(frames[0], n);
+    if (SkipIfError(state, chosen.status())) break;
+    benchmark::DoNotOptimize(chosen);
+  }
+}
+BENCHMARK(BM_SelectSurfaceFeatures)->ArgName("N")->Arg(20)->Arg(50)->Arg(100)->Arg(200)->UseRealTime()->Unit(benchmark::kMicrosecond);
+
+// One LK update of N natural features on the swaying surface.
+void BM_LkUpdate(benchmark::State& state) {
+  const int n = static_cast<int>(state.range(0));
+  const std::vector<cv::Mat>& frames = SwayFrames();
+  auto chosen = SelectSurfaceFeatures(frames[0], n);
+  if (SkipIfError(state, chosen.status())) return;
+  LkTracker lk;
+  if (SkipIfError(state, lk.Initialize(frames[0], *chosen))) return;
+  int64_t k = 1, measured = 0;
+  for (auto _ : state) {
+    auto tracked = lk.Update(frames[static_cast<size_t>(k++ % kTrackFrames)]);
+    if (SkipIfError(state, tracked.status())) break;
+    measured += std::count_if(tracked->begin(), tracked->end(), [](const TrackedFeature& f) { return f.measured; });
+    benchmark::DoNotOptimize(tracked);
+  }
+  state.SetItemsProcessed(state.iterations());
+  state.counters["measured"] = static_cast<double>(measured) / std::max<double>(1.0, state.iterations() * n);
+}
+BENCHMARK(BM_LkUpdate)->ArgName("N")->Arg(20)->Arg(50)->Arg(100)->Arg(200)->UseRealTime()->Unit(benchmark::kMicrosecond);
 
 // ---------------------------------------------------------------------------
 // 5. The in-process closed loop (predictive mode, default oscillatory motion).
