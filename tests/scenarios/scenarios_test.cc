@@ -64,6 +64,18 @@ TEST(ScenarioTest, TexturedSurfaceWithinTwiceTheBlobsAndNoIdSwapped) {
               r.ratio, blobs.ratio, r.ratio / blobs.ratio, r.max_track_error_px);
 }
 
+// The camera jumps to the working pose at the first cancelling frame: the
+// natural features' ids carry over the jump (the camera's own motion predicts
+// where each went), so they still sit on their own surface points and the run
+// cancels (measured: rho 0.0081, features within 2.65 px).
+TEST(ScenarioTest, TexturedSurfaceKeepsItsIdsOverTheJumpToTheWorkingPose) {
+  const SimulationResult& r = RunCompose(DataPath("textured-working-pose.pbtxt"));
+  EXPECT_LT(r.ratio, 0.05);
+  EXPECT_GT(std::abs(r.passive_rms_px - 99.351), 0.5) << "working pose not applied?";
+  EXPECT_LT(r.max_track_error_px, 4.0);
+  EXPECT_EQ(r.lost_feature_frames, 0);
+}
+
 // 10 dB of noise: near the noise floor (~0.30), far from passive (1).
 TEST(ScenarioTest, ThrobbingApproachesTheNoiseFloor) {
   const SimulationResult& r = RunCompose(ComposePath("throbbing.pbtxt"));
