@@ -27,7 +27,7 @@ struct SurfaceOptions {
   double shininess = 30;        // Blinn-Phong exponent
   double light_circle_hz = 0.2; // the light's direction circles at this rate (the highlight moves)
   int blur_samples = 1;         // motion blur: renders averaged over the exposure (1: none)
-  double exposure_s = 0.01;     // the exposure the blur spans (ending at the frame's time)
+  double exposure_s = 0.01;     // the exposure the blur spans (centred on the frame's time)
 };
 
 struct RenderOptions {

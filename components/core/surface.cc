@@ -269,8 +269,9 @@ Result<cv::Mat> SurfaceRenderer::Render(const Pose& T_cw, double t, uint64_t noi
   const int n = s.blur_samples;
   cv::Mat acc;
   for (int k = 0; k < n; ++k) {
-    // Sub-frame times over the exposure, ending at t (docs/design.md, "Textured surface").
-    const double tk = n > 1 ? t - s.exposure_s * static_cast<double>(n - 1 - k) / (n - 1) : t;
+    // Sub-frame times over the exposure, centred on t: the frame's time is
+    // mid-exposure, so the blur adds no lag (docs/design.md, "Textured surface").
+    const double tk = n > 1 ? t + s.exposure_s * (static_cast<double>(k) / (n - 1) - 0.5) : t;
     NRMC_ASSIGN_OR_RETURN(Projected p, Project(T_cw, tk));
     cv::Mat one(options_.height, options_.width, CV_32FC1, cv::Scalar(options_.background));
     Rasterise(p, &one);

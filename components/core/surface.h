@@ -36,8 +36,8 @@ class SurfaceRenderer {
                                                        const MotionConfig& motion, const Intrinsics& true_camera);
 
   // The image (mono8) of the surface at time t seen from T_cw with the true
-  // camera: the mean over surface.blur_samples renders at t - exposure ...
-  // t (one render at t when 1), then noise_sigma.
+  // camera: the mean over surface.blur_samples renders at t - exposure / 2
+  // ... t + exposure / 2 (one render at t when 1), then noise_sigma.
   Result<cv::Mat> Render(const Pose& T_cw, double t, uint64_t noise_seed) const;
 
   // The rest positions (world, 3 x n) of the surface points seen at pixels

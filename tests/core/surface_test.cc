@@ -7,6 +7,7 @@
 #include <vector>
 
 #include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
 
 #include <gtest/gtest.h>
 
@@ -165,6 +166,38 @@ TEST(SurfaceTest, MotionBlurAveragesSubFrames) {
   s.render.surface.blur_samples = 4;
   auto still_blurred = s.Make()->Render(Pose::Identity(), 0.1, 1);
   EXPECT_EQ(MaxAbsDiff(*still_sharp, *still_blurred), 0);
+}
+
+// The frame's time is mid-exposure: at the sway's fastest (t = 0, ~2 px of
+// image motion per 5 ms) the blurred image sits where the sharp one at t does,
+// not half an exposure behind (which lagged the whole loop: rho 0.027 instead
+// of 0.0066 with 3 samples over 10 ms).
+TEST(SurfaceTest, MotionBlurIsCentredOnTheFrameTime) {
+  Scene s;
+  auto sharp = s.Make();
+  s.render.surface.blur_samples = 5;
+  s.render.surface.exposure_s = 0.01;
+  auto blurred = s.Make();
+  ASSERT_TRUE(sharp && blurred);
+  const cv::Mat at_t = *sharp->Render(Pose::Identity(), 0, 1), half_behind = *sharp->Render(Pose::Identity(), -0.005, 1);
+  const cv::Mat blur_t = *blurred->Render(Pose::Identity(), 0, 1);
+  std::vector<cv::Point2f> corners;
+  cv::goodFeaturesToTrack(at_t(cv::Rect(160, 120, 320, 240)), corners, 30, 0.01, 10);
+  ASSERT_GE(corners.size(), 20u);
+  for (cv::Point2f& c : corners) c += cv::Point2f(160, 120);
+  auto median_shift = [&](const cv::Mat& other) {
+    std::vector<cv::Point2f> moved = corners;
+    std::vector<uchar> st;
+    std::vector<float> err;
+    cv::calcOpticalFlowPyrLK(at_t, other, corners, moved, st, err);
+    std::vector<double> d;
+    for (size_t i = 0; i < corners.size(); ++i)
+      if (st[i]) d.push_back(std::hypot(moved[i].x - corners[i].x, moved[i].y - corners[i].y));
+    std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
+    return d[d.size() / 2];
+  };
+  EXPECT_GT(median_shift(half_behind), 1.5) << "the surface must move ~2 px in half an exposure";
+  EXPECT_LT(median_shift(blur_t), 0.3) << "the blur lags the frame's time";
 }
 
 TEST(SurfaceTest, BadOptionsNameTheField) {
