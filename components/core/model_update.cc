@@ -231,7 +231,7 @@ Result<AppearanceModel> UpdateAppearanceModel(const AppearanceModel& current, In
   }
   // (4) Commit: the learner's PCA moves on only with a model to show for it.
   *pca = std::move(copy).value();
-  return AppearanceModel{std::move(subspace).value(), std::move(manifold).value()};
+  return AppearanceModel{std::move(subspace).value(), std::move(manifold).value(), std::nullopt};
 }
 
 }  // namespace nrmc

@@ -350,7 +350,7 @@ TEST(PredictorStageTest, OnlyTheNextVersionIsAdoptedAndARefusedOneBlocksNothing)
   const Subspace subspace = Model(2).model.subspace;
   auto knots = Manifold::FromControlPoints(Eigen::MatrixXd::Zero(subspace.k(), 41), 2.0);
   ASSERT_TRUE(knots.ok());
-  EXPECT_EQ(refused(VersionedModel{2, Pose::Identity(), AppearanceModel{subspace, *knots}}),
+  EXPECT_EQ(refused(VersionedModel{2, Pose::Identity(), AppearanceModel{subspace, *knots, std::nullopt}}),
             "model v2 has 41 knots, the current v1 40 (an update keeps them)");
   EXPECT_TRUE(stage->TakeLog().empty()) << "nothing was swapped";
   // The real next version after all that.

@@ -65,7 +65,7 @@ StoredModel MakeModel(uint32_t version, int d, int k, int knots, int r, uint64_t
   auto manifold = Manifold::FromControlPoints(Gaussian(k, knots, seed + 2), 1.7 + 0.01 * seed, 0.0123);
   EXPECT_TRUE(manifold.ok());
   StoredModel m{version, 1718000000123456789 + static_cast<int64_t>(seed), "learned from 1000 frames", 1000, 0.01,
-                AppearanceModel{std::move(s), std::move(manifold).value()},
+                AppearanceModel{std::move(s), std::move(manifold).value(), std::nullopt},
                 MakePose(Eigen::Vector3d(0.1, -0.2, 0.3), Eigen::Vector3d(0.5, 1e-17, -2.0)), {}, {}};
   if (r > 0) {
     m.pca.count = 123.5;
