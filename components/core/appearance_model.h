@@ -126,6 +126,10 @@ class AppearancePredictor {
                     : two_ ? two_->PhasesAt(two_->last_time())(0) : tracker_.phase();
   }
   double rate() const { return fourier_ ? fourier_->rate_fast() : two_ ? two_->rates()(0) : tracker_.rate(); }
+  // The time of the last observation.
+  double last_time() const {
+    return fourier_ ? fourier_->last_time() : two_ ? two_->last_time() : tracker_.last_time();
+  }
   int reacquisitions() const { return fourier_ || !two_ ? tracker_.reacquisitions() : two_->reacquisitions(); }
   bool two_rhythms() const { return two_.has_value(); }
   const AppearanceModel& model() const { return *model_; }

@@ -202,7 +202,7 @@ void BM_PredictAppearance(benchmark::State& state) {
   int64_t i = 0;
   auto predictor = AcquiredPredictor(*data, &i);
   if (SkipIfError(state, predictor.status())) return;
-  const double t_last = (*predictor)->tracker().last_time();
+  const double t_last = (*predictor)->last_time();
   int j = 0;
   for (auto _ : state) {
     // One frame ahead, with a varying sub-frame offset.
