@@ -194,6 +194,10 @@ std::string ToJson(const nrmc_model_AppearanceModel& m) {
   j.Key("control_points").DoubleSeq(m.control_points).Key("period_s").Num(m.period_s).Key("fit_rms").Num(m.fit_rms);
   j.Key("reference_pose");
   PoseOut(j, m.reference_pose);
+  j.Key("torus_knots_fast").Int(m.torus_knots_fast).Key("torus_knots_slow").Int(m.torus_knots_slow);
+  j.Key("torus_control_points").DoubleSeq(m.torus_control_points);
+  j.Key("torus_period_fast_s").Num(m.torus_period_fast_s).Key("torus_period_slow_s").Num(m.torus_period_slow_s);
+  j.Key("torus_fit_rms").Num(m.torus_fit_rms);
   return j.Close().Take();
 }
 std::string ToJson(const nrmc_model_UpdateRequest& m) {

@@ -136,7 +136,10 @@ TEST(BridgeJudgeTest, FoxgloveClientDecodesALiveRunAndReadersFollowSubscriptions
   TempDir tmp("nrmc-bridge-judge");
   ASSERT_TRUE(tmp.ok());
   std::string compose = ReadFile(ComposeFile("oscillatory.pbtxt"));
-  compose = Replace(compose, "learn_seconds: 10", "learn_seconds: 4");
+  // 12 s of learning: the graph must still be running when the judge subscribes
+  // (after images have flowed unsubscribed for a while). A lockstep run is as
+  // fast as the machine: 700 frames ended before the subscription on an idle one.
+  compose = Replace(compose, "learn_seconds: 10", "learn_seconds: 12");
   compose = Replace(compose, "cancel_seconds: 20", "cancel_seconds: 3");
   compose = Replace(compose, "settle_seconds: 2", "settle_seconds: 1");
   WriteFile(tmp / "short.pbtxt", compose);
@@ -155,6 +158,11 @@ TEST(BridgeJudgeTest, FoxgloveClientDecodesALiveRunAndReadersFollowSubscriptions
   std::unique_ptr<Process> judge = Process::Start(NodeJudge({"live", url, tmp.path()}));
   ASSERT_TRUE(judge);
   ASSERT_TRUE(judge->WaitForLine("judge: connected: 17 channels", 30)) << judge->output();
+  // The client that stops reading connects now and subscribes with the judge
+  // (DIR/go), so the run cannot end before it has its first image.
+  std::unique_ptr<Process> slow = Process::Start(NodeJudge({"slow", url, "3", tmp.path()}));
+  ASSERT_TRUE(slow);
+  ASSERT_TRUE(slow->WaitForLine("judge: slow client connected", 30)) << slow->output();
   std::unique_ptr<Process> launch =
       Process::Start({LaunchBinary(), tmp / "short.pbtxt", "--domain", std::to_string(kDomainRun), "--out", tmp / "out",
                       "--timeout", "300", "--quiet"});
@@ -174,7 +182,7 @@ TEST(BridgeJudgeTest, FoxgloveClientDecodesALiveRunAndReadersFollowSubscriptions
   const std::vector<std::string> idle = ReaderLines(*bridge);
   ASSERT_FALSE(idle.empty());
   EXPECT_EQ(idle.back(),
-            "nrmc-bridge: readers: none; clients 1; from DDS 0 samples (0 bytes), sent 0 messages (0 bytes), dropped 0")
+            "nrmc-bridge: readers: none; clients 2; from DDS 0 samples (0 bytes), sent 0 messages (0 bytes), dropped 0")
       << "a reader without a subscription while images flow";
   // Discovery agrees: the tracker's image reader is there, none of the bridge's.
   EXPECT_TRUE(discovered.WaitFor("feature-tracker", bridge.get(), 10, [&](const auto& t) { return t.count(image); }));
@@ -186,12 +194,10 @@ TEST(BridgeJudgeTest, FoxgloveClientDecodesALiveRunAndReadersFollowSubscriptions
     return t == std::set<std::string>{image, "nrmc/camera/ground_truth", "nrmc/vision/features",
                                       "nrmc/vision/desired_features", "nrmc/control/twist"};
   })) << "discovery does not show the subscribed topics' readers";
-  std::unique_ptr<Process> slow = Process::Start(NodeJudge({"slow", url, "3"}));
-  ASSERT_TRUE(slow);
 
   ASSERT_TRUE(launch->Wait(330)) << launch->output();
   ASSERT_EQ(launch->exit_code(), 0) << Tail(launch->lines());
-  ASSERT_TRUE(slow->Wait(60));
+  ASSERT_TRUE(slow->Wait(60)) << slow->output();
   EXPECT_EQ(slow->exit_code(), 0) << slow->output();
   std::printf("[bridge] %s", slow->output().c_str());
   ASSERT_EQ(recorder->Signal(SIGINT), 0);

@@ -18,7 +18,7 @@
 //     each channel's receive timestamps never go back. The recorder may lose samples of
 //     a keep-last writer when it lags: those are counted, and at least 90 % (and 20)
 //     of each channel's messages must have been compared.
-//   node ws_judge.js slow URL SECONDS
+//   node ws_judge.js slow URL SECONDS [DIR]
 //     Subscribes to the image, then stops reading its socket for SECONDS (the bridge's
 //     queue for it must fill and drop), then destroys the socket without a close.
 //   node ws_judge.js hostile URL
@@ -217,11 +217,14 @@ function compare(received, expectedPath) {
               `every RawImage and feature annotation matches the recorded sample of its capture time`);
 }
 
-async function slow(url, seconds) {
+async function slow(url, seconds, dir) {
   const { ws, client } = connect(url);
   let channels = null;
   client.on("advertise", (list) => (channels = list));
   await waitFor(() => channels, 20000, "advertise");
+  console.log("judge: slow client connected");
+  // With DIR: subscribe when the live judge does (DIR/go), while images still flow.
+  if (dir) await waitFor(() => fs.existsSync(path.join(dir, "go")), 120000, "the go file");
   client.subscribe(channels.find((c) => c.topic === "nrmc/camera/image").id);
   let n = 0;
   client.on("message", () => ++n);
@@ -331,7 +334,7 @@ async function wait(url) {
 const [mode, url, arg] = process.argv.slice(2);
 const run = {
   live: () => live(url, arg),
-  slow: () => slow(url, Number(arg)),
+  slow: () => slow(url, Number(arg), process.argv[5]),
   hostile: () => hostile(url),
   wait: () => wait(url),
 }[mode];
