@@ -430,12 +430,7 @@ void CameraSimNode::TakeStatuses() {
 
 bool CameraSimNode::GraphReady() {
   TakeStatuses();
-  for (const std::string& name : config_.await_components()) {
-    auto it = peers_.find(name);
-    if (it == peers_.end() || it->second == nrmc_system_STATE_STARTING || it->second == nrmc_system_STATE_FAILED)
-      return false;
-  }
-  return image_w_.Matched() > 0 && twist_r_.Matched() > 0;
+  return runtime::PeersReady(peers_, config_.await_components()) && image_w_.Matched() > 0 && twist_r_.Matched() > 0;
 }
 
 Status CameraSimNode::StartRun() {

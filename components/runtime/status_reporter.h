@@ -31,6 +31,19 @@ const char* RefusalName(Refusal r);  // "malformed", "writer", "frame", "envelop
 // "STARTING", "READY", "RUNNING", "DEGRADED", "STOPPING", "FAILED".
 const char* StateName(nrmc_system_ComponentState state);
 
+// The run's start gate over the status topic: every component of `names` has
+// reported a state other than STARTING and FAILED (camera-sim's and the video
+// source's await_components).
+template <typename Names>
+bool PeersReady(const std::map<std::string, nrmc_system_ComponentState>& peers, const Names& names) {
+  for (const std::string& name : names) {
+    auto it = peers.find(name);
+    if (it == peers.end() || it->second == nrmc_system_STATE_STARTING || it->second == nrmc_system_STATE_FAILED)
+      return false;
+  }
+  return true;
+}
+
 class StatusReporter {
  public:
   static Result<StatusReporter> Create(const Participant& participant, const std::string& component);

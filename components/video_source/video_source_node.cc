@@ -107,12 +107,7 @@ bool VideoSourceNode::GraphReady() {
   (void)status_r_.Take([&](const nrmc_system_ComponentStatus& s, const dds_sample_info_t&) {
     if (s.component != nullptr) peers_[s.component] = s.state;
   });
-  for (const std::string& name : config_.await_components()) {
-    auto it = peers_.find(name);
-    if (it == peers_.end() || it->second == nrmc_system_STATE_STARTING || it->second == nrmc_system_STATE_FAILED)
-      return false;
-  }
-  return image_w_.Matched() > 0;
+  return runtime::PeersReady(peers_, config_.await_components()) && image_w_.Matched() > 0;
 }
 
 Status VideoSourceNode::OnReady() {
