@@ -14,10 +14,11 @@
 # tokens joined by "+":
 #   secured  DDS Security (nrmc-launch --security: credentials generated per run,
 #            everything authenticated and encrypted; docs/design.md, "Security")
-#   rt       SCHED_FIFO priorities (docs/design.md, "Real-time scheduling"), higher
-#            downstream so a frame in flight finishes before new work starts:
-#            camera-sim 81, feature-tracker 82, predictor 83, servo-controller 84
-#            (the learner stays on the normal scheduler); ddsperf runs at 84 too. Root only.
+#   rt       SCHED_FIFO priorities of the loops (docs/design.md, "Real-time scheduling";
+#            each node's DDS threads run one above its loop), higher downstream so a
+#            frame in flight finishes before new work starts: camera-sim 81,
+#            feature-tracker 82, predictor 83, servo-controller 84 (the learner stays on
+#            the normal scheduler); ddsperf runs at 84 too. Root only.
 #   shm      the image over shared memory (nrmc-launch --shared-memory; docs/design.md,
 #            "Shared memory"); its hop's baseline is then nrmc-bench-image-hop
 #            --shared-memory (ddsperf cannot use shared memory in 0.10.2)
@@ -114,6 +115,9 @@ for rate in "${rates[@]}"; do
       frames=$(grep -o '"cancel_frames": [0-9]*' "$run/summary.json" | grep -o '[0-9]*$')
       dropped=$(grep -o '"frames_dropped": [0-9.e+]*' "$run/summary.json" | grep -o '[0-9.e+]*$')
       echo "  frames dropped (their twist never came): $dropped of $frames cancelling frames"
+      rho_db=$(grep -o '"ratio_db": [-0-9.e+]*' "$run/summary.json" | grep -o '[-0-9.e+]*$')
+      echo "$rho_db" >>"$out/rho-${rate}hz-$mode.txt.$$"
+      awk -v d="$dropped" -v f="$frames" 'BEGIN { if (f > 0) printf "%.4f\n", 100 * d / f }' >>"$out/dropped-${rate}hz-$mode.txt.$$"
       settle=$(grep -o 'start_settle_s: [0-9.]*' "$run/camera-sim.pbtxt" | grep -o '[0-9.]*$' || true)
       discovery=$(awk -v settle="${settle:-0.3}" '/launcher: started camera-sim/ && !s {s=$1} /camera-sim: graph ready/ && !r {r=$1} END {if (s && r) printf "%.3f", r-s-settle}' "$run.log")
       echo "  discovery (camera-sim started -> graph ready, minus start_settle_s): ${discovery:-n/a} s"
@@ -140,6 +144,21 @@ for rate in "${rates[@]}"; do
   printf "    %-22s" "discovery"
   for mode in "${modes[@]}"; do printf "  %-22s" "$(cat "$out/discovery-${rate}hz-$mode.txt.$$" 2>/dev/null | median)"; done
   echo
+  printf "    %-22s" "% frames dropped"
+  for mode in "${modes[@]}"; do printf "  %-22s" "$(cat "$out/dropped-${rate}hz-$mode.txt.$$" 2>/dev/null | median)"; done
+  echo
+  printf "    %-22s" "rho dB"
+  for mode in "${modes[@]}"; do printf "  %-22s" "$(cat "$out/rho-${rate}hz-$mode.txt.$$" 2>/dev/null | median)"; done
+  echo
+  # The same compose file in lockstep, in process (the graph in lockstep gives the same digits:
+  # GraphEqualsInProcessTest): the rho a realtime run should come within 1 dB of.
+  lockstep_db=$(build/bin/nrmc-simulate --compose "$compose" --json "$out/lockstep-${rate}hz.json" >/dev/null 2>&1 &&
+    grep -o '"ratio_db": [-0-9.e+]*' "$out/lockstep-${rate}hz.json" | grep -o '[-0-9.e+]*$' || echo n/a)
+  printf "    %-22s" "rho dB - lockstep"
+  for mode in "${modes[@]}"; do
+    printf "  %-22s" "$(cat "$out/rho-${rate}hz-$mode.txt.$$" 2>/dev/null | median | awk -v l="$lockstep_db" '{ if (l == "n/a" || $1 == "n/a") print "n/a"; else printf "%+.2f", $1 - l }')"
+  done
+  echo "   (lockstep, in process: $lockstep_db dB)"
   # The transport baseline per variant (rt: ddsperf at the servo's priority too), and each
   # hop's p50 over the waitset baseline of its payload.
   for mode in "${modes[@]}"; do
@@ -147,8 +166,22 @@ for rate in "${rates[@]}"; do
     has "$mode" rt && chrt=(chrt -f 84)
     echo "  transport baseline at ${rate} Hz, variant $mode, same configuration: ddsperf one-way (p50 / p99, us)"
     printf "    %-22s %8s   %-20s %-20s %s\n" "hop" "bytes" "listener" "waitset" "hop p50 / waitset p50"
+    declare -A base50=()
     for spec in "camera_to_tracker:307400" "tracker_to_predictor:400" "predictor_to_servo:300" "tracker_to_servo:400" "servo_to_camera:200"; do
       hop=${spec%%:*}; size=${spec##*:}
+      if [ "$hop" = tracker_to_servo ]; then
+        # Not one transport hop: the servo's input time is the LATER of the frame's features
+        # (straight from the tracker) and its prediction (servo_controller_node.cc), so this is
+        # the path through the predictor. Its baseline: the two one-way waitset baselines plus
+        # the predictor's own p50 in this run.
+        pred50=$(cut -s -d' ' -f1 "$out/hops-${rate}hz-$mode-predictor.txt.$$" 2>/dev/null | median)
+        w50=$(awk -v a="${base50[tracker_to_predictor]:-}" -v b="${base50[predictor_to_servo]:-}" -v p="$pred50" \
+          'BEGIN { if (a + 0 > 0 && b + 0 > 0 && p != "n/a") printf "%.3f", a + b + p * 1000; else print "n/a" }')
+        hop50=$(cut -s -d' ' -f1 "$out/hops-${rate}hz-$mode-$hop.txt.$$" 2>/dev/null | median)
+        printf "    %-22s %8s   %-20s %7s / %-10s %s  (via the predictor: both one-way baselines + predictor p50)\n" \
+          "$hop" "path" "n/a" "$w50" "n/a" "$(hop_ratio "$hop50" "$w50")"
+        continue
+      fi
       if [ "$hop" = camera_to_tracker ] && has "$mode" shm; then
         # The fixed-size image over iceoryx, the project's own ping-pong (same payload, loans).
         read -r w50 w99 <<<"$("${chrt[@]}" build/tests/nrmc-bench-image-hop --seconds 6 --rate "$rate" --shared-memory \
@@ -160,6 +193,7 @@ for rate in "${rates[@]}"; do
       fi
       read -r l50 l99 <<<"$(DDSPERF_PREFIX="${chrt[*]}" DDSPERF_TRIGGER=listener ddsperf_oneway "$((domain + 1))" "$rate" "$size" 6)"
       read -r w50 w99 <<<"$(DDSPERF_PREFIX="${chrt[*]}" DDSPERF_TRIGGER=waitset ddsperf_oneway "$((domain + 1))" "$rate" "$size" 6)"
+      base50[$hop]=${w50:-}
       hop50=$(cut -s -d' ' -f1 "$out/hops-${rate}hz-$mode-$hop.txt.$$" 2>/dev/null | median)
       ratio=$(hop_ratio "$hop50" "${w50:-}")
       printf "    %-22s %8s   %7s / %-10s %7s / %-10s %s\n" "$hop" "$size" "${l50:-n/a}" "${l99:-n/a}" "${w50:-n/a}" "${w99:-n/a}" "$ratio"

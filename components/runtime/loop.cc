@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "runtime/dds_error.h"
+#include "runtime/scheduling.h"
 
 namespace nrmc::runtime {
 namespace {
@@ -182,6 +183,8 @@ void Loop::Stop() {
 
 Status Loop::Run() {
   NRMC_RETURN_IF_ERROR(init_status_);
+  // Every entity exists: the loop thread drops one below the DDS threads (runtime/scheduling.h).
+  NRMC_RETURN_IF_ERROR(EnterLoopScheduling());
   std::vector<dds_attach_t> triggered(conditions_.size() + 1);
   while (!stop_requested_) {
     const dds_return_t n =

@@ -73,8 +73,8 @@ int ParseNodeArgs(int argc, char** argv, const NodeInfo& info, NodeArgs* args, b
       if (!v) return 2;
       char* end = nullptr;
       const long p = std::strtol(v, &end, 10);
-      if (*v == '\0' || *end != '\0' || p < 0 || p > 99) {
-        std::fprintf(stderr, "%s: --rt-priority %s: not an integer in [0, 99] (0: the normal scheduler)\n", info.name, v);
+      if (*v == '\0' || *end != '\0' || p < 0 || p > 98) {
+        std::fprintf(stderr, "%s: --rt-priority %s: not an integer in [0, 98] (0: the normal scheduler)\n", info.name, v);
         return 2;
       }
       args->scheduling.rt_priority = static_cast<int>(p);

@@ -84,13 +84,17 @@ int NodeMain(int argc, char** argv, const NodeInfo& info,
     std::fputs(text.c_str(), stdout);
     return kExitDone;
   }
-  // Before the participant: Cyclone's threads inherit the CPUs and the priority.
+  // Before the participant: Cyclone's threads inherit the CPUs and the priority (the loop
+  // thread drops one below them when its loop starts: runtime/scheduling.h).
   if (!args.scheduling.cpus.empty() || args.scheduling.rt_priority != 0) {
     if (Status s = ApplyScheduling(args.scheduling); !s.ok()) {
       std::fprintf(stderr, "%s: %s\n", info.name, s.message().c_str());
       return kExitUsage;
     }
-    std::fprintf(stderr, "%s: scheduling: %s\n", info.name, DescribeScheduling().c_str());
+    std::fprintf(stderr, "%s: scheduling: %s%s\n", info.name, DescribeScheduling().c_str(),
+                 args.scheduling.rt_priority != 0
+                     ? (" (the DDS threads; the loop at " + std::to_string(args.scheduling.rt_priority) + ")").c_str()
+                     : "");
   }
   if (args.shared_memory) UseSharedMemory();
   auto participant = Participant::Create(args.domain, info.name);

@@ -9,6 +9,9 @@
 #include <cstdlib>
 
 namespace nrmc::runtime {
+namespace {
+int loop_priority = 0;  // ApplyScheduling's rt_priority, applied by EnterLoopScheduling
+}  // namespace
 
 Status ParseCpuList(const std::string& text, std::vector<unsigned>* cpus) {
   cpus->clear();
@@ -62,18 +65,31 @@ Status ApplyScheduling(const Scheduling& s) {
                                      " (a CPU outside this process's cpuset?)");
   }
   if (s.rt_priority != 0) {
-    const int lo = sched_get_priority_min(SCHED_FIFO), hi = sched_get_priority_max(SCHED_FIFO);
+    // The loop at N, Cyclone's threads at N + 1: N leaves one above it.
+    const int lo = sched_get_priority_min(SCHED_FIFO), hi = sched_get_priority_max(SCHED_FIFO) - 1;
     if (s.rt_priority < lo || s.rt_priority > hi)
-      return Status::InvalidArgument("--rt-priority " + std::to_string(s.rt_priority) + ": SCHED_FIFO priorities are " +
-                                     std::to_string(lo) + ".." + std::to_string(hi));
+      return Status::InvalidArgument("--rt-priority " + std::to_string(s.rt_priority) + ": the loop's SCHED_FIFO priority is " +
+                                     std::to_string(lo) + ".." + std::to_string(hi) + " (the DDS threads run one above it)");
     sched_param p{};
-    p.sched_priority = s.rt_priority;
+    p.sched_priority = s.rt_priority + 1;
     if (sched_setscheduler(0, SCHED_FIFO, &p) != 0) {
       const int e = errno;
       return Status::InvalidArgument("--rt-priority " + std::to_string(s.rt_priority) + ": sched_setscheduler(SCHED_FIFO): " +
                                      strerror(e) + (e == EPERM ? " (needs root or CAP_SYS_NICE)" : ""));
     }
+    loop_priority = s.rt_priority;
   }
+  return Status::Ok();
+}
+
+Status EnterLoopScheduling() {
+  if (loop_priority == 0) return Status::Ok();
+  sched_param p{};
+  p.sched_priority = loop_priority;
+  // Linux: pid 0 is the calling thread only; the threads already started keep N + 1.
+  if (sched_setscheduler(0, SCHED_FIFO, &p) != 0)
+    return Status::Internal("the loop's SCHED_FIFO " + std::to_string(loop_priority) + ": sched_setscheduler: " +
+                            strerror(errno));
   return Status::Ok();
 }
 

@@ -1,8 +1,12 @@
 // Real-time scheduling of a node (docs/design.md, "Real-time scheduling"):
-// pin the process to CPUs and give it a SCHED_FIFO priority. Applied by
+// pin the process to CPUs and give it SCHED_FIFO priorities. Applied by
 // NodeMain before the participant exists, so every thread Cyclone starts
-// afterwards (receive, timed events, gc) inherits both: the loop thread and
-// the threads that deliver its samples run at the same priority.
+// afterwards (receive, timed events, gc) inherits the CPUs and priority N + 1;
+// the loop thread itself drops to N when its loop starts (EnterLoopScheduling).
+// One above the loop: a loop that is busy (a late tick, a 300 kB image written)
+// never holds back the threads that receive its own samples. At one equal
+// priority FIFO never preempts, and camera-sim's loop starved its receive
+// thread for up to 0.7 s at 1 kHz (measured with perf sched).
 #pragma once
 #include <string>
 #include <vector>
@@ -13,7 +17,8 @@ namespace nrmc::runtime {
 
 struct Scheduling {
   std::vector<unsigned> cpus;  // empty: any CPU (not pinned)
-  int rt_priority = 0;         // 0: the normal scheduler (SCHED_OTHER); 1..99: SCHED_FIFO
+  int rt_priority = 0;         // 0: the normal scheduler (SCHED_OTHER); 1..98: SCHED_FIFO of the
+                               // loop thread (Cyclone's threads: one above)
 };
 
 // Parses "0,2-3" (CPU numbers and ranges) into *cpus; the error names the text.
@@ -21,10 +26,15 @@ Status ParseCpuList(const std::string& text, std::vector<unsigned>* cpus);
 // "0,2,3" (the inverse of ParseCpuList, without ranges).
 std::string FormatCpuList(const std::vector<unsigned>& cpus);
 
-// Applies s to the calling process (every thread it starts later inherits it).
-// Errors name the cause: a CPU this machine does not have or that the process
-// may not use, or a real-time priority without root / CAP_SYS_NICE.
+// Applies s to the calling thread, and so to every thread it starts later: the
+// CPUs, and SCHED_FIFO rt_priority + 1. Errors name the cause: a CPU this
+// machine does not have or that the process may not use, a priority outside
+// 1..98, or a real-time priority without root / CAP_SYS_NICE.
 Status ApplyScheduling(const Scheduling& s);
+
+// Called by the thread that runs the node's loop once its entities exist:
+// lowers it to the rt_priority ApplyScheduling was given (nothing without one).
+Status EnterLoopScheduling();
 
 // What the calling thread has now: "cpus 0,1 SCHED_FIFO 80" (for logs and tests).
 std::string DescribeScheduling();

@@ -7,7 +7,9 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <condition_variable>
 #include <functional>
+#include <mutex>
 #include <thread>
 
 namespace nrmc::runtime {
@@ -72,11 +74,63 @@ TEST(ApplySchedulingTest, RealTimePriorityAsRootOrAClearRefusal) {
     return thread_view;
   });
   if (geteuid() == 0) {
-    EXPECT_NE(out.find("SCHED_FIFO 10"), std::string::npos) << out;  // the later thread inherited it
+    EXPECT_NE(out.find("SCHED_FIFO 11"), std::string::npos) << out;  // the later thread inherited N + 1
   } else {
     EXPECT_NE(out.find("--rt-priority 10: sched_setscheduler(SCHED_FIFO)"), std::string::npos) << out;
     EXPECT_NE(out.find("CAP_SYS_NICE"), std::string::npos) << out;
   }
+}
+
+// The loop thread drops to N; the threads started before (Cyclone's, at N + 1) stay above it,
+// so a busy loop cannot hold back its own receive thread (docs/design.md, "Real-time scheduling").
+TEST(ApplySchedulingTest, TheLoopThreadRunsOneBelowTheThreadsStartedBefore) {
+  if (geteuid() != 0) GTEST_SKIP() << "SCHED_FIFO needs root (CI runs as root)";
+  const std::string out = InChild([] {
+    if (Status s = ApplyScheduling({{}, 20}); !s.ok()) return s.message();
+    std::mutex m;
+    std::condition_variable cv;
+    bool asked = false, answered = false;
+    std::string thread_view;
+    std::thread t([&] {  // a "receive thread": started before the loop, asked after
+      std::unique_lock<std::mutex> lock(m);
+      cv.wait(lock, [&] { return asked; });
+      thread_view = DescribeScheduling();
+      answered = true;
+      cv.notify_all();
+    });
+    if (Status s = EnterLoopScheduling(); !s.ok()) {
+      { std::lock_guard<std::mutex> lock(m); asked = true; }
+      cv.notify_all();
+      t.join();
+      return s.message();
+    }
+    const std::string loop_view = DescribeScheduling();
+    {
+      std::unique_lock<std::mutex> lock(m);
+      asked = true;
+      cv.notify_all();
+      cv.wait(lock, [&] { return answered; });
+    }
+    t.join();
+    std::string later_view;  // a thread the loop starts itself inherits the loop's priority
+    std::thread([&] { later_view = DescribeScheduling(); }).join();
+    return loop_view + "|" + thread_view + "|" + later_view;
+  });
+  EXPECT_NE(out.find("SCHED_FIFO 20|"), std::string::npos) << out;
+  EXPECT_NE(out.find("|cpus"), std::string::npos) << out;
+  const size_t first = out.find('|'), second = out.find('|', first + 1);
+  ASSERT_NE(second, std::string::npos) << out;
+  EXPECT_NE(out.substr(first, second - first).find("SCHED_FIFO 21"), std::string::npos) << out;
+  EXPECT_NE(out.substr(second).find("SCHED_FIFO 20"), std::string::npos) << out;
+}
+
+TEST(ApplySchedulingTest, WithoutAPriorityTheLoopIsLeftAlone) {
+  const std::string out = InChild([] {
+    const std::string before = DescribeScheduling();
+    const Status s = EnterLoopScheduling();
+    return (s.ok() ? std::string("ok ") : s.message()) + (before == DescribeScheduling() ? "same" : "changed");
+  });
+  EXPECT_EQ(out, "ok same");
 }
 
 TEST(ApplySchedulingTest, RefusesACpuTheMachineDoesNotHave) {
@@ -88,9 +142,11 @@ TEST(ApplySchedulingTest, RefusesACpuTheMachineDoesNotHave) {
 }
 
 TEST(ApplySchedulingTest, RefusesAnOutOfRangePriority) {
-  const Status s = ApplyScheduling({{}, 100});
-  ASSERT_FALSE(s.ok());
-  EXPECT_NE(s.message().find("SCHED_FIFO priorities are 1..99"), std::string::npos) << s.message();
+  for (int p : {99, 100}) {  // 99 leaves nothing above the loop for the DDS threads
+    const Status s = ApplyScheduling({{}, p});
+    ASSERT_FALSE(s.ok()) << p;
+    EXPECT_NE(s.message().find("the loop's SCHED_FIFO priority is 1..98"), std::string::npos) << s.message();
+  }
 }
 
 }  // namespace
