@@ -3,10 +3,12 @@
 #include "core/random.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <mutex>
 #include <vector>
 
+#include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 #include <Eigen/SVD>
 
@@ -107,6 +109,36 @@ Eigen::MatrixXd LuBasis(Eigen::MatrixXd a) {
   return a;
 }
 
+// Power iterations stop when the leading vectors moved less than this between
+// two iterates (the sine of the largest principal angle): a few hundred ulp.
+constexpr double kSubspaceSettled = 1e-13;
+
+// The Rayleigh-Ritz pairs of an iterate without another pass over X: B = W R
+// (QR) gives X W = Q R^{-1} = Y (Q = X B); Y = U_Y S V_Y^T, and
+// X ~ X W W^T = U_Y S (W V_Y)^T: the leading k left vectors and values of X.
+LeadingSvd RitzPairs(const Eigen::MatrixXd& b, const Eigen::MatrixXd& q, int l, int k) {
+  Eigen::HouseholderQR<Eigen::MatrixXd> right(b);
+  const Eigen::MatrixXd r = right.matrixQR().topRows(l).triangularView<Eigen::Upper>();
+  const Eigen::MatrixXd y = r.triangularView<Eigen::Upper>().solve<Eigen::OnTheRight>(q);
+  Eigen::HouseholderQR<Eigen::MatrixXd> left(y);
+  const Eigen::MatrixXd ry = left.matrixQR().topRows(l).triangularView<Eigen::Upper>();
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(ry, Eigen::ComputeFullU);
+  Eigen::MatrixXd uy = Eigen::MatrixXd::Zero(q.rows(), l);
+  uy.topRows(l) = svd.matrixU();
+  LeadingSvd out;
+  out.u = (left.householderQ() * uy).leftCols(k);
+  out.sigma = svd.singularValues().head(k);
+  return out;
+}
+
+// sin of the largest principal angle between the spans of two orthonormal bases
+// of equal width: the 2-norm of b's part outside span(a).
+double LargestSine(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  const Eigen::MatrixXd outside = b - a * (a.transpose() * b);
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> e(outside.transpose() * outside, Eigen::EigenvaluesOnly);
+  return std::sqrt(std::max(e.eigenvalues().maxCoeff(), 0.0));
+}
+
 }  // namespace
 
 Eigen::MatrixXd GramMatrix(const Eigen::MatrixXd& x, bool transpose) {
@@ -180,7 +212,9 @@ LeadingSvd RandomizedLeadingSvd(const Eigen::MatrixXd& x, const Eigen::VectorXd&
   // (X - mu 1^T) A and (X - mu 1^T)^T B without the centred copy of X.
   const bool centre = mean.size() == d;
   const auto times = [&](const Eigen::MatrixXd& a) {
-    Eigen::MatrixXd y = Multiply(x, false, a, false);
+    // As (A^T X^T)^T: the wide product again, 15-20 % faster than X A (NN, m = D, n = l)
+    // on OpenBLAS 0.3.21 at D = 2000, M = 10 000, l = 20, with the same digits.
+    Eigen::MatrixXd y = Multiply(a, true, x, true).transpose();
     if (centre) y -= mean * a.colwise().sum();
     return y;
   };
@@ -203,25 +237,26 @@ LeadingSvd RandomizedLeadingSvd(const Eigen::MatrixXd& x, const Eigen::VectorXd&
     return out;
   }
   // Power iterations normalised by LU (as scikit-learn's range finder):
-  // B_i = LU(X^T LU(Q_{i-1})) spans (X^T X)^i Omega, Q_i = X B_i.
-  Eigen::MatrixXd b;
+  // B_i = LU(X^T LU(Q_{i-1})) spans (X^T X)^i Omega, Q_i = X B_i. After each,
+  // the Rayleigh-Ritz pairs of the iterate (no pass over X: RitzPairs); the
+  // iterations stop once the leading k left vectors have settled, at most
+  // power_iterations (scikit-learn's fixed count, which it always spends). The
+  // stop needs a gap after k (the learner's appearance data: k = 3 of 8 hold all
+  // but 5e-8 of the energy): on the scikit-learn benchmark's data (5 components
+  // carry the variance, then a cluster of near-equal 1e-6 values inside the
+  // leading 10) the vectors in the cluster never settle and it runs to the cap.
+  // (Both products of an iteration in one pass over X, a block of columns at a
+  // time, with one LU per iteration: the angle went from 1.3e-15 to 5.9e-14 for
+  // no measurable gain in this VM; not kept.)
+  Eigen::MatrixXd previous;
   for (int it = 0; it < power_iterations; ++it) {
-    b = LuBasis(transposed_times(LuBasis(std::move(q))));
+    Eigen::MatrixXd b = LuBasis(transposed_times(LuBasis(std::move(q))));
     q = times(b);
+    out = RitzPairs(b, q, l, k);
+    out.power_iterations = it + 1;
+    if (previous.size() > 0 && LargestSine(previous, out.u) < kSubspaceSettled) break;
+    previous = out.u;
   }
-  // Rayleigh-Ritz on the right subspace without another pass over X:
-  // B = W R (QR) gives X W = Q R^{-1} = Y; Y = U_Y S V_Y^T, and
-  // X ~ X W W^T = U_Y S (W V_Y)^T: the left vectors and values of X.
-  Eigen::HouseholderQR<Eigen::MatrixXd> right(b);
-  const Eigen::MatrixXd r = right.matrixQR().topRows(l).triangularView<Eigen::Upper>();
-  const Eigen::MatrixXd y = r.triangularView<Eigen::Upper>().solve<Eigen::OnTheRight>(q);
-  Eigen::HouseholderQR<Eigen::MatrixXd> left(y);
-  const Eigen::MatrixXd ry = left.matrixQR().topRows(l).triangularView<Eigen::Upper>();
-  Eigen::JacobiSVD<Eigen::MatrixXd> svd(ry, Eigen::ComputeFullU);
-  Eigen::MatrixXd uy = Eigen::MatrixXd::Zero(d, l);
-  uy.topRows(l) = svd.matrixU();
-  out.u = (left.householderQ() * uy).leftCols(k);
-  out.sigma = svd.singularValues().head(k);
   return out;
 }
 

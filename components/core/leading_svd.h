@@ -25,6 +25,7 @@ struct LeadingSvd {
   Eigen::MatrixXd u;               // D x k, orthonormal columns
   Eigen::VectorXd sigma;           // k singular values, descending (polished)
   Eigen::VectorXd gram_eigenvalues;  // with choose_k: every eigenvalue of G, descending, >= 0
+  int power_iterations = 0;          // RandomizedLeadingSvd: the iterations it ran (it may stop early)
 };
 
 // The leading k singular pairs of x. k = max_k clamped to [0, min(D, n)], or,
@@ -36,13 +37,14 @@ LeadingSvd ComputeLeadingSvd(const Eigen::MatrixXd& x, int max_k,
 
 // Randomized subspace iteration (Halko, Martinsson & Tropp 2011, Alg. 4.4,
 // as scikit-learn's randomized_svd): a seeded Gaussian sketch of k +
-// oversampling columns, power_iterations passes of X X^T with Householder
-// re-orthonormalisation, then Rayleigh-Ritz (the SVD of Q^T X through the QR of
-// X^T Q). 2 (power_iterations + 1) passes over X; for k much smaller than
-// min(D, n) it is cheaper than the Gram matrix (D^2 n or n^2 D). With `mean`
-// (D entries; empty: none) it decomposes X - mean 1^T without forming it (the
-// centring is a rank-1 correction of each product: no copy of X, whose page
-// faults cost as much as the sketch in this VM).
+// oversampling columns, then at most power_iterations passes of X X^T, each
+// normalised by LU (scikit-learn's range finder) and followed by the
+// Rayleigh-Ritz pairs of the iterate; it stops early once the leading k left
+// vectors have settled (moved less than 1e-13 in angle between two iterates).
+// 1 + 2 i passes over X for i iterations; for k much smaller than min(D, n)
+// it is cheaper than the Gram matrix (D^2 n or n^2 D). With `mean` (D entries;
+// empty: none) it decomposes X - mean 1^T without forming it (the centring is a
+// rank-1 correction of each product).
 LeadingSvd RandomizedLeadingSvd(const Eigen::MatrixXd& x, const Eigen::VectorXd& mean, int k, int oversampling,
                                 int power_iterations, uint64_t seed);
 

@@ -140,6 +140,30 @@ TEST(LeadingSvdTest, RandomizedRecoversTheLeadingPairsAcrossAGap) {
   }
 }
 
+// The power iterations stop once the leading vectors have settled: across a wide
+// gap (10 values from 1 to 0.1, a tail at 1e-6) after a few, with the accuracy of
+// the full count; without a gap after k (values decaying slowly through k + 10)
+// they run to the cap, as scikit-learn always does.
+TEST(LeadingSvdTest, RandomizedStopsEarlyOnlyOnceTheSubspaceHasSettled) {
+  const int d = 600, n = 2000;
+  Known known = Make(d, n, 1, 0, 31);
+  const Eigen::MatrixXd v = Orthonormal(n, d, 32);
+  Eigen::VectorXd s = known.s;
+  s.tail(s.size() - 10).setConstant(1e-6);
+  for (int i = 0; i < 10; ++i) s(i) = std::pow(10.0, -i / 9.0);
+  const Eigen::MatrixXd gap = known.u * s.asDiagonal() * v.transpose();
+  const LeadingSvd early = RandomizedLeadingSvd(gap, Eigen::VectorXd(), 10, 10, 7, 5);
+  EXPECT_GE(early.power_iterations, 2);  // two iterates to compare
+  EXPECT_LT(early.power_iterations, 7);
+  EXPECT_LT(SinAngle(early.u, known.u.leftCols(10)), 1e-14);
+  for (int i = 0; i < 10; ++i) EXPECT_NEAR(early.sigma(i), s(i), 1e-14 * s(i)) << i;
+
+  for (int i = 0; i < s.size(); ++i) s(i) = std::pow(0.97, i);  // sigma_20 / sigma_10 = 0.74
+  const Eigen::MatrixXd slow = known.u * s.asDiagonal() * v.transpose();
+  const LeadingSvd capped = RandomizedLeadingSvd(slow, Eigen::VectorXd(), 10, 10, 7, 5);
+  EXPECT_EQ(capped.power_iterations, 7);
+}
+
 TEST(LeadingSvdTest, GramMatrixIsTheFullSymmetricProduct) {
   const Eigen::MatrixXd x = Orthonormal(7, 3, 3) * 2.0 + Eigen::MatrixXd::Constant(7, 3, 0.5);
   EXPECT_LT((GramMatrix(x, true) - x.transpose() * x).norm(), 1e-14);
