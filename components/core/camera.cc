@@ -43,6 +43,7 @@ Pose MakePose(const Eigen::Vector3d& rotation_vector, const Eigen::Vector3d& tra
 }
 
 Status CheckFinite(const Eigen::Ref<const Eigen::MatrixXd>& m, const char* what) {
+  if (m.allFinite()) return Status::Ok();  // vectorised; the loop below only to name the entry
   for (Eigen::Index j = 0; j < m.cols(); ++j)
     for (Eigen::Index i = 0; i < m.rows(); ++i)
       if (!std::isfinite(m(i, j)))

@@ -8,6 +8,7 @@
 #include <mutex>
 #include <vector>
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
 #include <Eigen/QR>
 #include <Eigen/SVD>
@@ -110,8 +111,9 @@ Eigen::MatrixXd LuBasis(Eigen::MatrixXd a) {
 }
 
 // Power iterations stop when the leading vectors moved less than this between
-// two iterates (the sine of the largest principal angle): a few hundred ulp.
-constexpr double kSubspaceSettled = 1e-13;
+// two iterates (the sine of the largest principal angle); the error of the last
+// iterate is then this times the convergence ratio per iteration.
+constexpr double kSubspaceSettled = 1e-12;
 
 // The Rayleigh-Ritz pairs of an iterate without another pass over X: B = W R
 // (QR) gives X W = Q R^{-1} = Y (Q = X B); Y = U_Y S V_Y^T, and
@@ -129,6 +131,23 @@ LeadingSvd RitzPairs(const Eigen::MatrixXd& b, const Eigen::MatrixXd& q, int l, 
   out.u = (left.householderQ() * uy).leftCols(k);
   out.sigma = svd.singularValues().head(k);
   return out;
+}
+
+// The leading k left vectors of the iterate Q = X B by Cholesky QR instead of
+// Householder: R^T R = B^T B (dsyrk), Y = Q R^{-1}, and the leading eigenvectors
+// of Y^T Y. A few BLAS-3 products of l columns, a fraction of RitzPairs' QR of
+// the n x l B; accurate to about cond(B)^2 eps, enough to see the vectors settle
+// (a noisier estimate only delays the stop). Empty when B^T B is not positive
+// definite.
+Eigen::MatrixXd SettlingEstimate(const Eigen::MatrixXd& b, const Eigen::MatrixXd& q, int k) {
+  const Eigen::LLT<Eigen::MatrixXd> chol(GramMatrix(b, true));
+  if (chol.info() != Eigen::Success) return {};
+  const Eigen::MatrixXd y = chol.matrixU().solve<Eigen::OnTheRight>(q);
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> e(GramMatrix(y, true));
+  if (e.info() != Eigen::Success) return {};
+  const Eigen::VectorXd values = e.eigenvalues().tail(k).reverse();
+  if (!(values.minCoeff() > 0)) return {};
+  return y * e.eigenvectors().rightCols(k).rowwise().reverse() * values.cwiseSqrt().cwiseInverse().asDiagonal();
 }
 
 // sin of the largest principal angle between the spans of two orthonormal bases
@@ -239,7 +258,7 @@ LeadingSvd RandomizedLeadingSvd(const Eigen::MatrixXd& x, const Eigen::VectorXd&
   // Power iterations normalised by LU (as scikit-learn's range finder):
   // B_i = LU(X^T LU(Q_{i-1})) spans (X^T X)^i Omega, Q_i = X B_i. After each,
   // the Rayleigh-Ritz pairs of the iterate (no pass over X: RitzPairs); the
-  // iterations stop once the leading k left vectors have settled, at most
+  // iterations stop once the leading k left vectors have settled (1e-12), at most
   // power_iterations (scikit-learn's fixed count, which it always spends). The
   // stop needs a gap after k (the learner's appearance data: k = 3 of 8 hold all
   // but 5e-8 of the energy): on the scikit-learn benchmark's data (5 components
@@ -248,15 +267,21 @@ LeadingSvd RandomizedLeadingSvd(const Eigen::MatrixXd& x, const Eigen::VectorXd&
   // (Both products of an iteration in one pass over X, a block of columns at a
   // time, with one LU per iteration: the angle went from 1.3e-15 to 5.9e-14 for
   // no measurable gain in this VM; not kept.)
-  Eigen::MatrixXd previous;
+  // The check between iterations uses a cheap estimate of the leading vectors
+  // (SettlingEstimate); the pairs returned are the Householder ones, once.
+  Eigen::MatrixXd previous, b;
   for (int it = 0; it < power_iterations; ++it) {
-    Eigen::MatrixXd b = LuBasis(transposed_times(LuBasis(std::move(q))));
+    b = LuBasis(transposed_times(LuBasis(std::move(q))));
     q = times(b);
-    out = RitzPairs(b, q, l, k);
     out.power_iterations = it + 1;
-    if (previous.size() > 0 && LargestSine(previous, out.u) < kSubspaceSettled) break;
-    previous = out.u;
+    if (it + 1 == power_iterations) break;
+    Eigen::MatrixXd estimate = SettlingEstimate(b, q, k);
+    if (estimate.size() > 0 && previous.size() > 0 && LargestSine(previous, estimate) < kSubspaceSettled) break;
+    previous = std::move(estimate);
   }
+  const int iterations = out.power_iterations;
+  out = RitzPairs(b, q, l, k);
+  out.power_iterations = iterations;
   return out;
 }
 

@@ -40,7 +40,7 @@ LeadingSvd ComputeLeadingSvd(const Eigen::MatrixXd& x, int max_k,
 // oversampling columns, then at most power_iterations passes of X X^T, each
 // normalised by LU (scikit-learn's range finder) and followed by the
 // Rayleigh-Ritz pairs of the iterate; it stops early once the leading k left
-// vectors have settled (moved less than 1e-13 in angle between two iterates).
+// vectors have settled (moved less than 1e-12 in angle between two iterates).
 // 1 + 2 i passes over X for i iterations; for k much smaller than min(D, n)
 // it is cheaper than the Gram matrix (D^2 n or n^2 D). With `mean` (D entries;
 // empty: none) it decomposes X - mean 1^T without forming it (the centring is a

@@ -42,14 +42,25 @@ namespace {
 // data - mean 1^T in memory that asked for transparent huge pages before its
 // first write (as numpy does for large arrays): the 4 kB page faults of a
 // fresh 160 MB matrix cost as much as a randomized fit in this VM.
-Eigen::MatrixXd Centred(const Eigen::MatrixXd& data, const Eigen::VectorXd& mean) {
+// With squared_norm: also ||centred||_F^2, column by column while each column is
+// in cache (one pass over the copy less for the truncated fit).
+Eigen::MatrixXd Centred(const Eigen::MatrixXd& data, const Eigen::VectorXd& mean, double* squared_norm = nullptr) {
   Eigen::MatrixXd c(data.rows(), data.cols());
   constexpr uintptr_t kHuge = 2 << 20;
   const auto begin = reinterpret_cast<uintptr_t>(c.data());
   const uintptr_t first = (begin + kHuge - 1) & ~(kHuge - 1);
   const uintptr_t end = begin + sizeof(double) * static_cast<uintptr_t>(c.size());
   if (end > first + kHuge) madvise(reinterpret_cast<void*>(first), (end - first) & ~(kHuge - 1), MADV_HUGEPAGE);
-  c = data.colwise() - mean;
+  if (squared_norm == nullptr) {
+    c = data.colwise() - mean;
+    return c;
+  }
+  double sum = 0;
+  for (Eigen::Index j = 0; j < data.cols(); ++j) {
+    c.col(j) = data.col(j) - mean;
+    sum += c.col(j).squaredNorm();
+  }
+  *squared_norm = sum;
   return c;
 }
 
@@ -124,12 +135,13 @@ Result<Subspace> FitPca(const Eigen::MatrixXd& data, const PcaOptions& options) 
   const int power_iterations = 10 * options.max_rank < full ? 7 : 4;
   const bool truncated = options.max_rank > 0 && options.max_rank < full;
   const bool sketch = truncated && 2 * (2 * power_iterations + 2) * (options.max_rank + 10) < full;
-  const Eigen::MatrixXd centred = Centred(data, s.mean);
+  double squared_norm = 0;
+  const Eigen::MatrixXd centred = Centred(data, s.mean, truncated ? &squared_norm : nullptr);
   if (truncated) {
     // Only the leading max_rank pairs; the total variance is the trace, so the
     // energy criterion stays relative to all of it. (The sketch could centre
     // implicitly, without the copy, but the cancellation cost 10x in the angle.)
-    const double total = centred.squaredNorm() / denom;
+    const double total = squared_norm / denom;
     if (!(total > 1e-300)) return no_variance();
     const LeadingSvd svd =
         sketch ? RandomizedLeadingSvd(centred, Eigen::VectorXd(), options.max_rank, 10, power_iterations, 20240611)
