@@ -281,6 +281,53 @@ TEST(PredictorStageTest, WithoutHoldFramesGoOnDuringTheUpdate) {
   EXPECT_TRUE(outcome->empty());
 }
 
+// docs/design.md, "Two rhythms": the learner refuses to update a torus, so a
+// two-rhythm model's predictor watches no error and asks nothing, however
+// far off its predictions are; the one-phase model of the same learning
+// frames asks (its one phase cannot hold heartbeat and respiration).
+TEST(PredictorStageTest, ATwoRhythmModelRequestsNoUpdate) {
+  MotionConfig config;
+  config.kind = "cardiac";
+  config.change = MotionChange{.at_s = 10.0, .transition_s = 0.5, .amplitude_scale = 1.5};
+  auto made = MakeMotion(config, ObjectConfig{});
+  ASSERT_TRUE(made.ok()) << made.status().ToString();
+  const MotionModel& motion = **made;
+  Eigen::MatrixXd a(2 * motion.size(), kLearnFrames);
+  for (int64_t k = 0; k < kLearnFrames; ++k) a.col(k) = Appearance(motion, k * kDt);
+  for (const int rhythms : {1, 2}) {
+    SCOPED_TRACE("rhythms " + std::to_string(rhythms));
+    LearnOptions learn;
+    learn.rhythms = rhythms;
+    auto model = LearnAppearanceModel(a, kDt, learn);
+    ASSERT_TRUE(model.ok()) << model.status().ToString();
+    ASSERT_EQ(model->torus.has_value(), rhythms == 2);
+    PredictorStage stage(UpdateOptions(true));
+    Feed(&stage, motion, kLearnFrames - 20, kLearnFrames);
+    ASSERT_TRUE(stage.OnModel({1, Pose::Identity(), std::move(model).value()}).ok());
+    int requests = 0, predictions = 0;
+    for (int64_t k = kCancelStart; k < kCancelStart + 1000; ++k) {
+      auto p = stage.OnFeatures(Frame(motion, k));
+      ASSERT_TRUE(p.ok()) << p.status().ToString();
+      predictions += static_cast<int>(p->size());
+      if (stage.TakeRequest()) {
+        ++requests;
+        ASSERT_TRUE(stage.OnUpdateOutcome(false, "refused").ok());
+      }
+    }
+    bool said = false;
+    for (const PredictorLogLine& l : stage.TakeLog())
+      said |= l.trigger && l.text == "not watching the prediction error: a two-rhythm model is not updated incrementally";
+    if (rhythms == 2) {
+      EXPECT_EQ(requests, 0);
+      EXPECT_EQ(predictions, 1000) << "no frame waited";
+      EXPECT_TRUE(said);
+    } else {
+      EXPECT_GE(requests, 1) << "the control: the one-phase model's error asks for an update";
+      EXPECT_FALSE(said);
+    }
+  }
+}
+
 TEST(PredictorStageTest, TheNewestModelWinsAndASwapKeepsPredicting) {
   const auto motion = Motion();
   std::vector<Prediction> straight;

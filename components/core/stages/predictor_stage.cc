@@ -193,6 +193,14 @@ Result<std::optional<Prediction>> PredictorStage::Process(const FeatureFrame& f)
 }
 
 void PredictorStage::CheckPrediction(const FeatureFrame& f) {
+  // The learner does not update a two-rhythm model incrementally
+  // (docs/design.md, "Two rhythms"): no trigger, so no request it would
+  // refuse (in lockstep the frames would wait for the refusal).
+  if (active_->model.torus) {
+    if (!trigger_off_) Log(true, "not watching the prediction error: a two-rhythm model is not updated incrementally");
+    trigger_off_ = true;
+    return;
+  }
   if (!trigger_) {
     // The view mapping's bias varies with the phase: a window of one period has a steady RMS.
     UpdateTriggerOptions options = options_.trigger;

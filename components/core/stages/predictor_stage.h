@@ -140,6 +140,7 @@ class PredictorStage {
   std::deque<std::pair<Eigen::VectorXd, double>> learning_;       // every learning frame (the baseline's)
   std::deque<FeatureFrame> waiting_;
   std::optional<UpdateTrigger> trigger_;
+  bool trigger_off_ = false;  // a two-rhythm model: no trigger (said once)
   std::optional<UpdateRequest> request_;
   bool holding_ = false;
   uint32_t awaited_version_ = 0;
