@@ -54,6 +54,10 @@ nrmc_add_tests(mcap LIBS nrmc_mcap ZLIB::ZLIB TIMEOUT 120)
 nrmc_add_tests(video_source PREFIX video_source_ LIBS nrmc_video_source nrmc_core nrmc::opencv_videoio TIMEOUT 120)
 # tests/foxglove: the Foxglove views' bytes (foxglove/views.h).
 nrmc_add_tests(foxglove PREFIX foxglove_ LIBS nrmc_foxglove TIMEOUT 60)
+# tests/simulate: nrmc-simulate's command line (the executable, run by path).
+nrmc_add_tests(simulate LIBS nrmc_core TIMEOUT 120
+  DEFINES NRMC_SIMULATE_BINARY="$<TARGET_FILE:nrmc-simulate>"
+  DEPENDS nrmc-simulate)
 # tests/experiment: the experiment library (plots, reduced suites).
 nrmc_add_tests(experiment LIBS nrmc_experiment TIMEOUT 900)
 # tests/scenarios: every compose file's run in process (the graph's numbers:

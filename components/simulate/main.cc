@@ -42,6 +42,8 @@ learn the appearance manifold from the reference pose, then cancel.
                          along the manifold from the camera's motion, or the model's (parallax)
   --gate KIND            covariance | fixed: the tracker's gate, from each feature's innovation
                          covariance or the fixed pixel gate (covariance)
+  --rhythms N            1 | 2: the manifold's rhythms (manifold_learner.manifold.rhythms); 2 also
+                         learns the torus over two phases, e.g. a heartbeat and respiration (1)
   --compose FILE         run a compose file's configuration in process (what nrmc-launch
                          runs as five processes); only --json and --trace may be added
   --json FILE            write the summary as JSON
@@ -87,7 +89,7 @@ std::string Parse(int argc, char** argv, Options* o) {
     });
   };
   auto text = [](std::string* target) { return Setter([target](const std::string& v) { *target = v; return true; }); };
-  std::string mode = "predictive", update = "on", predictor = "parallax", gate = "covariance";
+  std::string mode = "predictive", update = "on", predictor = "parallax", gate = "covariance", rhythms = "1";
   const std::map<std::string, Setter> flags = {
       {"--motion", text(&c.motion.kind)},      {"--mode", text(&mode)},
       {"--seconds", number(&c.cancel_seconds)}, {"--learn-seconds", number(&c.learn_seconds)},
@@ -100,6 +102,7 @@ std::string Parse(int argc, char** argv, Options* o) {
       {"--working-pose", Setter([&c](const std::string& v) { return ParsePose(v, &c.working_pose); })},
       {"--detect-window", integer(&c.detect_window_px)}, {"--update", text(&update)},
       {"--predictor", text(&predictor)}, {"--gate", text(&gate)},
+      {"--rhythms", text(&rhythms)},
       {"--json", text(&o->json_path)},         {"--trace", text(&o->trace_path)},
       {"--compose", text(&o->compose_path)},
   };
@@ -128,6 +131,8 @@ std::string Parse(int argc, char** argv, Options* o) {
   c.manifold_depth.parallax = predictor == "parallax";
   if (gate != "covariance" && gate != "fixed") return "option --gate: bad value '" + gate + "' (covariance | fixed)";
   c.tracker.covariance_gate = gate == "covariance";
+  if (rhythms != "1" && rhythms != "2") return "option --rhythms: bad value '" + rhythms + "' (1 | 2)";
+  c.learn.rhythms = rhythms == "2" ? 2 : 1;
   auto parsed_mode = nrmc::ParseControlMode(mode);
   if (!parsed_mode.ok()) return parsed_mode.status().message();
   c.control.mode = *parsed_mode;
