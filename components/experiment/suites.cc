@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "core/closed_loop.h"
+#include "core/fourier_ekf.h"
 #include "core/view_predictor.h"
 #include "experiment/plot.h"
 #include "experiment/table.h"
@@ -70,13 +71,15 @@ SimulationConfig Base(const Context& c, const std::string& motion, uint64_t seed
   return s;
 }
 
-// rho of one closed-loop run, NaN (and a line on stderr) if it failed.
-double Rho(const SimulationConfig& s) {
+// rho of one closed-loop run, NaN (and a line on stderr, and the message in
+// *error when given) if it failed.
+double Rho(const SimulationConfig& s, std::string* error = nullptr) {
   auto r = RunSimulation(s);
   if (!r.ok()) {
     std::fprintf(stderr, "experiment: run (%s, %s, seed %llu) failed: %s\n", s.motion.kind.c_str(),
                  ControlModeName(s.control.mode), static_cast<unsigned long long>(s.seed),
                  r.status().ToString().c_str());
+    if (error) *error = r.status().message();
     return kNaN;
   }
   return r->ratio;
@@ -110,6 +113,50 @@ std::string Pct(double v) { return FormatNumber(100 * v, v * 100 < 10 && v * 100
 const Pose& WorkingPose() {
   static const Pose pose = MakePose({0.05, -0.1, 0.02}, {0.05, 0.03, 0.1});
   return pose;
+}
+
+// The motions of the cancellation and prediction tables (docs/design.md,
+// "Motion models"); `key` names their findings.
+struct TableMotion {
+  std::string name, key, manifold;  // manifold: what the best predictive mode learns
+  std::function<SimulationConfig(const Context&, uint64_t)> make;
+};
+
+SimulationConfig Throbbing(const Context& c, uint64_t seed, double snr_db) {
+  SimulationConfig s = Base(c, "throbbing", seed);
+  s.motion.snr_db = snr_db;
+  return s;
+}
+
+// compose/cardiac.pbtxt's motion and model (heart rate +-8 %, respiration
+// modulating the beat by 30 %, a 0.5 deg twist, point 2 occluded for 80 ms at
+// 18 s, two rhythms, rate_noise 0.1) in the suites' run (Base).
+SimulationConfig Cardiac(const Context& c, uint64_t seed) {
+  SimulationConfig s = Base(c, "cardiac", seed);
+  s.motion.heart_rate_variability = 0.08;
+  s.motion.respiration_modulation = 0.3;
+  s.motion.heart_twist_deg = 0.5;
+  s.occlusions = {Occlusion{2, 18, 0.08}};
+  s.learn.rhythms = 2;
+  s.phase.rate_noise = 0.1;
+  return s;
+}
+
+const std::vector<TableMotion>& TableMotions() {
+  static const std::vector<TableMotion> motions = {
+      {"oscillatory", "oscillatory", "one phase", [](const Context& c, uint64_t seed) { return Base(c, "oscillatory", seed); }},
+      {"throbbing 10 dB", "throbbing10", "one phase", [](const Context& c, uint64_t seed) { return Throbbing(c, seed, 10); }},
+      {"throbbing 0 dB", "throbbing0", "one phase", [](const Context& c, uint64_t seed) { return Throbbing(c, seed, 0); }},
+      {"cardiac (compose/cardiac.pbtxt)", "cardiac", "torus (two rhythms)", Cardiac},
+      {"nonrigid", "nonrigid", "one phase", [](const Context& c, uint64_t seed) { return Base(c, "nonrigid", seed); }},
+  };
+  return motions;
+}
+
+// The message of a failed cell, shortened to its cause.
+std::string FailureNote(const std::string& error) {
+  const size_t colon = error.rfind(": ");
+  return colon == std::string::npos ? error : error.substr(colon + 2);
 }
 
 // ---------------------------------------------------------------- manifold
@@ -193,71 +240,104 @@ Status ManifoldSuite(Context& c) {
 }
 
 // -------------------------------------------------------------- prediction
+// Open loop from the reference pose: the model is learned from the first
+// 10 s, then each later frame is observed and the appearance predicted
+// `horizon` frames ahead against the true projections. From the reference
+// pose the eq. 2 mapping is the identity, so the paper's method and the
+// default (they differ in the mapping's depths) predict the same.
 Status PredictionSuite(Context& c) {
-  const std::vector<int> horizons = c.options.quick ? std::vector<int>{1, 5, 20, 50}
-                                                    : std::vector<int>{1, 2, 5, 10, 20, 35, 50, 75, 100};
+  const std::vector<int> horizons = c.options.quick ? std::vector<int>{1, 5, 20}
+                                                    : std::vector<int>{1, 2, 5, 10, 15, 20, 35, 50, 75};
   const double test_seconds = c.options.quick ? 3 : 6;
-  Table table("One-step and multi-step prediction error from the reference pose (px RMS, mean ± sd over " +
-                  std::to_string(c.seeds) + " seeds)",
-              {"horizon frames", "horizon ms", "oscillatory", "throbbing 10 dB"});
-  std::string csv = "motion,seed,horizon_frames,error_px\n";
-  std::vector<std::vector<std::vector<double>>> by_motion;  // motion -> horizon -> seeds
-  const std::vector<std::string> motions = {"oscillatory", "throbbing"};
-  for (const std::string& motion : motions) {
-    auto per_seed = ParallelMap(c.seeds, c.threads, [&](int i) -> std::vector<double> {
-      SimulationConfig s = Base(c, motion, static_cast<uint64_t>(i + 1));
-      const double learn = s.learn_seconds, dt = 1.0 / s.frame_rate_hz;
-      s.learn_seconds = learn + test_seconds;  // frames after `learn` are the unseen test frames
-      std::vector<double> errors(horizons.size(), kNaN);
-      auto run = LearnFromReference(s);
-      if (!run.ok()) return errors;
-      const int m = static_cast<int>(std::lround(learn * s.frame_rate_hz));
-      auto model = LearnAppearanceModel(run->appearances.leftCols(m), dt, s.learn);
-      if (!model.ok()) return errors;
-      AppearancePredictor predictor(&*model, s.phase);
-      for (int j = m - s.phase.window_frames; j < m; ++j) (void)predictor.Observe(run->appearances.col(j), j * dt);
-      std::vector<double> sum2(horizons.size(), 0);
-      int n = 0;
-      for (int j = m; j < run->appearances.cols(); ++j) {
-        if (!predictor.Observe(run->appearances.col(j), j * dt).ok()) return errors;
-        for (size_t h = 0; h < horizons.size(); ++h) {
-          const double t = (j + horizons[h]) * dt;
-          auto truth = ProjectNormalized(ToCamera(s.reference_pose, run->motion->Points(t)));
-          if (!truth.ok()) return errors;
-          const Eigen::VectorXd d = predictor.PredictAppearance(t) - Flatten(*truth);
-          sum2[h] += d.squaredNorm() / (d.size() / 2) * s.camera.fx * s.camera.fx;
-        }
-        ++n;
-      }
-      for (size_t h = 0; h < horizons.size(); ++h) errors[h] = std::sqrt(sum2[h] / n);
-      return errors;
-    });
-    std::vector<std::vector<double>> by_h(horizons.size());
-    for (int i = 0; i < c.seeds; ++i)
-      for (size_t h = 0; h < horizons.size(); ++h) {
-        by_h[h].push_back(per_seed[i][h]);
-        csv += motion + "," + std::to_string(i + 1) + "," + std::to_string(horizons[h]) + "," +
-               FormatNumber(per_seed[i][h], 6) + "\n";
-      }
-    c.Finding("pred_h1_" + motion, Summarize(by_h.front()).mean);
-    c.Finding("pred_hmax_" + motion, Summarize(by_h.back()).mean);
-    by_motion.push_back(std::move(by_h));
-  }
-  std::vector<double> ms;
-  for (size_t h = 0; h < horizons.size(); ++h) {
-    ms.push_back(horizons[h] * 10.0);
-    NRMC_RETURN_IF_ERROR(table.AddRow({std::to_string(horizons[h]), FormatNumber(ms.back(), 0),
-                                       FormatMeanSd(Summarize(by_motion[0][h]), 4),
-                                       FormatMeanSd(Summarize(by_motion[1][h]), 3)}));
-  }
+  const std::vector<std::string> predictors = {"manifold", "fourier_ekf"};
+  std::vector<std::string> columns{"motion", "predictor"};
+  for (int h : horizons) columns.push_back(FormatNumber(h * 10.0, 0) + " ms");
+  Table table("Prediction error against horizon from the reference pose (px RMS, mean ± sd over " +
+                  std::to_string(c.seeds) + " seeds, 100 Hz: one frame = 10 ms)",
+              columns);
+  std::string csv = "motion,predictor,seed,horizon_frames,error_px\n";
   Plot plot({800, 500, "Prediction error against horizon (reference pose, 100 Hz)", "horizon [ms]",
              "RMS error [px]", true, false});
-  NRMC_RETURN_IF_ERROR(plot.Add(MeanSeries("oscillatory", ms, by_motion[0])));
-  NRMC_RETURN_IF_ERROR(plot.Add(MeanSeries("throbbing, 10 dB SNR", ms, by_motion[1])));
+  std::vector<double> ms;
+  for (int h : horizons) ms.push_back(h * 10.0);
+  const std::vector<TableMotion>& motions = TableMotions();
+  for (const TableMotion& motion : motions) {
+    if (c.options.quick && motion.key != "oscillatory" && motion.key != "throbbing10" && motion.key != "cardiac")
+      continue;
+    struct SeedErrors {
+      std::vector<std::vector<double>> by_predictor;  // predictor -> horizon
+      std::string error;                              // the Fourier-EKF's, when it cannot learn
+    };
+    auto per_seed = ParallelMap(c.seeds, c.threads, [&](int i) -> SeedErrors {
+      SeedErrors out{std::vector<std::vector<double>>(predictors.size(), std::vector<double>(horizons.size(), kNaN)), ""};
+      SimulationConfig s = motion.make(c, static_cast<uint64_t>(i + 1));
+      const double learn = s.learn_seconds, dt = 1.0 / s.frame_rate_hz;
+      s.learn_seconds = learn + test_seconds;  // frames after `learn` are the unseen test frames
+      auto run = LearnFromReference(s);
+      if (!run.ok()) return out;
+      const int m = static_cast<int>(std::lround(learn * s.frame_rate_hz));
+      auto model = LearnAppearanceModel(run->appearances.leftCols(m), dt, s.learn);
+      if (!model.ok()) return out;
+      for (size_t p = 0; p < predictors.size(); ++p) {
+        AppearancePredictor predictor(&*model, s.phase);
+        if (predictors[p] == "fourier_ekf") {
+          Eigen::VectorXd times(m);
+          for (int j = 0; j < m; ++j) times(j) = j * dt;
+          auto f = FourierEkf::Learn(run->appearances.leftCols(m), times, s.fourier);
+          if (!f.ok()) {
+            out.error = f.status().message();
+            continue;
+          }
+          predictor.UseFourierEkf(std::move(f).value());  // it ran over the learning frames
+        }
+        for (int j = m - s.phase.window_frames; j < m; ++j) (void)predictor.Observe(run->appearances.col(j), j * dt);
+        std::vector<double> sum2(horizons.size(), 0);
+        int n = 0;
+        bool ok = true;
+        for (int j = m; ok && j < run->appearances.cols(); ++j) {
+          ok = predictor.Observe(run->appearances.col(j), j * dt).ok();
+          for (size_t h = 0; ok && h < horizons.size(); ++h) {
+            const double t = (j + horizons[h]) * dt;
+            auto truth = ProjectNormalized(ToCamera(s.reference_pose, run->motion->Points(t)));
+            ok = truth.ok();
+            if (!ok) break;
+            const Eigen::VectorXd d = predictor.PredictAppearance(t) - Flatten(*truth);
+            sum2[h] += d.squaredNorm() / (d.size() / 2) * s.camera.fx * s.camera.fx;
+          }
+          ++n;
+        }
+        if (!ok) continue;
+        for (size_t h = 0; h < horizons.size(); ++h) out.by_predictor[p][h] = std::sqrt(sum2[h] / n);
+      }
+      return out;
+    });
+    for (size_t p = 0; p < predictors.size(); ++p) {
+      std::vector<std::vector<double>> by_h(horizons.size());
+      for (int i = 0; i < c.seeds; ++i)
+        for (size_t h = 0; h < horizons.size(); ++h) {
+          by_h[h].push_back(per_seed[i].by_predictor[p][h]);
+          csv += motion.key + "," + predictors[p] + "," + std::to_string(i + 1) + "," + std::to_string(horizons[h]) +
+                 "," + FormatNumber(per_seed[i].by_predictor[p][h], 6) + "\n";
+        }
+      std::vector<std::string> row{motion.name, p == 0 ? "manifold: " + motion.manifold : "Fourier-EKF baseline"};
+      const bool none = Summarize(by_h.front()).n == 0;
+      for (size_t h = 0; h < horizons.size(); ++h)
+        row.push_back(none && !per_seed[0].error.empty() && p == 1 ? "cannot learn" : FormatMeanSd(Summarize(by_h[h]), 3));
+      if (none && p == 1 && !per_seed[0].error.empty()) row[2] = "cannot learn: " + FailureNote(per_seed[0].error);
+      NRMC_RETURN_IF_ERROR(table.AddRow(row));
+      const std::string key = (p == 0 ? "" : "fourier_") + motion.key;
+      for (size_t h = 0; h < horizons.size(); ++h)
+        c.Finding("pred_h" + std::to_string(horizons[h]) + "_" + key, none ? kNaN : Summarize(by_h[h]).mean);
+      c.Finding("pred_hmax_" + key, none ? kNaN : Summarize(by_h.back()).mean);
+      if (!none) NRMC_RETURN_IF_ERROR(plot.Add(MeanSeries(motion.name + (p ? ", Fourier-EKF" : ""), ms, by_h)));
+    }
+  }
   c.Section(table);
   NRMC_RETURN_IF_ERROR(c.Figure(plot, "prediction_horizon.png", "prediction error against horizon"));
-  c.Text("Throbbing's error is dominated by its white scale noise, which no predictor sees coming: it is "
-         "flat in the horizon. The sway's error grows with the horizon through phase-rate error.");
+  c.Text("From the reference pose the paper's method and the default predict the same (they differ only in the "
+         "eq. 2 mapping's depths, and the mapping is the identity there). Throbbing's error is dominated by its "
+         "white scale noise, which no predictor sees coming: it is flat in the horizon. The Fourier-EKF baseline "
+         "learns two periods from the learning frames; a motion with one rhythm has no second period.");
   return c.Write("prediction.csv", csv);
 }
 
@@ -431,21 +511,135 @@ struct Variant {
   std::function<void(SimulationConfig*)> apply;
 };
 
-// rho of every (variant, seed), variants outermost.
+// rho of every (variant, seed), variants outermost; with `errors`, each
+// variant's first failure message ("" when every run completed).
 std::vector<std::vector<double>> RunVariants(Context& c, const std::vector<Variant>& variants, int seeds,
-                                             const std::function<SimulationConfig(uint64_t)>& base) {
+                                             const std::function<SimulationConfig(uint64_t)>& base,
+                                             std::vector<std::string>* errors = nullptr) {
+  std::vector<std::string> messages(variants.size() * static_cast<size_t>(seeds));
   const std::vector<double> flat = ParallelMap(static_cast<int>(variants.size()) * seeds, c.threads, [&](int i) {
     SimulationConfig s = base(static_cast<uint64_t>(i % seeds + 1));
     variants[i / seeds].apply(&s);
-    return Rho(s);
+    return Rho(s, &messages[static_cast<size_t>(i)]);
   });
   std::vector<std::vector<double>> out;
   for (size_t v = 0; v < variants.size(); ++v) out.emplace_back(flat.begin() + v * seeds, flat.begin() + (v + 1) * seeds);
+  if (errors) {
+    errors->assign(variants.size(), "");
+    for (size_t i = 0; i < messages.size(); ++i)
+      if ((*errors)[i / seeds].empty()) (*errors)[i / seeds] = messages[i];
+  }
   return out;
 }
 
 Variant ModeVariant(ControlMode mode) {
   return {ControlModeName(mode), [mode](SimulationConfig* s) { s->control.mode = mode; }};
+}
+
+// The modes of the cancellation table (docs/design.md, "Control",
+// "Depth along the manifold", "Two rhythms"); `name` keys the findings.
+Variant PaperVariant() {
+  return {"paper", [](SimulationConfig* s) {
+            s->control.mode = ControlMode::kPredictive;
+            s->manifold_depth.parallax = false;  // the partial 3-D model's depths in eq. 2
+            s->learn.rhythms = 1;                // and the paper's one-phase manifold
+          }};
+}
+Variant FourierEkfVariant() {
+  return {"fourier_ekf", [](SimulationConfig* s) {
+            s->control.mode = ControlMode::kPredictive;
+            s->fourier_ekf = true;  // compose/cardiac-fourier-ekf.pbtxt: no torus
+            s->learn.rhythms = 1;
+          }};
+}
+
+// rho per mode x motion over the seeds, mean +- sd in linear and dB.
+Status CancellationSuite(Context& c) {
+  const bool q = c.options.quick;
+  const std::vector<Variant> all = {ModeVariant(ControlMode::kFeedback), PaperVariant(),
+                                    ModeVariant(ControlMode::kPredictive), FourierEkfVariant(),
+                                    ModeVariant(ControlMode::kOracle)};
+  const std::vector<std::string> headers = {"feedback", "paper", "best predictive (default)", "Fourier-EKF baseline",
+                                            "oracle"};
+  // --quick (CI): the cells its findings need (tests/experiment).
+  auto wanted = [&](const std::string& motion, const std::string& mode) {
+    if (!q) return true;
+    if (motion == "throbbing0" || mode == "oracle") return false;
+    if (mode == "paper") return motion == "oscillatory";
+    if (mode == "fourier_ekf") return motion == "cardiac";
+    return true;
+  };
+  std::vector<std::string> columns{"motion", "manifold (best predictive)", "passive"};
+  columns.insert(columns.end(), headers.begin(), headers.end());
+  Table table("rho by control mode and motion, mean ± sd over " + std::to_string(c.seeds) +
+                  " seeds (linear; dB below)",
+              columns);
+  Table db_table("rho in dB by control mode and motion, mean ± sd over " + std::to_string(c.seeds) + " seeds",
+                 columns);
+  std::string csv = "motion,mode,seed,rho\n";
+  std::vector<std::string> notes;
+  for (const TableMotion& motion : TableMotions()) {
+    std::vector<Variant> variants;
+    std::vector<size_t> index;
+    for (size_t m = 0; m < all.size(); ++m)
+      if (wanted(motion.key, all[m].name)) {
+        variants.push_back(all[m]);
+        index.push_back(m);
+      }
+    std::vector<std::string> errors;
+    const auto r = RunVariants(c, variants, c.seeds, [&](uint64_t seed) { return motion.make(c, seed); }, &errors);
+    std::vector<std::string> row{motion.name, motion.manifold, "1 (by definition)"}, db_row = row;
+    db_row[2] = "0.0 dB";
+    for (size_t m = 0, v = 0; m < all.size(); ++m) {
+      if (v >= index.size() || index[v] != m) {
+        row.push_back("not run (--quick)");
+        db_row.push_back(row.back());
+        continue;
+      }
+      const MeanSd stats = Summarize(r[v]);
+      if (stats.n == 0) {
+        row.push_back("cannot run: " + FailureNote(errors[v]));
+        db_row.push_back(row.back());
+      } else {
+        row.push_back(FormatMeanSd(stats, 4));
+        db_row.push_back(FormatDb(r[v]));
+        if (stats.failed) notes.push_back(motion.name + ", " + headers[m] + ": " + errors[v]);
+      }
+      for (int i = 0; i < c.seeds; ++i)
+        csv += motion.key + "," + all[m].name + "," + std::to_string(i + 1) + "," + FormatNumber(r[v][i], 6) + "\n";
+      c.Finding("rho_" + motion.key + "_" + all[m].name, stats.n ? stats.mean : kNaN);
+      ++v;
+    }
+    // Per seed, the strict reading of "prediction never hurts": seeds where
+    // the best predictive mode is above feedback.
+    auto rhos_of = [&](const std::string& mode) -> const std::vector<double>* {
+      for (size_t v = 0; v < variants.size(); ++v)
+        if (variants[v].name == mode) return &r[v];
+      return nullptr;
+    };
+    if (const auto *feedback = rhos_of("feedback"), *predictive = rhos_of("predictive"); feedback && predictive) {
+      int worse = 0;
+      for (int i = 0; i < c.seeds; ++i) worse += (*predictive)[i] > (*feedback)[i];
+      c.Finding("seeds_predictive_above_feedback_" + motion.key, worse);
+    }
+    NRMC_RETURN_IF_ERROR(table.AddRow(row));
+    NRMC_RETURN_IF_ERROR(db_table.AddRow(db_row));
+  }
+  c.Section(table);
+  c.Section(db_table);
+  std::string text =
+      "Runs: 4 points, 100 Hz lockstep, gray-level noise σ = 2, 10 s learning, " +
+      FormatNumber(Base(c, "oscillatory", 1).cancel_seconds, 0) +
+      " s cancelling (2 s settling excluded), λ = 10/s; seed i is the run's and the motion's. Passive is 1 by "
+      "definition (its residual is the reference of ρ). Paper: the paper's method, a one-phase manifold with "
+      "the partial 3-D model's depths in the eq. 2 mapping. Best predictive: the default, the depth along the "
+      "manifold from the camera's own motion; on cardiac the two-rhythm torus (whose mapping uses the frame's "
+      "depths, docs/design.md \"Two rhythms\"). Fourier-EKF: the heart-motion literature's dual Fourier series "
+      "with an EKF on two frequencies, in the same loop; it needs two rhythms in the learning frames, so it "
+      "cannot run on a motion with one.";
+  for (const std::string& n : notes) text += "\n\nFailed runs: " + n;
+  c.Text(text);
+  return c.Write("cancellation.csv", csv);
 }
 
 Status AblationSuite(Context& c) {
@@ -456,40 +650,18 @@ Status AblationSuite(Context& c) {
     for (size_t i = 0; i < r.size(); ++i)
       csv += experiment + "," + setting + "," + variant + "," + std::to_string(i + 1) + "," + FormatNumber(r[i], 6) + "\n";
   };
-  // Modes x motions.
-  const std::vector<ControlMode> modes = q ? std::vector<ControlMode>{ControlMode::kFeedback, ControlMode::kPredictive}
-                                           : std::vector<ControlMode>{ControlMode::kFeedback, ControlMode::kPredictive,
-                                                                      ControlMode::kOracle};
-  std::vector<Variant> mode_variants;
-  std::vector<std::string> columns{"motion", "passive"};
-  for (ControlMode m : modes) {
-    mode_variants.push_back(ModeVariant(m));
-    columns.push_back(ControlModeName(m));
-  }
-  Table modes_table("rho in dB by control mode and motion (100 Hz, " + std::to_string(c.seeds) + " seeds)", columns);
-  for (const std::string motion : {"oscillatory", "throbbing", "cardiac", "nonrigid"}) {
-    const auto r = RunVariants(c, mode_variants, c.seeds, [&](uint64_t seed) { return Base(c, motion, seed); });
-    std::vector<std::string> row{motion, "0.0 dB (by definition)"};
-    for (size_t m = 0; m < modes.size(); ++m) {
-      row.push_back(FormatDb(r[m]));
-      log("modes", motion, ControlModeName(modes[m]), r[m]);
-      c.Finding("rho_" + motion + "_" + ControlModeName(modes[m]), Summarize(r[m]).mean);
-    }
-    NRMC_RETURN_IF_ERROR(modes_table.AddRow(row));
-  }
-  c.Section(modes_table);
-
-  // Frame rate.
+  // Frame rate at a fixed gain (lambda in 1/s). A 1 kHz run renders 16000
+  // frames (7x a 100 Hz run's): the sweep has at most 3 seeds.
   if (!q) {
     const std::vector<double> rates = {25, 100, 500, 1000};
     const int seeds = std::min(c.seeds, 3);
-    const std::vector<ControlMode> rate_modes = {ControlMode::kFeedback, ControlMode::kPredictive,
-                                                 ControlMode::kOracle};
-    Table rate_table("rho in dB against frame rate (oscillatory, " + std::to_string(seeds) + " seeds)",
-                     {"rate Hz", "feedback", "predictive", "oracle"});
-    std::vector<std::vector<std::vector<double>>> db(rate_modes.size());
-    std::vector<Variant> rate_variants;
-    for (ControlMode m : rate_modes) rate_variants.push_back(ModeVariant(m));
+    const std::vector<Variant> rate_variants = {ModeVariant(ControlMode::kFeedback), PaperVariant(),
+                                                ModeVariant(ControlMode::kPredictive), ModeVariant(ControlMode::kOracle)};
+    const std::vector<std::string> names = {"feedback", "paper", "best predictive (default)", "oracle"};
+    Table rate_table("rho in dB against frame rate (oscillatory, lockstep, λ = 10/s, " + std::to_string(seeds) +
+                         " seeds)",
+                     {"rate Hz", names[0], names[1], names[2], names[3]});
+    std::vector<std::vector<std::vector<double>>> db(rate_variants.size());
     for (double rate : rates) {
       const auto r = RunVariants(c, rate_variants, seeds, [&](uint64_t seed) {
                                    SimulationConfig s = Base(c, "oscillatory", seed);
@@ -499,18 +671,23 @@ Status AblationSuite(Context& c) {
                                    return s;
                                  });
       std::vector<std::string> row{FormatNumber(rate, 0)};
-      for (size_t m = 0; m < rate_modes.size(); ++m) {
+      for (size_t m = 0; m < rate_variants.size(); ++m) {
         row.push_back(FormatDb(r[m]));
         db[m].push_back(ToDb(r[m]));
-        log("rate", FormatNumber(rate, 0), ControlModeName(rate_modes[m]), r[m]);
-        c.Finding("rho_rate" + FormatNumber(rate, 0) + "_" + ControlModeName(rate_modes[m]), Summarize(r[m]).mean);
+        log("rate", FormatNumber(rate, 0), rate_variants[m].name, r[m]);
+        c.Finding("rho_rate" + FormatNumber(rate, 0) + "_" + rate_variants[m].name, Summarize(r[m]).mean);
       }
       NRMC_RETURN_IF_ERROR(rate_table.AddRow(row));
     }
     c.Section(rate_table);
+    std::string text = "From 25 Hz to 1 kHz (mean dB):";
+    for (size_t m = 0; m < rate_variants.size(); ++m)
+      text += std::string(m ? "," : "") + " " + names[m] + " " + FormatNumber(Summarize(db[m].front()).mean, 1) +
+              " -> " + FormatNumber(Summarize(db[m].back()).mean, 1) + " dB";
+    c.Text(text + ". Runs at 500 Hz and above learn 8 s and cancel 8 s.");
     Plot plot({800, 500, "Cancellation against frame rate (oscillatory)", "frame rate [Hz]", "rho [dB]", false, false});
-    for (size_t m = 0; m < rate_modes.size(); ++m)
-      NRMC_RETURN_IF_ERROR(plot.Add(MeanSeries(ControlModeName(rate_modes[m]), rates, db[m])));
+    for (size_t m = 0; m < rate_variants.size(); ++m)
+      NRMC_RETURN_IF_ERROR(plot.Add(MeanSeries(names[m], rates, db[m])));
     NRMC_RETURN_IF_ERROR(c.Figure(plot, "ablation_rate.png", "rho against frame rate"));
   }
 
@@ -557,15 +734,16 @@ Status AblationSuite(Context& c) {
 }  // namespace
 
 const std::vector<std::string>& SuiteNames() {
-  static const std::vector<std::string> names = {"manifold", "prediction", "robustness", "throbbing", "ablation"};
+  static const std::vector<std::string> names = {"manifold", "prediction", "robustness", "throbbing", "cancellation",
+                                                 "ablation"};
   return names;
 }
 
 Result<SuiteResult> RunSuite(const std::string& name, const SuiteOptions& options) {
   static const std::map<std::string, std::pair<Status (*)(Context&), int>> suites = {
-      {"manifold", {ManifoldSuite, 1}},     {"prediction", {PredictionSuite, 5}},
+      {"manifold", {ManifoldSuite, 1}},     {"prediction", {PredictionSuite, 10}},
       {"robustness", {RobustnessSuite, 20}}, {"throbbing", {ThrobbingSuite, 5}},
-      {"ablation", {AblationSuite, 5}}};
+      {"cancellation", {CancellationSuite, 10}}, {"ablation", {AblationSuite, 5}}};
   const auto it = suites.find(name);
   if (it == suites.end()) {
     std::string known;

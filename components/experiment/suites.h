@@ -3,10 +3,11 @@
 // section with tables (the report).
 //
 // Suites: manifold (eigen-space curves and energies), prediction (error
-// against horizon from the reference pose), robustness (camera-matrix and
-// depth noise at a pose r' away from the reference, open- and closed-loop),
-// throbbing (SNR sweep against the unpredictable-noise floor), ablation
-// (modes x motions, frame rates, loop delay with and without a covering
+// against horizon from the reference pose, the manifold and the Fourier-EKF
+// baseline, per motion), robustness (camera-matrix and depth noise at a pose
+// r' away from the reference, open- and closed-loop), throbbing (SNR sweep
+// against the unpredictable-noise floor), cancellation (rho per control mode
+// x motion), ablation (frame rates, loop delay with and without a covering
 // horizon). Runs within a suite are spread over the machine's cores; each run
 // is deterministic for its seed.
 #pragma once
@@ -21,7 +22,7 @@ namespace nrmc {
 
 struct SuiteOptions {
   std::string out_dir = "out/experiments";
-  int seeds = 0;        // 0: the suite's default (20 for robustness, 5 elsewhere)
+  int seeds = 0;        // 0: the suite's default (20 robustness, 10 prediction and cancellation, 5 elsewhere)
   bool quick = false;   // the reduced sweep CI runs: few seeds, short runs, few levels
   int threads = 0;      // 0: hardware concurrency
 };

@@ -3,6 +3,7 @@
 // and every plot checked to be a valid PNG of the expected size.
 #include "experiment/suites.h"
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -51,6 +52,28 @@ TEST(ExperimentTest, PredictionErrorGrowsWithTheHorizon) {
   const SuiteResult r = RunQuick("prediction");
   EXPECT_LT(r.findings.at("pred_h1_oscillatory"), 0.05);
   EXPECT_GT(r.findings.at("pred_hmax_oscillatory"), r.findings.at("pred_h1_oscillatory"));
+  // The baseline needs two rhythms: it cannot learn the sway.
+  EXPECT_TRUE(std::isnan(r.findings.at("pred_h1_fourier_oscillatory")));
+  // On the heartbeat with respiration the torus predicts better than the
+  // additive dual Fourier series, one frame ahead and at 200 ms.
+  EXPECT_LT(r.findings.at("pred_h1_cardiac"), r.findings.at("pred_h1_fourier_cardiac"));
+  EXPECT_LT(r.findings.at("pred_h20_cardiac"), r.findings.at("pred_h20_fourier_cardiac"));
+}
+
+TEST(ExperimentTest, CancellationTableOrdersTheModes) {
+  const SuiteResult r = RunQuick("cancellation");
+  auto rho = [&](const std::string& motion, const std::string& mode) {
+    return r.findings.at("rho_" + motion + "_" + mode);
+  };
+  // Oscillatory: the default (depth along the manifold) < the paper's method < feedback.
+  EXPECT_LT(rho("oscillatory", "predictive"), rho("oscillatory", "paper"));
+  EXPECT_LT(rho("oscillatory", "paper"), rho("oscillatory", "feedback"));
+  // Cardiac: the torus below the Fourier-EKF baseline in the same loop.
+  EXPECT_LT(rho("cardiac", "predictive"), rho("cardiac", "fourier_ekf"));
+  for (const char* motion : {"oscillatory", "throbbing10", "cardiac", "nonrigid"})
+    EXPECT_LT(rho(motion, "predictive"), rho(motion, "feedback")) << motion;
+  EXPECT_EQ(r.findings.at("seeds_predictive_above_feedback_oscillatory"), 0);
+  EXPECT_NE(r.markdown.find("by definition"), std::string::npos);
 }
 
 TEST(ExperimentTest, RobustnessToCalibrationNoise) {
@@ -72,12 +95,8 @@ TEST(ExperimentTest, ThrobbingStaysNearTheNoiseFloor) {
   EXPECT_GT(predictive, 0.9 * floor);   // and not below it: that would be a measurement error
 }
 
-TEST(ExperimentTest, AblationPredictiveBeatsFeedbackAndHorizonCoversDelay) {
+TEST(ExperimentTest, AblationHorizonCoversDelay) {
   const SuiteResult r = RunQuick("ablation");
-  for (const char* motion : {"oscillatory", "throbbing", "cardiac", "nonrigid"})
-    EXPECT_LT(r.findings.at(std::string("rho_") + motion + "_predictive"),
-              r.findings.at(std::string("rho_") + motion + "_feedback"))
-        << motion;
   EXPECT_LT(r.findings.at("rho_delay100_cover"), r.findings.at("rho_delay100_oneframe"));
 }
 
