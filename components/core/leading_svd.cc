@@ -133,21 +133,52 @@ LeadingSvd RitzPairs(const Eigen::MatrixXd& b, const Eigen::MatrixXd& q, int l, 
   return out;
 }
 
-// The leading k left vectors of the iterate Q = X B by Cholesky QR instead of
-// Householder: R^T R = B^T B (dsyrk), Y = Q R^{-1}, and the leading eigenvectors
-// of Y^T Y. A few BLAS-3 products of l columns, a fraction of RitzPairs' QR of
-// the n x l B; accurate to about cond(B)^2 eps, enough to see the vectors settle
-// (a noisier estimate only delays the stop). Empty when B^T B is not positive
-// definite.
-Eigen::MatrixXd SettlingEstimate(const Eigen::MatrixXd& b, const Eigen::MatrixXd& q, int k) {
+// The leading left vectors of the iterate Q = X B (all l, values descending) by
+// Cholesky QR instead of Householder: R^T R = B^T B (dsyrk), Y = Q R^{-1}, and the
+// eigenpairs of Y^T Y. A few BLAS-3 products of l columns, a fraction of
+// RitzPairs' QR of the n x l B; accurate to about cond(B)^2 eps, enough to see
+// the vectors settle (a noisier estimate only delays the stop). Empty u when
+// B^T B is not positive definite.
+struct Estimate {
+  Eigen::MatrixXd u;       // D x l
+  Eigen::VectorXd values;  // l squared singular values, descending
+};
+Estimate SettlingEstimate(const Eigen::MatrixXd& b, const Eigen::MatrixXd& q) {
+  Estimate out;
   const Eigen::LLT<Eigen::MatrixXd> chol(GramMatrix(b, true));
-  if (chol.info() != Eigen::Success) return {};
+  if (chol.info() != Eigen::Success) return out;
   const Eigen::MatrixXd y = chol.matrixU().solve<Eigen::OnTheRight>(q);
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> e(GramMatrix(y, true));
-  if (e.info() != Eigen::Success) return {};
-  const Eigen::VectorXd values = e.eigenvalues().tail(k).reverse();
-  if (!(values.minCoeff() > 0)) return {};
-  return y * e.eigenvectors().rightCols(k).rowwise().reverse() * values.cwiseSqrt().cwiseInverse().asDiagonal();
+  if (e.info() != Eigen::Success || !(e.eigenvalues().minCoeff() > 0)) return out;
+  out.values = e.eigenvalues().reverse();
+  out.u = y * e.eigenvectors().rowwise().reverse() * out.values.cwiseSqrt().cwiseInverse().asDiagonal();
+  return out;
+}
+
+double LargestSine(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b);
+
+// Whether the leading k pairs have settled between two estimates. The leading
+// values fall into groups (consecutive values within 5 % of each other); each
+// group that ends inside the leading k must have moved less than
+// kSubspaceSettled in angle. A group that runs past k (values near-equal across
+// the cut) has no vectors to settle on (any basis of it is as leading as
+// another) and is not waited for: its values creep up by a percent or two per
+// iteration (the power method inside a cluster) and are as they are then; after
+// scikit-learn's 7 they would not be settled either (measured on its benchmark's
+// 1e-6 cluster: 0.00942, 0.00961, 0.00974, 0.00982 of the limit 0.01 after
+// iterations 1-4). None but the noise is in such a group in a PCA's leading k.
+bool Settled(const Estimate& prev, const Estimate& now, int k) {
+  if (prev.u.size() == 0 || now.u.size() == 0) return false;
+  const Eigen::Index l = now.values.size();
+  for (Eigen::Index start = 0; start < k;) {
+    Eigen::Index end = start + 1;
+    while (end < l && now.values(end) > 0.95 * now.values(end - 1)) ++end;
+    if (end > k) break;  // the group runs past the cut
+    if (LargestSine(prev.u.middleCols(start, end - start), now.u.middleCols(start, end - start)) >= kSubspaceSettled)
+      return false;
+    start = end;
+  }
+  return true;
 }
 
 // sin of the largest principal angle between the spans of two orthonormal bases
@@ -258,25 +289,26 @@ LeadingSvd RandomizedLeadingSvd(const Eigen::MatrixXd& x, const Eigen::VectorXd&
   // Power iterations normalised by LU (as scikit-learn's range finder):
   // B_i = LU(X^T LU(Q_{i-1})) spans (X^T X)^i Omega, Q_i = X B_i. After each,
   // the Rayleigh-Ritz pairs of the iterate (no pass over X: RitzPairs); the
-  // iterations stop once the leading k left vectors have settled (1e-12), at most
-  // power_iterations (scikit-learn's fixed count, which it always spends). The
-  // stop needs a gap after k (the learner's appearance data: k = 3 of 8 hold all
-  // but 5e-8 of the energy): on the scikit-learn benchmark's data (5 components
-  // carry the variance, then a cluster of near-equal 1e-6 values inside the
-  // leading 10) the vectors in the cluster never settle and it runs to the cap.
+  // iterations stop once the leading k pairs have settled (Settled: every group of
+  // separated leading vectors within 1e-12 in angle), at most power_iterations
+  // (scikit-learn's fixed count, which it always spends). On the scikit-learn
+  // benchmark's data (5 components carry the variance, then a cluster of
+  // near-equal 1e-6 values across the cut at 10) the 5 have settled after 4; a
+  // slowly decaying spectrum (no gap) runs to the cap.
   // (Both products of an iteration in one pass over X, a block of columns at a
   // time, with one LU per iteration: the angle went from 1.3e-15 to 5.9e-14 for
   // no measurable gain in this VM; not kept.)
   // The check between iterations uses a cheap estimate of the leading vectors
   // (SettlingEstimate); the pairs returned are the Householder ones, once.
-  Eigen::MatrixXd previous, b;
+  Estimate previous;
+  Eigen::MatrixXd b;
   for (int it = 0; it < power_iterations; ++it) {
     b = LuBasis(transposed_times(LuBasis(std::move(q))));
     q = times(b);
     out.power_iterations = it + 1;
     if (it + 1 == power_iterations) break;
-    Eigen::MatrixXd estimate = SettlingEstimate(b, q, k);
-    if (estimate.size() > 0 && previous.size() > 0 && LargestSine(previous, estimate) < kSubspaceSettled) break;
+    Estimate estimate = SettlingEstimate(b, q);
+    if (Settled(previous, estimate, k)) break;
     previous = std::move(estimate);
   }
   const int iterations = out.power_iterations;

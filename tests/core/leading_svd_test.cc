@@ -142,8 +142,9 @@ TEST(LeadingSvdTest, RandomizedRecoversTheLeadingPairsAcrossAGap) {
 
 // The power iterations stop once the leading vectors have settled: across a wide
 // gap (10 values from 1 to 0.1, a tail at 1e-6) after a few, with the accuracy of
-// the full count; without a gap after k (values decaying slowly through k + 10)
-// they run to the cap, as scikit-learn always does.
+// the full count; with a near-degenerate cluster across the cut, once the vectors
+// before it have; without a gap (values decaying slowly through k + 10) they run
+// to the cap, as scikit-learn always does.
 TEST(LeadingSvdTest, RandomizedStopsEarlyOnlyOnceTheSubspaceHasSettled) {
   const int d = 600, n = 2000;
   Known known = Make(d, n, 1, 0, 31);
@@ -157,6 +158,16 @@ TEST(LeadingSvdTest, RandomizedStopsEarlyOnlyOnceTheSubspaceHasSettled) {
   EXPECT_LT(early.power_iterations, 7);
   EXPECT_LT(SinAngle(early.u, known.u.leftCols(10)), 1e-14);
   for (int i = 0; i < 10; ++i) EXPECT_NEAR(early.sigma(i), s(i), 1e-14 * s(i)) << i;
+
+  // A cluster of near-equal values across the cut (5 leading values, then 1e-3
+  // falling by 1 % per value through the cut at 10, as scikit-learn's benchmark):
+  // the cluster's vectors never settle and are not waited for; the 5 are exact.
+  for (int i = 0; i < s.size(); ++i) s(i) = i < 5 ? std::pow(10.0, -i / 4.0) : 1e-3 * std::pow(0.995, i - 5);
+  const Eigen::MatrixXd cluster = known.u * s.asDiagonal() * v.transpose();
+  const LeadingSvd across = RandomizedLeadingSvd(cluster, Eigen::VectorXd(), 10, 10, 7, 5);
+  EXPECT_LT(across.power_iterations, 7);
+  EXPECT_LT(SinAngle(across.u.leftCols(5), known.u.leftCols(5)), 1e-14);
+  for (int i = 0; i < 5; ++i) EXPECT_NEAR(across.sigma(i), s(i), 1e-14 * s(i)) << i;
 
   for (int i = 0; i < s.size(); ++i) s(i) = std::pow(0.97, i);  // sigma_20 / sigma_10 = 0.74
   const Eigen::MatrixXd slow = known.u * s.asDiagonal() * v.transpose();
