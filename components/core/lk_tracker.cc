@@ -5,6 +5,8 @@
 #include <string>
 #include <utility>
 
+#include <Eigen/LU>
+#include <Eigen/QR>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
@@ -73,14 +75,15 @@ Status LkTracker::Initialize(const cv::Mat& image, const std::vector<Eigen::Vect
   return Status::Ok();
 }
 
-Eigen::Vector2d LkTracker::NeighbourMotion(int i, const std::vector<Eigen::Vector2d>& where,
-                                           const std::vector<Eigen::Vector2d>& from,
-                                           const std::vector<Eigen::Vector2d>& to, const std::vector<bool>& ok) const {
+LkTracker::LocalMotion LkTracker::NeighbourMotion(int i, const std::vector<Eigen::Vector2d>& where,
+                                                 const std::vector<Eigen::Vector2d>& from,
+                                                 const std::vector<Eigen::Vector2d>& to,
+                                                 const std::vector<bool>& ok) const {
   std::vector<std::pair<double, size_t>> near;
   for (size_t j = 0; j < where.size(); ++j)
     if (ok[j] && static_cast<int>(j) != i) near.emplace_back((where[j] - where[static_cast<size_t>(i)]).squaredNorm(), j);
   const size_t k = std::min(near.size(), static_cast<size_t>(options_.neighbours));
-  if (k == 0) return Eigen::Vector2d::Zero();
+  if (k == 0) return {};
   std::partial_sort(near.begin(), near.begin() + static_cast<std::ptrdiff_t>(k), near.end());
   std::vector<double> dx(k), dy(k);
   for (size_t m = 0; m < k; ++m) {
@@ -91,7 +94,58 @@ Eigen::Vector2d LkTracker::NeighbourMotion(int i, const std::vector<Eigen::Vecto
   // The per-axis median (lower median for an even count: deterministic).
   std::nth_element(dx.begin(), dx.begin() + static_cast<std::ptrdiff_t>((k - 1) / 2), dx.end());
   std::nth_element(dy.begin(), dy.begin() + static_cast<std::ptrdiff_t>((k - 1) / 2), dy.end());
-  return Eigen::Vector2d(dx[(k - 1) / 2], dy[(k - 1) / 2]);
+  const Eigen::Vector2d median(dx[(k - 1) / 2], dy[(k - 1) / 2]);
+  // The local affine motion of the neighbours (from -> to, centred on feature
+  // i's `from`): of the exact fits through every three neighbours, the one
+  // that most neighbours follow within max_flow_deviation_px (ties: the
+  // first), refitted by least squares on those (at least four): a
+  // translation alone misses the surface's local scaling and rotation by
+  // (change) x (distance to the neighbours), several px for the throbbing's
+  // scale noise or the sway's rotation (docs/design.md, "Natural features").
+  // Fewer than four neighbours follow any fit, or all on a line: the median
+  // displacement.
+  const Eigen::Vector2d origin = from[static_cast<size_t>(i)];
+  Eigen::MatrixXd a(k, 3), b(k, 2);
+  for (size_t m = 0; m < k; ++m) {
+    const Eigen::Vector2d f = from[near[m].second] - origin;
+    a.row(static_cast<Eigen::Index>(m)) << 1.0, f.x(), f.y();
+    b.row(static_cast<Eigen::Index>(m)) = (to[near[m].second] - origin).transpose();
+  }
+  const double tolerance2 = options_.max_flow_deviation_px * options_.max_flow_deviation_px;
+  std::vector<Eigen::Index> best;
+  for (Eigen::Index p = 0; p < static_cast<Eigen::Index>(k); ++p)
+    for (Eigen::Index q = p + 1; q < static_cast<Eigen::Index>(k); ++q)
+      for (Eigen::Index r = q + 1; r < static_cast<Eigen::Index>(k); ++r) {
+        Eigen::Matrix3d a3;
+        a3 << a.row(p), a.row(q), a.row(r);
+        Eigen::Matrix<double, 3, 2> b3;
+        b3 << b.row(p), b.row(q), b.row(r);
+        const Eigen::FullPivLU<Eigen::Matrix3d> lu(a3);
+        if (lu.rank() < 3) continue;
+        const Eigen::MatrixXd residual = a * lu.solve(b3) - b;
+        std::vector<Eigen::Index> follow;
+        for (Eigen::Index m = 0; m < residual.rows(); ++m)
+          if (residual.row(m).squaredNorm() <= tolerance2) follow.push_back(m);
+        if (follow.size() > best.size()) best = std::move(follow);
+      }
+  if (best.size() >= 4) {
+    Eigen::MatrixXd a_in(best.size(), 3), b_in(best.size(), 2);
+    for (size_t m = 0; m < best.size(); ++m) {
+      a_in.row(static_cast<Eigen::Index>(m)) = a.row(best[m]);
+      b_in.row(static_cast<Eigen::Index>(m)) = b.row(best[m]);
+    }
+    const Eigen::ColPivHouseholderQR<Eigen::MatrixXd> qr(a_in);
+    if (qr.rank() == 3) {
+      const Eigen::MatrixXd x = qr.solve(b_in);  // 3 x 2: row 0 the image of feature i's `from`
+      LocalMotion m;
+      m.displacement = Eigen::Vector2d(x(0, 0), x(0, 1));
+      m.linear << x(1, 0), x(2, 0), x(1, 1), x(2, 1);  // d(to)/d(from)
+      return m;
+    }
+  }
+  LocalMotion m;
+  m.displacement = median;
+  return m;
 }
 
 std::vector<bool> LkTracker::CheckedFlow(const cv::Mat& from_image, const cv::Mat& to_image,
@@ -111,6 +165,56 @@ std::vector<bool> LkTracker::CheckedFlow(const cv::Mat& from_image, const cv::Ma
     (*to)[a] = FromCv(p1[a]);
     ok[a] = forward_ok[a] && backward_ok[a] && (*to)[a].allFinite() &&
             (FromCv(back[a]) - from[a]).norm() <= options_.max_fb_error_px;
+  }
+  return ok;
+}
+
+std::vector<bool> LkTracker::Anchored(const cv::Mat& image, const std::vector<size_t>& ids,
+                                      const std::vector<Eigen::Matrix2d>& linear, std::vector<Eigen::Vector2d>* at) const {
+  // Each feature's reference patch, warped by its local linear motion since
+  // the reference frame, as a tile of a mosaic the image's size (LK wants
+  // two images of one size); LK from the tile's centre to the image, starting
+  // at *at, forward-backward checked. The patch is the reference appearance,
+  // so no error accumulates from frame to frame (docs/design.md, "Natural features").
+  const int side = 3 * options_.window_px;
+  const int cols = image.cols / side, rows = image.rows / side;
+  const size_t per_mosaic = static_cast<size_t>(std::max(1, cols * rows));
+  const cv::Size window(options_.window_px, options_.window_px);
+  const cv::TermCriteria stop(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01);
+  const int levels = std::min(1, options_.pyramid_levels);
+  std::vector<bool> ok(ids.size(), false);
+  cv::Mat mosaic(image.size(), CV_8UC1);
+  for (size_t first = 0; first < ids.size(); first += per_mosaic) {
+    const size_t count = std::min(per_mosaic, ids.size() - first);
+    mosaic.setTo(0);
+    std::vector<cv::Point2f> centre(count), found(count), back(count);
+    for (size_t m = 0; m < count; ++m) {
+      const size_t a = first + m;
+      const cv::Rect tile(static_cast<int>(m % static_cast<size_t>(cols)) * side,
+                          static_cast<int>(m / static_cast<size_t>(cols)) * side, side, side);
+      const Eigen::Matrix2d inv = linear[a].inverse();
+      const Eigen::Vector2d c(0.5 * (side - 1), 0.5 * (side - 1));
+      const Eigen::Vector2d offset = reference_px_[ids[a]] - inv * c;
+      const cv::Matx23d to_reference(inv(0, 0), inv(0, 1), offset.x(), inv(1, 0), inv(1, 1), offset.y());
+      cv::Mat patch = mosaic(tile);
+      cv::warpAffine(reference_, patch, to_reference, tile.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
+                     cv::BORDER_REPLICATE);
+      centre[m] = cv::Point2f(static_cast<float>(tile.x + c.x()), static_cast<float>(tile.y + c.y()));
+      found[m] = cv::Point2f(static_cast<float>((*at)[a].x()), static_cast<float>((*at)[a].y()));
+      back[m] = centre[m];
+    }
+    std::vector<uchar> forward_ok, backward_ok;
+    std::vector<float> err;
+    cv::calcOpticalFlowPyrLK(mosaic, image, centre, found, forward_ok, err, window, levels, stop,
+                             cv::OPTFLOW_USE_INITIAL_FLOW);
+    cv::calcOpticalFlowPyrLK(image, mosaic, found, back, backward_ok, err, window, levels, stop,
+                             cv::OPTFLOW_USE_INITIAL_FLOW);
+    for (size_t m = 0; m < count; ++m) {
+      const Eigen::Vector2d p = FromCv(found[m]);
+      ok[first + m] = forward_ok[m] && backward_ok[m] && p.allFinite() &&
+                      (FromCv(back[m]) - FromCv(centre[m])).norm() <= options_.max_fb_error_px;
+      if (ok[first + m]) (*at)[first + m] = p;
+    }
   }
   return ok;
 }
@@ -143,35 +247,33 @@ Result<std::vector<TrackedFeature>> LkTracker::Update(const cv::Mat& image, cons
       ok[i] = checked[a];
     }
   }
-  // Outliers: a flow unlike its neighbours' (median) on the surface.
+  // Outliers: a flow unlike its neighbours' (their local motion) on the surface.
   std::vector<bool> agree = ok;
   for (size_t i = 0; i < n; ++i)
     if (ok[i]) {
-      const Eigen::Vector2d median = NeighbourMotion(static_cast<int>(i), before, before, now, ok);
-      agree[i] = ((now[i] - before[i]) - median).norm() <= options_.max_flow_deviation_px;
+      const Eigen::Vector2d local = NeighbourMotion(static_cast<int>(i), before, before, now, ok).displacement;
+      agree[i] = ((now[i] - before[i]) - local).norm() <= options_.max_flow_deviation_px;
     }
-  // Positions of the features tracked now; the others predicted from their
-  // neighbours' motion since the reference frame and re-identified there.
-  std::vector<size_t> lost;
-  for (size_t i = 0; i < n; ++i)
-    if (!agree[i]) lost.push_back(i);
-  std::vector<Eigen::Vector2d> predicted(n);
-  for (size_t i : lost) {
-    predicted[i] = reference_px_[i] + NeighbourMotion(static_cast<int>(i), reference_px_, reference_px_, now, agree);
+  // Every feature against its reference appearance, warped by its
+  // neighbours' local motion since the reference frame: the tracked ones
+  // from where LK took them (the frame-to-frame flow's small errors do not
+  // add up), the others from their neighbours' prediction (re-identified).
+  std::vector<Eigen::Vector2d> predicted(n), at(n);
+  std::vector<Eigen::Matrix2d> linear(n);
+  std::vector<size_t> all(n);
+  for (size_t i = 0; i < n; ++i) {
+    all[i] = i;
+    const LocalMotion m = NeighbourMotion(static_cast<int>(i), reference_px_, reference_px_, now, agree);
+    predicted[i] = agree[i] ? now[i] : reference_px_[i] + m.displacement;
+    linear[i] = m.linear;
+    at[i] = predicted[i];
   }
+  const std::vector<bool> anchored = Anchored(image, all, linear, &at);
   std::vector<bool> found(n, false);
-  if (!lost.empty()) {
-    std::vector<Eigen::Vector2d> ref, pred;
-    for (size_t i : lost) {
-      ref.push_back(reference_px_[i]);
-      pred.push_back(predicted[i]);
-    }
-    const std::vector<bool> checked = CheckedFlow(reference_, image, ref, &pred);
-    for (size_t a = 0; a < lost.size(); ++a) {
-      const size_t i = lost[a];
-      found[i] = checked[a] && (pred[a] - predicted[i]).norm() <= options_.reacquire_gate_px;
-      if (found[i]) now[i] = pred[a];
-    }
+  for (size_t i = 0; i < n; ++i) {
+    const bool near = anchored[i] && (at[i] - predicted[i]).norm() <= options_.reacquire_gate_px;
+    if (near) now[i] = at[i];
+    found[i] = !agree[i] && near;
   }
   for (size_t i = 0; i < n; ++i) {
     TrackedFeature& f = features_[i];

@@ -9,10 +9,10 @@
 // starting from the last position plus the camera's own image motion when
 // the caller gives it), keeps a track only when the backward flow returns
 // to where it started (forward-backward check) and its flow agrees with the
-// median flow of its nearest tracked neighbours (outlier rejection on a
+// local affine flow of its nearest tracked neighbours (outlier rejection on a
 // deforming surface, where no single homography holds); a feature that
-// fails is predicted from its neighbours' displacement since the reference
-// frame and re-identified there against its reference appearance (LK from
+// fails is predicted from its neighbours' local affine motion since the
+// reference frame and re-identified there against its reference appearance (LK from
 // the reference image at its reference position, forward-backward checked
 // too, accepted within a gate of the prediction), so feature i keeps id i for
 // the whole run. A feature unmeasured for longer than max_lost_frames is
@@ -33,8 +33,8 @@ struct LkOptions {
   int window_px = 21;                // LK window side (odd)
   int pyramid_levels = 3;            // levels above the image
   double max_fb_error_px = 0.5;      // forward-backward distance allowed
-  double max_flow_deviation_px = 2;  // |flow - neighbours' median flow| allowed per frame
-  int neighbours = 6;                // for the median flow and the prediction of a lost feature
+  double max_flow_deviation_px = 2;  // |flow - neighbours' local flow| allowed per frame
+  int neighbours = 6;                // for the local flow and the prediction of a lost feature
   double reacquire_gate_px = 6;      // a re-identified feature lies this close to its prediction
   int max_lost_frames = 10;          // then invalid
 };
@@ -61,15 +61,27 @@ class LkTracker {
   int reacquisitions() const { return reacquisitions_; }
 
  private:
-  // Median of the displacements (to - from) of feature i's nearest `neighbours` among `ok`, by `where`.
-  Eigen::Vector2d NeighbourMotion(int i, const std::vector<Eigen::Vector2d>& where,
-                                  const std::vector<Eigen::Vector2d>& from, const std::vector<Eigen::Vector2d>& to,
-                                  const std::vector<bool>& ok) const;
+  // Feature i's displacement (from -> to) as its nearest `neighbours` among `ok` (by `where`) move:
+  // their local affine motion at feature i's `from` (robust: the worst dropped while off the fit),
+  // else their per-axis median displacement.
+  struct LocalMotion {
+    Eigen::Vector2d displacement = Eigen::Vector2d::Zero();
+    Eigen::Matrix2d linear = Eigen::Matrix2d::Identity();  // d(to)/d(from); the identity for the median
+  };
+  LocalMotion NeighbourMotion(int i, const std::vector<Eigen::Vector2d>& where,
+                              const std::vector<Eigen::Vector2d>& from, const std::vector<Eigen::Vector2d>& to,
+                              const std::vector<bool>& ok) const;
 
   // LK from `from` in from_image to to_image, starting at *to (the result
   // there); per point: found both ways and back within max_fb_error_px.
   std::vector<bool> CheckedFlow(const cv::Mat& from_image, const cv::Mat& to_image,
                                 const std::vector<Eigen::Vector2d>& from, std::vector<Eigen::Vector2d>* to) const;
+
+  // For features ids[a]: LK from the reference patch warped by linear[a]
+  // (reference -> now) to `image`, starting at (*at)[a] (the result there);
+  // per feature: found both ways and back within max_fb_error_px.
+  std::vector<bool> Anchored(const cv::Mat& image, const std::vector<size_t>& ids,
+                             const std::vector<Eigen::Matrix2d>& linear, std::vector<Eigen::Vector2d>* at) const;
 
   LkOptions options_;
   cv::Mat reference_, last_;

@@ -72,12 +72,12 @@ TEST(LkTrackerTest, FlatImageHasTooFewCorners) {
 }
 
 // Two periods of the 20-degree sway (up to ~2.7 px per frame): every feature
-// measured every frame, each near its own surface point. Translation-only LK
-// under the sway's image rotation follows the window's texture, a few pixels
-// from the corner at 20 degrees (measured: 2.41 px by frame 50, 2.65 px at
-// most; window 11: 1.82, 31: 3.35), and returns with the rotation: no drift
-// (the second period is no worse than the first). Features are >= 10 px
-// apart, so an id swap would show as an error of more than 4 px.
+// measured every frame, each near its own surface point. Each is refined
+// against its reference patch warped by its neighbours' local affine motion,
+// so the sway's image rotation leaves no bias of translation-only LK (that
+// was 2.65 px at 20 degrees; measured now 0.54 px at most, interpolation),
+// and nothing drifts (the second period is no worse than the first).
+// Features are >= 10 px apart, so an id swap would show as more than 4 px.
 TEST(LkTrackerTest, FollowsTheSurfaceWithStableIds) {
   World w(50);
   LkTracker lk;
@@ -95,10 +95,38 @@ TEST(LkTrackerTest, FollowsTheSurfaceWithStableIds) {
     }
   }
   std::printf("[lk] worst distance from the truth: %.3f px (first period %.3f px)\n", worst, worst_first);
-  EXPECT_LT(worst, 4.0);
-  EXPECT_GT(worst, 0.5) << "the rotation's bias is expected; none means the truth is not independent";
+  EXPECT_LT(worst, 1.0);
+  EXPECT_GT(worst, 0.05) << "interpolation leaves some error; none means the truth is not independent";
   EXPECT_LE(worst, worst_first + 0.25) << "drifting";
   EXPECT_EQ(lk.reacquisitions(), 0);
+}
+
+// The throbbing at 10 dB SNR: white scale noise moves a feature 160 px from
+// the centre by ~5 px from one frame to the next, radially, so its neighbours
+// (tens of px away) move by a few px more or less than it does. Their median
+// flow called those features outliers and lost them (a run ended "feature lost"
+// within 0.6 s at N = 20 and 50), and frame-to-frame LK under the scale noise
+// drifted off its point (5-6 px after 20 s at N = 20, 12.5 px at N = 100): the
+// local affine flow keeps them, and the warped reference patch holds each on
+// its own point (docs/design.md, "Natural features").
+TEST(LkTrackerTest, FollowsTheThrobbingsScaleNoiseWithoutDrift) {
+  World w(20, "throbbing");
+  LkTracker lk;
+  ASSERT_TRUE(lk.Initialize(w.Image(0), w.chosen).ok());
+  double worst = 0;
+  for (int k = 0; k <= 600; ++k) {
+    const double t = k * 0.01;
+    auto tracked = lk.Update(w.Image(t));
+    ASSERT_TRUE(tracked.ok()) << tracked.status().ToString();
+    const Eigen::Matrix2Xd truth = w.Truth(t);
+    for (const TrackedFeature& f : *tracked) {
+      ASSERT_TRUE(f.measured) << "frame " << k << " feature " << f.id;
+      worst = std::max(worst, (f.px - truth.col(f.id)).norm());
+    }
+  }
+  std::printf("[lk] throbbing: worst distance from the truth: %.3f px\n", worst);
+  EXPECT_LT(worst, 1.0);
+  EXPECT_GT(worst, 0.0);
 }
 
 // A rectangle hides some features for 5 frames: they coast (unmeasured, still
