@@ -13,10 +13,10 @@ namespace {
 
 constexpr const char* kUsage = R"(usage: nrmc-experiment SUITE... [--out DIR] [--seeds N] [--quick] [--threads N]
 
-SUITE: manifold | prediction | robustness | throbbing | cancellation | ablation | all
+SUITE: manifold | prediction | robustness | throbbing | cancellation | ablation | textured | all
   --out DIR     output directory (out/experiments); report.md, *.csv, *.png
   --seeds N     seeds per setting (suite default: 20 robustness, 10 prediction and
-                cancellation, 5 otherwise; the rate sweep at most 3)
+                cancellation, 3 textured, 5 otherwise; the rate sweep at most 3)
   --quick       the reduced sweep CI runs (few seeds, short runs, few levels)
   --threads N   parallel runs (default: all cores)
 )";

@@ -13,6 +13,7 @@
 #include "core/view_predictor.h"
 #include "experiment/plot.h"
 #include "experiment/table.h"
+#include "experiment/textured_suite.h"
 
 namespace nrmc {
 namespace {
@@ -731,11 +732,14 @@ Status AblationSuite(Context& c) {
   return c.Write("ablation.csv", csv);
 }
 
+// ---------------------------------------------------------------- textured (experiment/textured_suite.h)
+Status TexturedSuite(Context& c) { return RunTexturedSuite(c.options, c.seeds, c.threads, c.result); }
+
 }  // namespace
 
 const std::vector<std::string>& SuiteNames() {
   static const std::vector<std::string> names = {"manifold", "prediction", "robustness", "throbbing", "cancellation",
-                                                 "ablation"};
+                                                 "ablation",  "textured"};
   return names;
 }
 
@@ -743,7 +747,8 @@ Result<SuiteResult> RunSuite(const std::string& name, const SuiteOptions& option
   static const std::map<std::string, std::pair<Status (*)(Context&), int>> suites = {
       {"manifold", {ManifoldSuite, 1}},     {"prediction", {PredictionSuite, 10}},
       {"robustness", {RobustnessSuite, 20}}, {"throbbing", {ThrobbingSuite, 5}},
-      {"cancellation", {CancellationSuite, 10}}, {"ablation", {AblationSuite, 5}}};
+      {"cancellation", {CancellationSuite, 10}}, {"ablation", {AblationSuite, 5}},
+      {"textured", {TexturedSuite, 3}}};
   const auto it = suites.find(name);
   if (it == suites.end()) {
     std::string known;
