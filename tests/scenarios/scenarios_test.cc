@@ -76,6 +76,25 @@ TEST(ScenarioTest, TexturedSurfaceKeepsItsIdsOverTheJumpToTheWorkingPose) {
   EXPECT_EQ(r.lost_feature_frames, 0);
 }
 
+// An occluder (a disc wider than the LK window) over point 2 for 8 frames
+// while cancelling: the feature coasts on its neighbours' prediction, is
+// re-identified against its reference patch with its own id when the disc
+// goes (else it would be lost for good after max_lost_frames = 10, which ends
+// the run), and never strays far from its own point, coasting included
+// (docs/design.md, "Motion models", "Natural features"). Measured: 16
+// coasting feature-frames (the disc covers a neighbour too), features
+// within 0.65 px of the truth, rho 0.0088.
+TEST(ScenarioTest, TexturedSurfaceOccludedFeatureKeepsItsId) {
+  const SimulationResult& r = RunCompose(DataPath("textured-occlusion.pbtxt"));
+  EXPECT_EQ(r.frames, 1000) << "the run ended early: a feature lost for good?";
+  EXPECT_GE(r.lost_feature_frames, 8) << "the occluded feature must coast";
+  EXPECT_LE(r.lost_feature_frames, 40) << "only what the disc covers coasts, for the disc's 8 frames";
+  EXPECT_LT(r.max_track_error_px, 2.0) << "no id swapped";
+  EXPECT_LT(r.ratio, 0.05);
+  std::printf("[scenario] textured occlusion: %d coasting feature-frames, features within %.3f px\n",
+              r.lost_feature_frames, r.max_track_error_px);
+}
+
 // 10 dB of noise: near the noise floor (~0.30), far from passive (1).
 TEST(ScenarioTest, ThrobbingApproachesTheNoiseFloor) {
   const SimulationResult& r = RunCompose(ComposePath("throbbing.pbtxt"));

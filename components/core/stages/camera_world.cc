@@ -5,10 +5,17 @@
 #include <utility>
 #include <vector>
 
+#include <opencv2/imgproc.hpp>
+
 #include "core/lk_tracker.h"
 #include "core/random.h"
 
 namespace nrmc {
+namespace {
+
+constexpr int kSurfaceOccluderRadiusPx = 16;  // the LK window (21 px) and a margin
+
+}  // namespace
 
 CameraWorld::CameraWorld(const WorldOptions& options)
     : options_(options),
@@ -78,6 +85,13 @@ Result<WorldFrame> CameraWorld::Render() {
     auto image = surface_->Render(T_, t, noise_seed);
     if (!image.ok()) return image.status().WithContext(where());
     f.image = std::move(image).value();
+    // An occluder in front of the surface: a disc of the background's gray
+    // over the point's true projection, wider than the LK window, so the
+    // feature is not seen through it (docs/design.md, "Motion models").
+    for (Eigen::Index i = 0; i < px_true->cols(); ++i)
+      if (Occluded(static_cast<int>(i), t))
+        cv::circle(f.image, cv::Point2d(px_true->col(i).x(), px_true->col(i).y()), kSurfaceOccluderRadiusPx,
+                   cv::Scalar(options_.render.background), cv::FILLED, cv::LINE_AA);
   } else {
     std::vector<Eigen::Vector2d> centres;
     centres.reserve(px_true->cols());

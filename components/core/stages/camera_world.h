@@ -41,7 +41,8 @@
 namespace nrmc {
 
 // An occluder: object point `point` is not rendered during [at_s, at_s + duration_s)
-// (the judge still sees it). docs/design.md, "Occlusion".
+// (on the textured surface: a disc over it); the judge still sees it.
+// docs/design.md, "Motion models" (Occlusion).
 struct Occlusion {
   int point = 0;
   double at_s = 0, duration_s = 0.1;

@@ -113,8 +113,6 @@ Status ValidateSimulationConfig(const SimulationConfig& c) {
       return Status::InvalidArgument(what + ": at_s must be >= 0 and duration_s > 0");
   }
 
-  if (c.render.mode == RenderOptions::Mode::kTextured && !c.occlusions.empty())
-    return Status::InvalidArgument("camera_sim.occlusion hides a blob; the textured surface has no occluder (yet)");
   // Natural features need the textured surface and the other way round (docs/design.md, "Natural features").
   if ((c.render.mode == RenderOptions::Mode::kTextured) != (c.tracking_mode == TrackingMode::kLk))
     return Status::InvalidArgument(
