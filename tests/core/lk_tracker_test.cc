@@ -71,6 +71,32 @@ TEST(LkTrackerTest, FlatImageHasTooFewCorners) {
   EXPECT_NE(c.status().message().find("0 corners in the image, 10 wanted"), std::string::npos) << c.status().ToString();
 }
 
+// Tracks frames 0..last (100 Hz) of w with every feature measured in every
+// frame; entry k: the largest distance of a feature from its point's true
+// projection over frames 0..k. Shorter on a failure (reported).
+std::vector<double> WorstSoFar(const World& w, LkTracker* lk, int last) {
+  std::vector<double> out;
+  double worst = 0;
+  for (int k = 0; k <= last; ++k) {
+    const double t = k * 0.01;
+    auto tracked = lk->Update(w.Image(t));
+    if (!tracked.ok()) {
+      ADD_FAILURE() << "frame " << k << ": " << tracked.status().ToString();
+      return out;
+    }
+    const Eigen::Matrix2Xd truth = w.Truth(t);
+    for (const TrackedFeature& f : *tracked) {
+      if (!f.measured) {
+        ADD_FAILURE() << "frame " << k << " feature " << f.id << " not measured";
+        return out;
+      }
+      worst = std::max(worst, (f.px - truth.col(f.id)).norm());
+    }
+    out.push_back(worst);
+  }
+  return out;
+}
+
 // Two periods of the 20-degree sway (up to ~2.7 px per frame): every feature
 // measured every frame, each near its own surface point. Each is refined
 // against its reference patch warped by its neighbours' local affine motion,
@@ -82,18 +108,9 @@ TEST(LkTrackerTest, FollowsTheSurfaceWithStableIds) {
   World w(50);
   LkTracker lk;
   ASSERT_TRUE(lk.Initialize(w.Image(0), w.chosen).ok());
-  double worst = 0, worst_first = 0;
-  for (int k = 0; k <= 400; ++k) {
-    if (k == 200) worst_first = worst;
-    const double t = k * 0.01;
-    auto tracked = lk.Update(w.Image(t));
-    ASSERT_TRUE(tracked.ok()) << tracked.status().ToString();
-    const Eigen::Matrix2Xd truth = w.Truth(t);
-    for (const TrackedFeature& f : *tracked) {
-      ASSERT_TRUE(f.measured) << "frame " << k << " feature " << f.id;
-      worst = std::max(worst, (f.px - truth.col(f.id)).norm());
-    }
-  }
+  const std::vector<double> so_far = WorstSoFar(w, &lk, 400);
+  ASSERT_EQ(so_far.size(), 401u);
+  const double worst = so_far.back(), worst_first = so_far[199];
   std::printf("[lk] worst distance from the truth: %.3f px (first period %.3f px)\n", worst, worst_first);
   EXPECT_LT(worst, 1.0);
   EXPECT_GT(worst, 0.05) << "interpolation leaves some error; none means the truth is not independent";
@@ -113,17 +130,9 @@ TEST(LkTrackerTest, FollowsTheThrobbingsScaleNoiseWithoutDrift) {
   World w(20, "throbbing");
   LkTracker lk;
   ASSERT_TRUE(lk.Initialize(w.Image(0), w.chosen).ok());
-  double worst = 0;
-  for (int k = 0; k <= 600; ++k) {
-    const double t = k * 0.01;
-    auto tracked = lk.Update(w.Image(t));
-    ASSERT_TRUE(tracked.ok()) << tracked.status().ToString();
-    const Eigen::Matrix2Xd truth = w.Truth(t);
-    for (const TrackedFeature& f : *tracked) {
-      ASSERT_TRUE(f.measured) << "frame " << k << " feature " << f.id;
-      worst = std::max(worst, (f.px - truth.col(f.id)).norm());
-    }
-  }
+  const std::vector<double> so_far = WorstSoFar(w, &lk, 600);
+  ASSERT_EQ(so_far.size(), 601u);
+  const double worst = so_far.back();
   std::printf("[lk] throbbing: worst distance from the truth: %.3f px\n", worst);
   EXPECT_LT(worst, 1.0);
   EXPECT_GT(worst, 0.0);
