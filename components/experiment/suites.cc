@@ -733,7 +733,10 @@ Status AblationSuite(Context& c) {
 }
 
 // ---------------------------------------------------------------- textured (experiment/textured_suite.h)
-Status TexturedSuite(Context& c) { return RunTexturedSuite(c.options, c.seeds, c.threads, c.result); }
+Status TexturedSuite(Context& c) {
+  return RunTexturedSuite(c.options, c.seeds, c.threads,
+                          [&c](const std::string& motion, uint64_t seed) { return Base(c, motion, seed); }, c.result);
+}
 
 }  // namespace
 

@@ -21,23 +21,13 @@ struct Features {
   std::string Key() const { return (natural ? "lk" : "blobs") + std::to_string(n); }
 };
 
-// One run's configuration: the experiments' conditions (README, "Experiments":
-// 100 Hz lockstep, gray-level noise 2, 10 s of learning, 12 s of predictive
-// cancelling, 2 s settling), the motion as its compose file has it
-// (compose/throbbing.pbtxt, compose/cardiac.pbtxt without its occlusion), the
-// surface as compose/textured.pbtxt's.
-SimulationConfig Config(const std::string& motion, const Features& f, uint64_t seed, bool quick) {
-  SimulationConfig s;
-  s.motion.kind = motion;
-  s.seed = seed;
-  s.motion.seed = seed;
-  s.depth.seed = seed * 7919 + 1;
-  s.learn_seconds = 10;
-  s.cancel_seconds = quick ? 6 : 12;
-  s.settle_seconds = 2;
-  s.motion.noise_rate_hz = s.frame_rate_hz;  // throbbing noise white at the frame rate
+// One run's configuration: `base` (the experiments' conditions, README,
+// "Experiments") with the motion as its compose file has it
+// (compose/throbbing.pbtxt, compose/cardiac.pbtxt without its occlusion) and
+// the surface as compose/textured.pbtxt's.
+SimulationConfig Config(const TexturedBase& base, const std::string& motion, const Features& f, uint64_t seed) {
+  SimulationConfig s = base(motion, seed);
   s.motion.snr_db = 10;
-  s.render.noise_sigma = 2;
   s.control.mode = ControlMode::kPredictive;
   if (motion == "cardiac") {
     s.motion.heart_rate_variability = 0.08;
@@ -92,7 +82,8 @@ Run RunOne(const SimulationConfig& s) {
 
 }  // namespace
 
-Status RunTexturedSuite(const SuiteOptions& options, int seeds, int threads, SuiteResult* result) {
+Status RunTexturedSuite(const SuiteOptions& options, int seeds, int threads, const TexturedBase& base,
+                        SuiteResult* result) {
   const bool quick = options.quick;
   const std::vector<std::string> motions =
       quick ? std::vector<std::string>{"oscillatory", "throbbing"}
@@ -122,7 +113,7 @@ Status RunTexturedSuite(const SuiteOptions& options, int seeds, int threads, Sui
   for (int t = 0; t < std::max(1, std::min<int>(threads, static_cast<int>(jobs.size()))); ++t)
     pool.emplace_back([&] {
       for (size_t j = next++; j < jobs.size(); j = next++)
-        runs[j] = RunOne(Config(motions[jobs[j].motion], features[jobs[j].features], jobs[j].seed, quick));
+        runs[j] = RunOne(Config(base, motions[jobs[j].motion], features[jobs[j].features], jobs[j].seed));
     });
   for (std::thread& th : pool) th.join();
 

@@ -10,15 +10,24 @@
 // N = 50 against 4 blobs, 6 s of cancelling.
 #pragma once
 
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "core/stages/run_config.h"
 #include "core/status.h"
 #include "experiment/suites.h"
 
 namespace nrmc {
 
-// Runs the suite over `seeds` seeds on `threads` threads; appends its tables
+// The experiments' configuration of a run (suites.cc: their common conditions).
+using TexturedBase = std::function<SimulationConfig(const std::string& motion, uint64_t seed)>;
+
+// Runs the suite over `seeds` seeds on `threads` threads from `base`; appends its tables
 // to result->markdown, its numbers to result->findings (rho_, prediction_px_,
 // track_px_ (largest over seeds), lost_frames_ (sum) + motion + "_lk" N or
 // "_blobs" N) and writes textured.csv into options.out_dir.
-Status RunTexturedSuite(const SuiteOptions& options, int seeds, int threads, SuiteResult* result);
+Status RunTexturedSuite(const SuiteOptions& options, int seeds, int threads, const TexturedBase& base,
+                        SuiteResult* result);
 
 }  // namespace nrmc
