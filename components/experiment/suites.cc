@@ -742,7 +742,7 @@ Status TexturedSuite(Context& c) {
 
 const std::vector<std::string>& SuiteNames() {
   static const std::vector<std::string> names = {"manifold", "prediction", "robustness", "throbbing", "cancellation",
-                                                 "ablation",  "textured"};
+                                                 "ablation", "textured"};
   return names;
 }
 
