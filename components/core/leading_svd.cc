@@ -155,7 +155,13 @@ Estimate SettlingEstimate(const Eigen::MatrixXd& b, const Eigen::MatrixXd& q) {
   return out;
 }
 
-double LargestSine(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b);
+// sin of the largest principal angle between the spans of two orthonormal bases
+// of equal width: the 2-norm of b's part outside span(a).
+double LargestSine(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  const Eigen::MatrixXd outside = b - a * (a.transpose() * b);
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> e(outside.transpose() * outside, Eigen::EigenvaluesOnly);
+  return std::sqrt(std::max(e.eigenvalues().maxCoeff(), 0.0));
+}
 
 // Whether the leading k pairs have settled between two estimates. The leading
 // values fall into groups (consecutive values within 5 % of each other); each
@@ -181,13 +187,6 @@ bool Settled(const Estimate& prev, const Estimate& now, int k) {
   return true;
 }
 
-// sin of the largest principal angle between the spans of two orthonormal bases
-// of equal width: the 2-norm of b's part outside span(a).
-double LargestSine(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
-  const Eigen::MatrixXd outside = b - a * (a.transpose() * b);
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> e(outside.transpose() * outside, Eigen::EigenvaluesOnly);
-  return std::sqrt(std::max(e.eigenvalues().maxCoeff(), 0.0));
-}
 
 }  // namespace
 
@@ -288,7 +287,7 @@ LeadingSvd RandomizedLeadingSvd(const Eigen::MatrixXd& x, const Eigen::VectorXd&
   }
   // Power iterations normalised by LU (as scikit-learn's range finder):
   // B_i = LU(X^T LU(Q_{i-1})) spans (X^T X)^i Omega, Q_i = X B_i. After each,
-  // the Rayleigh-Ritz pairs of the iterate (no pass over X: RitzPairs); the
+  // a cheap estimate of the leading vectors (SettlingEstimate, no pass over X); the
   // iterations stop once the leading k pairs have settled (Settled: every group of
   // separated leading vectors within 1e-12 in angle), at most power_iterations
   // (scikit-learn's fixed count, which it always spends). On the scikit-learn
@@ -297,9 +296,8 @@ LeadingSvd RandomizedLeadingSvd(const Eigen::MatrixXd& x, const Eigen::VectorXd&
   // slowly decaying spectrum (no gap) runs to the cap.
   // (Both products of an iteration in one pass over X, a block of columns at a
   // time, with one LU per iteration: the angle went from 1.3e-15 to 5.9e-14 for
-  // no measurable gain in this VM; not kept.)
-  // The check between iterations uses a cheap estimate of the leading vectors
-  // (SettlingEstimate); the pairs returned are the Householder ones, once.
+  // no measurable gain in this VM; not kept.) The pairs returned are the
+  // Householder Rayleigh-Ritz ones of the last iterate (RitzPairs), once.
   Estimate previous;
   Eigen::MatrixXd b;
   for (int it = 0; it < power_iterations; ++it) {

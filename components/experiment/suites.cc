@@ -11,6 +11,7 @@
 #include "core/closed_loop.h"
 #include "core/fourier_ekf.h"
 #include "core/view_predictor.h"
+#include "experiment/parallel.h"
 #include "experiment/plot.h"
 #include "experiment/table.h"
 #include "experiment/textured_suite.h"
@@ -19,20 +20,6 @@ namespace nrmc {
 namespace {
 
 const double kNaN = std::numeric_limits<double>::quiet_NaN();
-
-// Runs f(i) for i in [0, n) on up to `threads` threads; results in index order.
-template <typename F>
-auto ParallelMap(int n, int threads, F f) -> std::vector<decltype(f(0))> {
-  std::vector<decltype(f(0))> out(static_cast<size_t>(n));
-  std::atomic<int> next{0};
-  auto worker = [&]() {
-    for (int i = next++; i < n; i = next++) out[static_cast<size_t>(i)] = f(i);
-  };
-  std::vector<std::thread> pool;
-  for (int t = 0; t < std::max(1, std::min(threads, n)); ++t) pool.emplace_back(worker);
-  for (auto& th : pool) th.join();
-  return out;
-}
 
 // Shared state of one suite run: where to write, how many seeds, the result.
 struct Context {

@@ -1,14 +1,13 @@
 #include "experiment/textured_suite.h"
 
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "core/closed_loop.h"
+#include "experiment/parallel.h"
 #include "experiment/table.h"
 
 namespace nrmc {
@@ -107,15 +106,9 @@ Status RunTexturedSuite(const SuiteOptions& options, int seeds, int threads, con
       for (size_t f = 0; f < features.size(); ++f)
         if (features[f].natural == (natural == 1))
           for (int seed = 1; seed <= seeds; ++seed) jobs.push_back({m, f, static_cast<uint64_t>(seed)});
-  std::vector<Run> runs(jobs.size());
-  std::atomic<size_t> next{0};
-  std::vector<std::thread> pool;
-  for (int t = 0; t < std::max(1, std::min<int>(threads, static_cast<int>(jobs.size()))); ++t)
-    pool.emplace_back([&] {
-      for (size_t j = next++; j < jobs.size(); j = next++)
-        runs[j] = RunOne(Config(base, motions[jobs[j].motion], features[jobs[j].features], jobs[j].seed));
-    });
-  for (std::thread& th : pool) th.join();
+  const std::vector<Run> runs = ParallelMap(static_cast<int>(jobs.size()), threads, [&](int j) {
+    return RunOne(Config(base, motions[jobs[j].motion], features[jobs[j].features], jobs[j].seed));
+  });
 
   std::string csv = "motion,features,n,seed,ok,rho,prediction_px,track_px,k,lost_frames,cpu_ms_per_frame\n";
   char line[512];
