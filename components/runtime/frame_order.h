@@ -12,7 +12,14 @@
 //   when the frames stay behind the clock for half a second (the sender
 //   stalled and restarted its schedule) the reference moves back to them; a
 //   late burst that catches up (this node stalled) leaves it where it is.
-// The first sample (a node that starts or restarts) sets the reference.
+// The first sample (a node that starts or restarts) sets the reference. When
+// that first sample was itself late (this node took it long after it came:
+// a slow start), every frame after it looks ahead of the clock, by as much as
+// the first one was late; so an unbroken run of frames that are all ahead,
+// newer each time and keeping to the clock among themselves, for
+// kAheadHoldNs (and at least kAheadHoldFrames) moves the reference to them.
+// One forged frame cannot do that: the next real frame is within the clock
+// and breaks the run.
 #pragma once
 
 #include <cstdint>
@@ -38,6 +45,17 @@ class FrameOrder {
   uint64_t anchor_frame_ = 0;  // realtime: a frame and when it came
   int64_t anchor_ns_ = 0;
   std::optional<int64_t> behind_since_ns_;  // when the frames fell behind the clock
+  static constexpr int64_t kAheadHoldNs = 100'000'000;
+  static constexpr int kAheadHoldFrames = 3;
+  struct AheadRun {
+    uint64_t first_frame, last_frame;
+    int64_t first_ns;
+    int count;
+  };
+  std::optional<AheadRun> ahead_;  // the frames ahead of the clock since the last one within it
+  double Slack() const { return rate_hz_ * 0.1 > 2.0 ? rate_hz_ * 0.1 : 2.0; }  // frames
+  // The highest frame the clock allows at now_ns, counted from a frame and when it came.
+  double Reachable(uint64_t from_frame, int64_t from_ns, int64_t now_ns) const;
 };
 
 }  // namespace nrmc::runtime

@@ -58,5 +58,46 @@ TEST(FrameOrderTest, RealtimeBurstAfterThisNodeStalledIsAccepted) {
   EXPECT_TRUE(order.Check(500, 4010 * kMs));
 }
 
+// This node took its first frame 300 ms after it came (a slow start at 1 kHz): every
+// frame after it looked ahead of the clock by 200 frames beyond the slack, and the
+// 1 % rate margin would have taken 20 000 frames to absorb that. A run of frames all
+// ahead, keeping to the clock among themselves, moves the reference after 0.1 s.
+TEST(FrameOrderTest, RealtimeLateFirstFrameIsNotTheReferenceForLong) {
+  FrameOrder order(true, 1000);  // slack 100 frames
+  EXPECT_FALSE(order.Check(0, 300 * kMs));
+  int refused = 0;
+  for (uint64_t k = 300; k <= 1300; ++k) {
+    const auto why = order.Check(k, static_cast<int64_t>(k + 1) * kMs);
+    if (why) {
+      ++refused;
+      EXPECT_NE(why->find("ahead of the clock"), std::string::npos) << *why;
+      EXPECT_LT(k, 420u) << "still refused after the hold: " << *why;
+    }
+  }
+  EXPECT_GE(refused, 95);  // refused until the hold (0.1 s) is over, not longer
+  EXPECT_LE(refused, 101);
+  EXPECT_EQ(order.last(), 1300u);
+  // The new reference still bounds what may come.
+  EXPECT_TRUE(order.Check(5000, 1302 * kMs));
+  EXPECT_FALSE(order.Check(1301, 1302 * kMs));
+}
+
+// Forged frames far ahead, however many and for however long, never move the reference
+// while the real frames keep coming: each real frame is within the clock and ends the run.
+TEST(FrameOrderTest, RealtimeForgedFramesAheadNeverBecomeTheReference) {
+  FrameOrder order(true, 100);
+  for (uint64_t k = 0; k <= 300; ++k) {
+    const int64_t t = static_cast<int64_t>(k) * 10 * kMs;
+    ASSERT_FALSE(order.Check(k, t)) << k;
+    ASSERT_TRUE(order.Check(1'000'000 + k, t + kMs)) << k;
+    ASSERT_TRUE(order.Check(1'000'000 + k, t + 2 * kMs)) << k;
+  }
+  EXPECT_EQ(order.last(), 300u);
+  // A run ahead that outruns its own clock (a jump every sample) does not move it either.
+  for (uint64_t i = 0; i < 100; ++i)
+    ASSERT_TRUE(order.Check(2'000'000 + 1000 * i, (3010 + static_cast<int64_t>(i) * 10) * kMs)) << i;
+  EXPECT_EQ(order.last(), 300u);
+}
+
 }  // namespace
 }  // namespace nrmc::runtime
