@@ -332,7 +332,12 @@ Status CameraSimNode::OnTick() {
   const dds_time_t dt_ns = static_cast<dds_duration_t>(Dt() * 1e9);
   next_tick_ns_ += dt_ns;
   const dds_time_t after = dds_time();
-  if (next_tick_ns_ < after - dt_ns) next_tick_ns_ = after;
+  const bool slipped = next_tick_ns_ < after - dt_ns;
+  if (slipped) next_tick_ns_ = after;
+  if (auto line = rate_watch_.Tick(slipped, after - now, k)) {
+    std::printf("%s\n", line->c_str());
+    std::fflush(stdout);
+  }
   tick_timer_.Set(std::max<dds_time_t>(next_tick_ns_, after), [this] { return OnTick(); });
   return Status::Ok();
 }
@@ -365,6 +370,7 @@ Status CameraSimNode::WriteSummary() {
   j.Add("max_applied_command_age_ms", max_applied_age_ms_);
   j.Add("stale_twist_s", config_.run().stale_twist_s());
   j.Add("lockstep_resends", static_cast<double>(resends_));
+  j.Add("schedule_slips", static_cast<double>(rate_watch_.slips()));  // realtime ticks more than a frame late
   j.Add("deadline_missed", static_cast<double>(twist_r_.DeadlinesMissed()));
   // Every component's drops, from its latest status (docs/design.md, "Metric").
   TakeStatuses();
@@ -388,10 +394,12 @@ Status CameraSimNode::WriteSummary() {
   char extra[320];
   std::snprintf(extra, sizeof(extra),
                 "  clock %s at %g Hz: %lld twists; cancelling frames: %lld dropped (no twist ever), %lld ticks before"
-                " their twist, %lld stale-command stops; %lld resends\n  latency per hop (cancelling frames):\n",
+                " their twist, %lld stale-command stops; %lld resends; %lld ticks more than a frame late\n"
+                "  latency per hop (cancelling frames):\n",
                 Lockstep() ? "lockstep" : "realtime", config_.run().rate_hz(), static_cast<long long>(twists_received_),
                 static_cast<long long>(dropped), static_cast<long long>(frames_without_twist_),
-                static_cast<long long>(stale_stops_), static_cast<long long>(resends_));
+                static_cast<long long>(stale_stops_), static_cast<long long>(resends_),
+                static_cast<long long>(rate_watch_.slips()));
   const std::string text = SummaryText(r) + extra + lat_text + drops_text;
   std::fputs(text.c_str(), stdout);
   std::fflush(stdout);

@@ -31,6 +31,7 @@
 #include "core/stages/judge.h"
 #include "runtime/component.h"
 #include "runtime/messages.h"
+#include "runtime/rate_watch.h"
 #include "runtime/status_reporter.h"
 
 namespace nrmc::camera_sim {
@@ -110,6 +111,7 @@ class CameraSimNode : public runtime::Component {
           stale_stops_ = 0, resends_ = 0;
   int64_t resends_for_frame_ = 0, resent_of_ns_ = 0;  // lockstep: resends of the frame first sent at resent_of_ns_
   int64_t next_tick_ns_ = 0;      // realtime: when the next frame is due (fixed-rate schedule)
+  runtime::RateWatch rate_watch_{"camera-sim", config_.run().rate_hz()};  // realtime: whether the ticks keep the rate
   int64_t stopped_since_k_ = -1;  // realtime: the camera has been stopped (stale twist) since this frame, or -1
   int64_t last_twist_frame_ = -1;
   double max_applied_age_ms_ = 0;  // realtime: the oldest command ever applied

@@ -3,6 +3,7 @@ add_library(nrmc_runtime STATIC
   qos.cc topic_table.cc participant.cc loop.cc component.cc status_reporter.cc messages.cc node_main.cc
   scheduling.cc       # --cpus, --rt-priority (docs/design.md "Real-time scheduling")
   frame_order.cc      # which frame can be the next (docs/design.md "Clocks")
+  rate_watch.cc       # whether a fixed-rate source keeps its rate (docs/design.md "Real-time scheduling")
   writer_identity.cc  # who may write a topic (user_data identity, docs/design.md "Writer identity")
   builtin.cc     # discovery: DCPSParticipant/Publication/Subscription snapshots (nrmc-monitor)
   raw_topic.cc)  # serialized samples: take and write CDR (nrmc-record, nrmc-replay)
