@@ -10,7 +10,10 @@
 // - the traps: a node without RouDi fails within seconds naming it; RouDi
 //   killed (SIGKILL) or terminated (SIGTERM) mid-run: the launcher names it,
 //   the run fails, nothing is left;
-//   a RouDi the launcher did not start: named, refused, left running.
+//   a RouDi the launcher did not start: named, refused, left running;
+//   a reader that never takes: with the launcher's pools it holds chunks but
+//   never starves the writer; with a pool one reader's hold too small the
+//   loan fails with an error naming the topic (no crash, no hang).
 // iceoryx runs one RouDi per machine: these tests hold the CTest resource
 // lock "iceoryx" and skip when a RouDi they did not start is running.
 // DDS domains 60..69.
@@ -31,8 +34,10 @@
 #include <gtest/gtest.h>
 
 #include "in_process.h"
+#include "launcher/roudi.h"
 #include "process_util.h"
 #include "runtime/participant.h"
+#include "runtime/topic_table.h"
 #include "runtime/types.h"
 
 namespace nrmc::itest {
@@ -214,6 +219,121 @@ TEST(SharedMemoryTest, ARouDiTheLauncherDidNotStartIsNamedAndLeftAlone) {
   EXPECT_FALSE(ProcessGone(roudi->pid())) << "the foreign RouDi was stopped";
   kill(roudi->pid(), SIGTERM);
   EXPECT_TRUE(roudi->Wait(10));
+}
+
+// A reader of the image that never takes (the trap "holds chunks until the
+// writer's loans fail"), in a process of its own (iceoryx carries samples
+// between processes only), and a writer in another that loans and writes
+// `writes` images; RouDi with `pools`. The writer's outcome: "ok <n>", or the
+// first failure "failed at <i>: <message>"; a writer still blocked after 30 s
+// is killed (SIGALRM) and reported as "hung".
+std::string WriteBesideANonTakingReader(bool realtime, unsigned domain, const std::vector<launcher::MemPool>& pools,
+                                        int writes) {
+  TempDir tmp;
+  if (!tmp.ok()) return "no temp dir";
+  WriteFile(tmp / "roudi.toml", launcher::RouDiConfigToml(pools));
+  std::string error;
+  auto roudi = Process::Start({"/usr/bin/iox-roudi", "-c", tmp / "roudi.toml"}, &error);
+  if (roudi == nullptr) return "iox-roudi: " + error;
+  if (!roudi->WaitForLine(launcher::kRouDiReadyLine, 10)) return "iox-roudi not ready";
+  runtime::RunQos run;
+  run.realtime = realtime;
+  int hold[2], told[2], result[2];
+  if (pipe(hold) != 0 || pipe(told) != 0 || pipe(result) != 0) return "pipe";
+  const pid_t reader = fork();
+  if (reader == 0) {  // the reader: matched, then never takes until the writer is done
+    for (int fd : {hold[1], told[0], result[0], result[1]}) close(fd);
+    runtime::UseSharedMemory();
+    {
+      auto p = runtime::Participant::Create(domain, "non-taking-reader");
+      if (!p.ok()) _exit(3);
+      auto r = runtime::MakeReader<nrmc_camera_Image>(*p, runtime::topics::kImage, run);
+      if (!r.ok()) _exit(4);
+      (void)write(told[1], "r", 1);
+      char c;
+      (void)read(hold[0], &c, 1);  // EOF when the parent closes its end
+    }
+    _exit(0);
+  }
+  const pid_t writer = fork();
+  if (writer == 0) {
+    for (int fd : {hold[0], hold[1], told[0], told[1], result[0]}) close(fd);
+    alarm(30);
+    runtime::UseSharedMemory();
+    std::string outcome;
+    {
+      auto p = runtime::Participant::Create(domain, "camera-sim");
+      auto w = p.ok() ? runtime::MakeWriter<nrmc_camera_Image>(*p, runtime::topics::kImage, run)
+                      : Result<runtime::Writer<nrmc_camera_Image>>(p.status());
+      if (!w.ok()) {
+        outcome = "no writer: " + w.status().ToString();
+      } else {
+        for (int i = 0; i < 1000 && w->Matched() == 0; ++i) usleep(10000);
+        if (w->Matched() == 0) outcome = "the reader never matched";
+        else if (!w->SharedMemory()) outcome = "the writer is not on shared memory";
+        for (int i = 0; i < writes && outcome.empty(); ++i) {
+          auto img = w->Loan();
+          Status st = img.ok() ? Status::Ok() : img.status();
+          if (st.ok()) {
+            std::memset(*img, 0, sizeof(nrmc_camera_Image));
+            (*img)->state.frame = static_cast<uint64_t>(i);
+            st = w->Write(**img);
+          }
+          if (!st.ok()) outcome = "failed at " + std::to_string(i) + ": " + st.ToString();
+        }
+        if (outcome.empty()) outcome = "ok " + std::to_string(writes);
+      }
+    }
+    (void)write(result[1], outcome.data(), outcome.size());
+    _exit(0);
+  }
+  close(hold[0]);
+  close(told[1]);
+  close(result[1]);
+  char c;
+  (void)read(told[0], &c, 1);
+  std::string outcome;
+  char buf[512];
+  for (ssize_t n; (n = read(result[0], buf, sizeof(buf))) > 0;) outcome.append(buf, static_cast<size_t>(n));
+  int status = 0;
+  waitpid(writer, &status, 0);
+  if (WIFSIGNALED(status)) outcome = WTERMSIG(status) == SIGALRM ? "hung" : std::string("writer ") + strsignal(WTERMSIG(status));
+  close(hold[1]);  // the reader may go
+  waitpid(reader, &status, 0);
+  close(told[0]);
+  close(result[0]);
+  usleep(static_cast<useconds_t>(launcher::kRouDiStopDelayS * 1e6));  // RouDi forgets the processes first
+  kill(roudi->pid(), SIGTERM);
+  roudi->Wait(10);
+  return outcome;
+}
+
+// Reliable lockstep and best-effort realtime images: with the launcher's pools a reader that
+// never takes cannot starve the writer (it holds at most its history and its iceoryx queue,
+// both counted); with room for one reader's history less than it holds, the loan fails
+// naming the topic, and nothing crashes or hangs.
+TEST(SharedMemoryTest, AReaderThatNeverTakesNeverStarvesTheLaunchersPools) {
+  SKIP_IF_FOREIGN_ROUDI();
+  for (bool realtime : {false, true}) {
+    runtime::RunQos run;
+    run.realtime = realtime;
+    const std::string outcome = WriteBesideANonTakingReader(realtime, 67, launcher::SharedMemoryPools(run), 2000);
+    std::printf("[shm] %s, the launcher's pools, a reader that never takes: %s\n", realtime ? "realtime" : "lockstep",
+                outcome.c_str());
+    EXPECT_EQ(outcome, "ok 2000") << (realtime ? "realtime" : "lockstep");
+  }
+}
+
+TEST(SharedMemoryTest, APoolTooSmallForAReaderThatNeverTakesFailsTheLoanNamingTheTopic) {
+  SKIP_IF_FOREIGN_ROUDI();
+  runtime::RunQos run;  // lockstep: reliable keep-last 16 (the deepest image reader)
+  std::vector<launcher::MemPool> pools = launcher::SharedMemoryPools(run);
+  ASSERT_FALSE(pools.empty());
+  pools.back().count = launcher::kChunksPerWriter + 4;  // the image's: the writer's loans and 4 held samples
+  const std::string outcome = WriteBesideANonTakingReader(false, 68, pools, 200);
+  std::printf("[shm] lockstep, %u chunks, a reader that never takes: %s\n", pools.back().count, outcome.c_str());
+  EXPECT_EQ(outcome.rfind("failed at ", 0), 0u) << outcome;
+  EXPECT_NE(outcome.find("dds_loan_sample(nrmc/camera/image)"), std::string::npos) << outcome;
 }
 
 TEST(SharedMemoryTest, SharedMemoryWithSecurityIsRefused) {
