@@ -140,8 +140,8 @@ nrmc_add_tests(security PREFIX security_ LIBS nrmc_runtime nrmc_config nrmc_core
 
 # tests/shm: images over shared memory (iceoryx) end to end: lockstep over
 # shared memory == over UDP == in process, and the traps (no RouDi, RouDi
-# killed, a foreign RouDi). iceoryx has one RouDi per machine: RESOURCE_LOCK
-# iceoryx for every test that starts one. DDS domains 60..69.
+# killed, a foreign RouDi, a reader that never takes). iceoryx has one RouDi per machine: RESOURCE_LOCK
+# iceoryx for every test that starts one. DDS domains 60..69, 56, 57.
 nrmc_add_tests(shm PREFIX shm_ LIBS nrmc_launcher nrmc_runtime nrmc_config nrmc_core TIMEOUT 400
   LABEL integration SERIAL LOCK iceoryx
   DEFINES ${NRMC_GRAPH_DEFINES}

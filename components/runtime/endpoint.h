@@ -10,6 +10,7 @@
 // thread-safe per object.
 #pragma once
 
+#include <limits>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -138,13 +139,21 @@ class Reader {
     const dds_entity_t r =
         dds_create_reader(p.get(), topic.get(), internal::EndpointQos(qos.get(), topic_name).get(), nullptr);
     if (r < 0) return DdsCheck(r, ("dds_create_reader(" + topic_name + ")").c_str());
-    return Reader(std::move(topic), Entity(r), topic_name);
+    Reader reader(std::move(topic), Entity(r), topic_name);
+    dds_history_kind_t kind = DDS_HISTORY_KEEP_LAST;
+    int32_t depth = 1;
+    if (dds_qget_history(qos.get(), &kind, &depth) && kind == DDS_HISTORY_KEEP_LAST && depth > 0)
+      reader.max_large_per_take_ = depth;
+    return reader;
   }
   // From now on, only the samples of writers `admission` admits are handed on.
   void AdmitOnly(std::shared_ptr<WriterAdmission> admission) { admission_ = std::move(admission); }
   WriterAdmission* admission() const { return admission_.get(); }
   // Takes everything available and calls f(const T&, const dds_sample_info_t&)
   // for each valid sample of an admitted writer, in order. Returns their number.
+  // Large samples (the image): at most the history's depth per call, so the
+  // take ends even when samples come as fast as it takes them (the reader's
+  // read condition wakes the loop again for the rest).
   template <typename F>
   Result<int> Take(F&& f) {
     if constexpr (sizeof(T) > kLargeSampleBytes) {
@@ -199,8 +208,13 @@ class Reader {
       own_ = std::shared_ptr<T>(static_cast<T*>(dds_alloc(sizeof(T))),
                                 [](T* s) { dds_sample_free(s, TypeSupport<T>::descriptor(), DDS_FREE_ALL); });
     }
+    // Bounded: taking "until none is left" never returned when one take (a
+    // 307 kB copy, the pages of a fresh shared-memory chunk) cost a frame
+    // period: the tracker at 1 kHz took images for seconds, all stamped with
+    // one time, and refused them as ahead of the clock (docs/design.md,
+    // "Real-time scheduling").
     int valid = 0;
-    for (;;) {
+    for (int taken = 0; taken < max_large_per_take_; ++taken) {
       void* sample = own_.get();
       dds_sample_info_t info;
       const dds_return_t n = dds_take(reader_.get(), &sample, &info, 1, 1);
@@ -217,6 +231,7 @@ class Reader {
   std::string topic_name_;
   std::shared_ptr<WriterAdmission> admission_;
   std::shared_ptr<T> own_;  // TakeIntoOwnSample's sample (shared: Reader is copied by value)
+  int max_large_per_take_ = std::numeric_limits<int>::max();  // keep-last: its depth
 };
 
 }  // namespace nrmc::runtime

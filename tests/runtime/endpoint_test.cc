@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <condition_variable>
 #include <functional>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -38,6 +39,7 @@ constexpr uint32_t kDomainTakeOrder = 67;    // Reader::Take batches beyond 16 s
 constexpr uint32_t kDomainTimerError = 68;   // a timer handler's error ends Run
 constexpr uint32_t kDomainNames = 69;        // Participant keeps domain and name
 constexpr uint32_t kDomainTimers = 79;       // independent Loop::Timer handles
+constexpr uint32_t kDomainLargeTake = 58;    // a large-sample take ends while samples keep coming
 
 constexpr dds_duration_t kMatchTimeout = DDS_SECS(5);
 
@@ -173,6 +175,42 @@ TEST(EndpointTest, TakeHandsOverMoreThanOneBatchInOrder) {
   auto none = reader.Take([](const nrmc_control_Twist&, const dds_sample_info_t&) {});
   ASSERT_TRUE(none.ok());
   EXPECT_EQ(*none, 0);
+}
+
+// Large samples (the image) are taken one at a time into the reader's own sample. The
+// take once went on "until none is left": when every take let the next sample in (a
+// writer as fast as the take, here one write per sample taken) it never returned (the
+// tracker at 1 kHz stamped seconds of images with one time). It takes at most the
+// history's depth, and the rest come on the next call.
+TEST(EndpointTest, ALargeSampleTakeEndsWhileSamplesKeepComing) {
+  Participant p = MakeParticipant(kDomainLargeTake, "endpoint-test-large");
+  const Port port{"nrmc/test/image_flood", QosProfile::kStream, QosParams{.depth = 4}};
+  auto writer = Must(Writer<nrmc_camera_Image>::Create(p, port), "writer");
+  auto reader = Must(Reader<nrmc_camera_Image>::Create(p, port), "reader");
+  ASSERT_TRUE(WaitFor([&] { return writer.Matched() > 0 && reader.Matched() > 0; }));
+  static_assert(sizeof(nrmc_camera_Image) > Reader<nrmc_camera_Image>::kLargeSampleBytes);
+  auto image = std::make_unique<nrmc_camera_Image>();
+  uint64_t next = 0;
+  auto write_next = [&] {
+    image->state.frame = next++;
+    ASSERT_TRUE(writer.Write(*image).ok());
+  };
+  for (int i = 0; i < 4; ++i) write_next();
+  std::vector<uint64_t> frames;
+  auto take = [&] {
+    return reader.Take([&](const nrmc_camera_Image& m, const dds_sample_info_t&) {
+      frames.push_back(m.state.frame);
+      if (next < 1000) write_next();  // one more arrives during each take (local delivery is immediate)
+    });
+  };
+  auto n = take();
+  ASSERT_TRUE(n.ok()) << n.status().message();
+  EXPECT_EQ(*n, 4) << "one call took " << *n << " samples of a depth-4 history";
+  EXPECT_EQ(frames, (std::vector<uint64_t>{0, 1, 2, 3}));
+  n = take();  // the four that came meanwhile
+  ASSERT_TRUE(n.ok());
+  EXPECT_EQ(*n, 4);
+  EXPECT_EQ(frames.back(), 7u);
 }
 
 TEST(EndpointTest, LatchedSampleReachesALateJoiner) {

@@ -16,7 +16,7 @@
 //   loan fails with an error naming the topic (no crash, no hang).
 // iceoryx runs one RouDi per machine: these tests hold the CTest resource
 // lock "iceoryx" and skip when a RouDi they did not start is running.
-// DDS domains 60..69.
+// DDS domains 60..69, 56, 57.
 #include <pwd.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -317,7 +317,7 @@ TEST(SharedMemoryTest, AReaderThatNeverTakesNeverStarvesTheLaunchersPools) {
   for (bool realtime : {false, true}) {
     runtime::RunQos run;
     run.realtime = realtime;
-    const std::string outcome = WriteBesideANonTakingReader(realtime, 67, launcher::SharedMemoryPools(run), 2000);
+    const std::string outcome = WriteBesideANonTakingReader(realtime, 56, launcher::SharedMemoryPools(run), 2000);
     std::printf("[shm] %s, the launcher's pools, a reader that never takes: %s\n", realtime ? "realtime" : "lockstep",
                 outcome.c_str());
     EXPECT_EQ(outcome, "ok 2000") << (realtime ? "realtime" : "lockstep");
@@ -330,7 +330,7 @@ TEST(SharedMemoryTest, APoolTooSmallForAReaderThatNeverTakesFailsTheLoanNamingTh
   std::vector<launcher::MemPool> pools = launcher::SharedMemoryPools(run);
   ASSERT_FALSE(pools.empty());
   pools.back().count = launcher::kChunksPerWriter + 4;  // the image's: the writer's loans and 4 held samples
-  const std::string outcome = WriteBesideANonTakingReader(false, 68, pools, 200);
+  const std::string outcome = WriteBesideANonTakingReader(false, 57, pools, 200);
   std::printf("[shm] lockstep, %u chunks, a reader that never takes: %s\n", pools.back().count, outcome.c_str());
   EXPECT_EQ(outcome.rfind("failed at ", 0), 0u) << outcome;
   EXPECT_NE(outcome.find("dds_loan_sample(nrmc/camera/image)"), std::string::npos) << outcome;
