@@ -14,7 +14,7 @@
 
 #include <gtest/gtest.h>
 
-#include "blob_video.h"
+#include "world_video.h"
 #include "config/config.h"
 #include "core/closed_loop.h"
 #include "process_util.h"
@@ -48,9 +48,9 @@ TEST(VideoSourceTest, OpenLoopOnAGeneratedVideoPredictsAsWellAsThroughCameraSim)
   TempDir tmp("nrmc-video-source");
   ASSERT_TRUE(tmp.ok());
   const Intrinsics k = TestCamera();
-  WriteBlobVideo(tmp / "oscillatory.mp4", k, 800, 100);
+  WriteBlobVideo(tmp / "oscillatory.mkv", k, 800, 100);
   WriteCalibration(tmp / "camera.yaml", k);
-  WriteFile(tmp / "video.pbtxt", VideoCompose(tmp / "oscillatory.mp4", tmp / "camera.yaml"));
+  WriteFile(tmp / "video.pbtxt", VideoCompose(tmp / "oscillatory.mkv", tmp / "camera.yaml"));
   const LaunchResult run = Launch(tmp / "video.pbtxt", kDomainRun, tmp / "out", 120, {"--quiet"});
   ASSERT_EQ(run.run.exit_code, 0) << Tail(run.lines);
   ASSERT_FALSE(run.summary.empty()) << Tail(run.lines);
@@ -82,9 +82,9 @@ TEST(VideoSourceTest, AVideoThatEndsStopsTheGraphWithItsSummary) {
   TempDir tmp("nrmc-video-source");
   ASSERT_TRUE(tmp.ok());
   const Intrinsics k = TestCamera();
-  WriteBlobVideo(tmp / "short.mp4", k, 550, 100);  // 400 learning, 150 of the 300 cancelling frames
+  WriteBlobVideo(tmp / "short.mkv", k, 550, 100);  // 400 learning, 150 of the 300 cancelling frames
   WriteCalibration(tmp / "camera.yaml", k);
-  WriteFile(tmp / "video.pbtxt", VideoCompose(tmp / "short.mp4", tmp / "camera.yaml"));
+  WriteFile(tmp / "video.pbtxt", VideoCompose(tmp / "short.mkv", tmp / "camera.yaml"));
   const LaunchResult run = Launch(tmp / "video.pbtxt", kDomainEnds, tmp / "out", 120, {"--quiet"});
   ASSERT_EQ(run.run.exit_code, 0) << Tail(run.lines);
   EXPECT_NE(run.summary.find("\"ended\": \"the video ended after 550 frames\""), std::string::npos) << run.summary;
@@ -96,7 +96,7 @@ TEST(VideoSourceTest, BadIntrinsicsOrCameraFailTheRunNamingIt) {
   TempDir tmp("nrmc-video-source");
   ASSERT_TRUE(tmp.ok());
   const Intrinsics k = TestCamera();
-  WriteBlobVideo(tmp / "v.mp4", k, 20, 100);
+  WriteBlobVideo(tmp / "v.mkv", k, 20, 100);
   WriteCalibration(tmp / "camera.yaml", k);
   WriteFile(tmp / "malformed.yaml", "%YAML:1.0\nimage_width: 320\ncamera_matrix: [ 1, 2\n");
   const auto fails = [&](const std::string& name, const std::string& source, const std::string& intrinsics,
@@ -109,8 +109,8 @@ TEST(VideoSourceTest, BadIntrinsicsOrCameraFailTheRunNamingIt) {
     EXPECT_NE(run.run.output.find(says), std::string::npos) << name << "\n" << run.run.output;
     std::printf("[video-source] %s: exit %d after %.1f s\n", name.c_str(), run.run.exit_code, run.run.seconds);
   };
-  fails("missing-intrinsics", tmp / "v.mp4", tmp / "none.yaml", "calibration " + tmp / "none.yaml" + ": no such file");
-  fails("malformed-intrinsics", tmp / "v.mp4", tmp / "malformed.yaml",
+  fails("missing-intrinsics", tmp / "v.mkv", tmp / "none.yaml", "calibration " + tmp / "none.yaml" + ": no such file");
+  fails("malformed-intrinsics", tmp / "v.mkv", tmp / "malformed.yaml",
         "calibration " + tmp / "malformed.yaml" + ": does not parse");
   fails("no-camera", "camera:97", tmp / "camera.yaml", "video source camera:97: the camera cannot be opened");
 }

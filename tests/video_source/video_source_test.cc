@@ -1,9 +1,11 @@
 // video_source: the calibration file (OpenCV's YAML) and the frames of a video
-// (docs/design.md, "Real video in"). The video is one the test makes: the
-// oscillatory motion's blobs rendered by core/render.h at the reference pose
-// and written with cv::VideoWriter (H.264, avc1), never a download. Read back,
-// every frame's blobs are where they were rendered (to the codec's loss, the
-// figure printed), the video ends with nullopt, and each bad input -- a
+// (docs/design.md, "Real video in"). The video is one the test makes:
+// compose/textured.pbtxt's textured surface rendered as camera-sim renders it
+// at the reference pose and written with cv::VideoWriter (FFV1, lossless),
+// never a download. Read back, frame 0's natural features are camera-sim's,
+// LK tracks every frame's features where the surface points are (the figure
+// printed; the same frames as H.264 beside it), the video ends with nullopt,
+// and each bad input -- a
 // missing or malformed calibration, a size that differs, a file or camera that
 // cannot be opened -- is an error naming it. No DDS.
 #include <cmath>
@@ -15,9 +17,9 @@
 #include <gtest/gtest.h>
 
 #include "core/camera.h"
-#include "core/detect.h"
-#include "blob_video.h"
+#include "core/lk_tracker.h"
 #include "temp_dir.h"
+#include "world_video.h"
 #include "video_source/calibration.h"
 #include "video_source/frame_source.h"
 
@@ -102,52 +104,98 @@ TEST(CalibrationTest, MissingOrMalformedFilesAreNamed) {
         "distortion_coefficients has 3 values");
 }
 
-// The test's video: the default oscillatory motion's blobs at the reference pose.
-struct Truth {
-  std::vector<std::vector<Eigen::Vector2d>> centres;  // per frame
-};
-Truth MakeVideo(const std::string& path, const Intrinsics& k, int frames, double rate_hz) {
-  return {WriteBlobVideo(path, k, frames, rate_hz)};
+// The test's video: compose/textured.pbtxt's world (the oscillatory sway of a
+// textured surface, N = 50 natural features) at 320 x 240, as camera-sim renders it.
+SimulationConfig TexturedWorld(const Intrinsics& k) {
+  SimulationConfig sim;
+  sim.camera = k;
+  sim.object.num_points = 50;
+  sim.object.size_m = 1.6;
+  sim.render.mode = RenderOptions::Mode::kTextured;
+  sim.render.surface.texture_px = 1536;
+  return sim;
 }
 
-TEST(FrameSourceTest, ReadsTheGeneratedVideoBackToTheEnd) {
+// LK (core/lk_tracker) over a video read back, from `start` in frame 0: each
+// frame's tracked features against the truth (px RMS over features and frames, worst).
+struct LkAgainstTruth {
+  double rms = 0, worst = 0;
+  int frames = 0;
+};
+LkAgainstTruth TrackBack(FrameSource* source, const std::vector<Eigen::Matrix2Xd>& truth,
+                         const std::vector<Eigen::Vector2d>& start, const cv::Mat& first) {
+  LkAgainstTruth r;
+  LkTracker lk;
+  EXPECT_TRUE(lk.Initialize(first, start).ok());
+  double sum2 = 0;
+  int n = 0;
+  for (size_t f = 0; f < truth.size(); ++f) {
+    cv::Mat image = first;
+    if (f > 0) {
+      auto frame = source->Next();
+      EXPECT_TRUE(frame.ok()) << frame.status().ToString();
+      if (!frame.ok() || !frame->has_value()) break;
+      image = **frame;
+    }
+    auto tracked = lk.Update(image);
+    EXPECT_TRUE(tracked.ok()) << tracked.status().ToString();
+    if (!tracked.ok()) break;
+    for (const TrackedFeature& t : *tracked) {
+      EXPECT_TRUE(t.valid) << "frame " << f << " feature " << t.id;
+      const double d = (t.px - truth[f].col(t.id)).norm();
+      sum2 += d * d;
+      r.worst = std::max(r.worst, d);
+      ++n;
+    }
+    ++r.frames;
+  }
+  r.rms = n > 0 ? std::sqrt(sum2 / n) : NAN;
+  return r;
+}
+
+TEST(FrameSourceTest, ReadsTheGeneratedTexturedVideoBackToTheEndAndLkTracksIt) {
   TempDir tmp("nrmc-video-source");
   auto calibration = LoadCalibration(Write(tmp, "cam.yaml", Replace(kGood, "410.", "400.")));
   ASSERT_TRUE(calibration.ok());
-  const std::string video = tmp / "oscillatory.mp4";
-  const Truth truth = MakeVideo(video, calibration->intrinsics, 150, 100);
+  const SimulationConfig sim = TexturedWorld(calibration->intrinsics);
+  const std::string video = tmp / "textured.mkv";
+  const std::vector<Eigen::Matrix2Xd> truth = WriteWorldVideo(video, sim, 150);
+  ASSERT_EQ(truth.size(), 150u);
   auto source = FrameSource::Open(video, *calibration);
   ASSERT_TRUE(source.ok()) << source.status().ToString();
   EXPECT_EQ(source->fps(), 100);
-  double sum2 = 0, worst = 0;
-  int n = 0;
-  for (size_t f = 0; f < truth.centres.size(); ++f) {
-    auto frame = source->Next();
-    ASSERT_TRUE(frame.ok()) << frame.status().ToString();
-    ASSERT_TRUE(frame->has_value()) << "the video ended at frame " << f;
-    ASSERT_EQ((*frame)->type(), CV_8UC1);
-    ASSERT_EQ((*frame)->cols, 320);
-    auto blobs = DetectBlobs(**frame, DetectOptions{});
-    ASSERT_TRUE(blobs.ok());
-    ASSERT_EQ(blobs->size(), 4u) << "frame " << f;
-    for (const Eigen::Vector2d& c : truth.centres[f]) {
-      double best = 1e9;
-      for (const Detection& d : *blobs) best = std::min(best, (d.center_px - c).norm());
-      sum2 += best * best;
-      worst = std::max(worst, best);
-      ++n;
-    }
-  }
-  const double rms = std::sqrt(sum2 / n);
-  std::printf("[video-source] 150 frames back from H.264: blob centres %.3f px RMS, %.3f px at worst\n", rms, worst);
-  EXPECT_LT(rms, 0.25);
-  EXPECT_LT(worst, 1.0);
+  auto first = source->Next();
+  ASSERT_TRUE(first.ok() && first->has_value());
+  ASSERT_EQ((*first)->type(), CV_8UC1);
+  ASSERT_EQ((*first)->cols, 320);
+  // Lossless: frame 0's natural features are the ones camera-sim chose on its render (the truth's frame 0).
+  auto chosen = SelectSurfaceFeatures(**first, 50);
+  ASSERT_TRUE(chosen.ok()) << chosen.status().ToString();
+  for (int i = 0; i < 50; ++i) EXPECT_LT(((*chosen)[i] - truth[0].col(i)).norm(), 1e-9) << "feature " << i;
+  const LkAgainstTruth lossless = TrackBack(&*source, truth, *chosen, **first);
+  EXPECT_EQ(lossless.frames, 150);
   for (int i = 0; i < 2; ++i) {  // ended, and stays so
     auto end = source->Next();
     ASSERT_TRUE(end.ok());
     EXPECT_FALSE(end->has_value());
   }
   EXPECT_EQ(source->frames_read(), 150u);
+
+  // The same frames as H.264 (lossy): LK from the same start, against the same truth.
+  const std::string lossy = tmp / "textured.mp4";
+  WriteWorldVideo(lossy, sim, 150, kH264Fourcc);
+  auto h264 = FrameSource::Open(lossy, *calibration);
+  ASSERT_TRUE(h264.ok()) << h264.status().ToString();
+  auto first_h264 = h264->Next();
+  ASSERT_TRUE(first_h264.ok() && first_h264->has_value());
+  const LkAgainstTruth lossy_lk = TrackBack(&*h264, truth, *chosen, **first_h264);
+  std::printf("[video-source] 150 textured frames, 50 LK features against the truth: FFV1 %.3f px RMS (%.3f worst), "
+              "H.264 %.3f px RMS (%.3f worst)\n",
+              lossless.rms, lossless.worst, lossy_lk.rms, lossy_lk.worst);
+  EXPECT_LT(lossless.rms, 0.25);
+  EXPECT_LT(lossless.worst, 1.0);
+  EXPECT_EQ(lossy_lk.frames, 150);
+  EXPECT_LT(lossy_lk.rms, 0.25);  // LK survives H.264 too (a camera's own videos are lossy)
 }
 
 TEST(FrameSourceTest, BadSourcesAreNamed) {
@@ -170,8 +218,8 @@ TEST(FrameSourceTest, BadSourcesAreNamed) {
   big.height = 120;
   big.cx = 80;
   big.cy = 60;
-  MakeVideo(tmp / "small.mp4", big, 5, 100);
-  auto small = FrameSource::Open(tmp / "small.mp4", *calibration);
+  WriteBlobVideo(tmp / "small.mkv", big, 5, 100);
+  auto small = FrameSource::Open(tmp / "small.mkv", *calibration);
   ASSERT_TRUE(small.ok()) << small.status().ToString();
   auto f = small->Next();
   ASSERT_FALSE(f.ok());
