@@ -480,7 +480,15 @@ Status NoRunInSections(const Compose& c, const Locator& loc) {
 Status ComposeRules(Compose* c, const Locator& loc) {
   NRMC_RETURN_IF_ERROR(ComponentRules(c, loc));
   NRMC_RETURN_IF_ERROR(NoRunInSections(*c, loc));
-  if (RunSource(*c) == kVideoSource) NRMC_RETURN_IF_ERROR(VideoSourceRules(c->video_source(), c->run(), loc, "video_source."));
+  const bool video = RunSource(*c) == kVideoSource;
+  if (video) {
+    NRMC_RETURN_IF_ERROR(VideoSourceRules(c->video_source(), c->run(), loc, "video_source."));
+    const auto mode = c->feature_tracker().tracking().mode();
+    if (c->video_source().has_features() && c->video_source().features() != mode)
+      return loc.Error("video_source.features", TrackingConfig::Mode_Name(c->video_source().features()) +
+                                                    ", but feature_tracker.tracking.mode is " +
+                                                    TrackingConfig::Mode_Name(mode) + " (they must agree)");
+  }
   NRMC_RETURN_IF_ERROR(CameraSimRules(c->camera_sim(), c->run(), loc, "camera_sim."));
   NRMC_RETURN_IF_ERROR(FeatureTrackerRules(c->feature_tracker(), c->run(), loc, "feature_tracker."));
   NRMC_RETURN_IF_ERROR(ManifoldLearnerRules(c->manifold_learner(), c->run(), loc, "manifold_learner."));
@@ -489,6 +497,10 @@ Status ComposeRules(Compose* c, const Locator& loc) {
   // Whatever the rules above missed, the in-process driver's own check catches.
   auto sim = ToSimulationConfig(*c);
   if (!sim.ok()) return Status::InvalidArgument(loc.source() + ": " + sim.status().message());
+  // Nothing renders in a video-source run: its features pair with the tracker's mode (above), not camera_sim.render.
+  if (video)
+    sim->render.mode = sim->tracking_mode == ::nrmc::TrackingMode::kLk ? ::nrmc::RenderOptions::Mode::kTextured
+                                                                       : ::nrmc::RenderOptions::Mode::kBlobs;
   if (Status st = ::nrmc::ValidateSimulationConfig(*sim); !st.ok())
     return Status::InvalidArgument(loc.source() + ": the run's configuration: " + st.message());
   return Status::Ok();
@@ -571,6 +583,7 @@ Result<std::string> ComponentConfigText(const Compose& compose, const std::strin
     print(std::move(c));
   } else if (component == kVideoSource) {
     VideoSourceConfig c = compose.video_source();
+    if (!c.has_features()) c.set_features(compose.feature_tracker().tracking().mode());  // as the tracker will choose
     if (c.await_components_size() == 0)
       for (const Component& comp : compose.component())
         if (comp.enabled() && comp.name() != kVideoSource && comp.start_delay_s() == 0) c.add_await_components(comp.name());

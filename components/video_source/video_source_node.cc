@@ -9,12 +9,37 @@
 #include "config/config.h"
 #include "core/detect.h"
 #include "core/json.h"
+#include "core/lk_tracker.h"
 
 namespace nrmc::video_source {
 namespace {
 
 namespace topics = runtime::topics;
 constexpr char kSpeaksFor[] = "camera-sim";  // the table's writer of the image, camera state and object model
+
+// The first frame's features, as the tracker will choose them on the same
+// image (docs/design.md, "Real video in"): LK, the tracker's own selection
+// (SelectSurfaceFeatures: feature i is the model's point i by construction);
+// BLOBS, the blobs it registers its ids against.
+Result<std::vector<Eigen::Vector2d>> FirstFeatures(const VideoSourceNode::Config& config, const cv::Mat& first) {
+  const std::string where = "video source " + config.source() + ": frame 0: ";
+  std::vector<Eigen::Vector2d> found;
+  if (config.features() == config::TrackingConfig::LK) {
+    auto corners = SelectSurfaceFeatures(first, config.num_features());
+    if (!corners.ok()) return Status::FailedPrecondition(where + corners.status().message() + " (num_features?)");
+    found = std::move(corners).value();
+  } else {
+    NRMC_ASSIGN_OR_RETURN(std::vector<Detection> blobs, DetectBlobs(first, config::ToCore(config.detect())));
+    for (const Detection& d : blobs) found.push_back(d.center_px);
+    if (found.size() < 3)
+      return Status::FailedPrecondition(where + std::to_string(found.size()) +
+                                        " blobs (at least 3 are needed; detect.threshold?)");
+  }
+  if (found.size() > nrmc_camera_IMAGE_MAX_POINTS)
+    return Status::FailedPrecondition(where + std::to_string(found.size()) + " features (the image type carries " +
+                                      std::to_string(nrmc_camera_IMAGE_MAX_POINTS) + ")");
+  return found;
+}
 
 }  // namespace
 
@@ -47,20 +72,14 @@ Result<std::unique_ptr<VideoSourceNode>> VideoSourceNode::Create(const Config& c
   NRMC_ASSIGN_OR_RETURN(std::optional<cv::Mat> first, source.Next());
   if (!first) return Status::FailedPrecondition("video source " + config.source() + ": no frame (an empty video?)");
   // The partial 3-D model: the first frame's features on a plane at depth_m, seen from the reference pose.
-  NRMC_ASSIGN_OR_RETURN(std::vector<Detection> found, DetectBlobs(*first, config::ToCore(config.detect())));
-  if (found.size() < 3)
-    return Status::FailedPrecondition("video source " + config.source() + ": " + std::to_string(found.size()) +
-                                      " features in the first frame (at least 3 are needed; detect.threshold?)");
-  if (found.size() > nrmc_camera_IMAGE_MAX_POINTS)
-    return Status::FailedPrecondition("video source " + config.source() + ": " + std::to_string(found.size()) +
-                                      " features in the first frame (the image type carries " +
-                                      std::to_string(nrmc_camera_IMAGE_MAX_POINTS) + ")");
+  NRMC_ASSIGN_OR_RETURN(std::vector<Eigen::Vector2d> found, FirstFeatures(config, *first));
   Eigen::Matrix2Xd px(2, static_cast<Eigen::Index>(found.size()));
-  for (size_t i = 0; i < found.size(); ++i) px.col(static_cast<Eigen::Index>(i)) = found[i].center_px;
+  for (size_t i = 0; i < found.size(); ++i) px.col(static_cast<Eigen::Index>(i)) = found[i];
   const Eigen::VectorXd depth = Eigen::VectorXd::Constant(px.cols(), config.depth_m());
   NRMC_ASSIGN_OR_RETURN(Eigen::Matrix3Xd model, BackProject(PixelsToNormalized(cal.intrinsics, px), depth));
-  std::printf("video-source: %s: %d x %d at %g fps; %zu features in frame 0, at %g m\n", config.source().c_str(),
-              cal.intrinsics.width, cal.intrinsics.height, source.fps(), found.size(), config.depth_m());
+  std::printf("video-source: %s: %d x %d at %g fps; %zu %s in frame 0, at %g m\n", config.source().c_str(),
+              cal.intrinsics.width, cal.intrinsics.height, source.fps(), found.size(),
+              config.features() == config::TrackingConfig::LK ? "corners" : "blobs", config.depth_m());
   if (source.fps() > 0 && std::abs(source.fps() - config.run().rate_hz()) > 0.01 * config.run().rate_hz())
     std::printf("video-source: warning: the video says %g fps, run.rate_hz is %g: t = frame / rate_hz\n", source.fps(),
                 config.run().rate_hz());

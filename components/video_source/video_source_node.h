@@ -1,7 +1,8 @@
 // video-source: a video file or a camera in place of camera-sim
 // (docs/design.md, "Real video in"). Publishes each frame as the image topic
 // with its camera state (the calibration's K, the reference pose: there is no
-// robot), and the partial 3-D model (the first frame's features, detected,
+// robot), and the partial 3-D model (the first frame's features as the tracker
+// will choose them -- features LK: its Shi-Tomasi corners, BLOBS: the blobs --
 // back-projected at depth_m), latched; every writer speaks for camera-sim,
 // the table's writer of those topics (Writer identity). The graph runs open
 // loop: LEARNING for learn_seconds, WAITING until the model is on the model
@@ -44,7 +45,7 @@ class VideoSourceNode : public runtime::Component {
   // The configuration's rules, then the calibration file (a missing or malformed one: exit 2).
   static Status Validate(const Config& c, const std::string& source);
   // Opens the source and reads its first frame (the object model). Errors: a file or
-  // camera that cannot be opened, no frame, fewer than 3 features in it.
+  // camera that cannot be opened, no frame, too few features in it.
   static Result<std::unique_ptr<VideoSourceNode>> Create(const Config& config, const runtime::Participant& participant);
 
  private:

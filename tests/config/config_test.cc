@@ -322,6 +322,20 @@ TEST(ComposeTest, VideoSourceInPlaceOfCameraSim) {
                        "not with video-source yet"));
   EXPECT_TRUE(Contains(ComposeError(video + "component { name: \"video-source\" enabled: false }\n"),
                        "video-source cannot be disabled"));
+  EXPECT_EQ(c.features(), TrackingConfig::BLOBS);  // the tracker's default mode
+  // Natural features: video-source's model takes the tracker's mode (no camera_sim.render needed).
+  const std::string lk = "feature_tracker { tracking { mode: LK } }\n";
+  auto natural = ParseCompose(video + lk + "component { name: \"video-source\" }\ncomponent { name: \"feature-tracker\" }\n",
+                              "file.pbtxt");
+  ASSERT_TRUE(natural.ok()) << natural.status().message();
+  auto natural_text = ComponentConfigText(*natural, "video-source");
+  ASSERT_TRUE(natural_text.ok());
+  ASSERT_TRUE(ParseTextConfig(*natural_text, "v", &c).ok());
+  EXPECT_EQ(c.features(), TrackingConfig::LK);
+  EXPECT_EQ(c.num_features(), 50);
+  EXPECT_TRUE(Contains(ComposeError("video_source { source: \"v.mp4\" intrinsics: \"cam.yaml\" features: BLOBS }\n" + lk +
+                                    "component { name: \"video-source\" }\n"),
+                       "field video_source.features: BLOBS, but feature_tracker.tracking.mode is LK (they must agree)"));
 }
 
 TEST(ComposeTest, RunInsideAComponentSection) {

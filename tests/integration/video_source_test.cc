@@ -1,60 +1,77 @@
 // Real video in (docs/design.md, "Real video in"): nrmc-video-source in place
 // of camera-sim, composed as its own component with the tracker, the learner
 // and the predictor (no servo, no robot: open loop), on a video the test
-// writes (the oscillatory blobs at the reference pose, H.264) with its OpenCV
-// calibration file. The graph learns and predicts; the one-frame prediction
-// error it reports is within 1.5x of the same motion seen through camera-sim
-// (the in-process driver's, same camera and run). And the failures: a missing
+// writes (camera-sim's render of compose/textured.pbtxt's textured surface at
+// the reference pose, FFV1, tracked by LK; the four blobs as a second case)
+// with its OpenCV calibration file. The graph learns and predicts; the
+// one-frame prediction error it reports is within 1.5x of the same world seen
+// through camera-sim (the in-process driver's, same compose, N and seed). And
+// the failures: a missing
 // and a malformed intrinsics file, a camera that cannot be opened, a video
 // that ends early -- each a clear message, and the graph stops cleanly.
-// DDS domains 77, 78, 79.
+// DDS domains 75, 77, 78, 79.
 #include <cmath>
 #include <cstdio>
 #include <string>
 
 #include <gtest/gtest.h>
 
-#include "world_video.h"
 #include "config/config.h"
 #include "core/closed_loop.h"
 #include "process_util.h"
+#include "world_video.h"
 
 namespace nrmc::itest {
 namespace {
 
-constexpr unsigned kDomainRun = 77, kDomainEnds = 78, kDomainBad = 79;
-
-Intrinsics TestCamera() {
-  Intrinsics k;
-  k.fx = k.fy = 400;
-  k.cx = 160;
-  k.cy = 120;
-  k.width = 320;
-  k.height = 240;
-  return k;
-}
+constexpr unsigned kDomainRun = 77, kDomainEnds = 78, kDomainBad = 79, kDomainTextured = 75;
 
 // learn 4 s, cancel 3 s, settle 1 s at 100 Hz, lockstep (the recorder tests' shortened run).
 constexpr char kRun[] = "run { clock: LOCKSTEP rate_hz: 100 learn_seconds: 4 cancel_seconds: 3 settle_seconds: 1 }\n";
+constexpr char kLkTracker[] = "feature_tracker { tracking { mode: LK } }\n";
+constexpr char kCamera[] = "camera { fx: 400 fy: 400 cx: 160 cy: 120 width: 320 height: 240 }";
+// compose/textured.pbtxt's world and tracker (N = 50 natural features, LK) with the test camera.
+const std::string kTextured =
+    std::string("camera_sim { ") + kCamera +
+    " object { num_points: 50 size_m: 1.6 } motion { kind: \"oscillatory\" frequency_hz: 0.5 amplitude_deg: 20 }"
+    " render { mode: TEXTURED surface { texture_px: 1536 } } }\n" +
+    kLkTracker + "servo_controller { control { mode: PREDICTIVE gain: 10 } }\n";
+// The default oscillatory motion's four blobs.
+const std::string kBlobs = std::string("camera_sim { ") + kCamera + " }\n";
 
-std::string VideoCompose(const std::string& source, const std::string& intrinsics) {
-  return std::string("name: \"video-open-loop\"\n") + kRun + "video_source { source: \"" + source + "\" intrinsics: \"" +
-         intrinsics +
+// The video's graph: video-source, tracker (its section: `tracker`), learner, predictor.
+std::string VideoCompose(const std::string& source, const std::string& intrinsics, const std::string& tracker = "") {
+  return std::string("name: \"video-open-loop\"\n") + kRun + tracker + "video_source { source: \"" + source +
+         "\" intrinsics: \"" + intrinsics +
          "\" }\ncomponent { name: \"video-source\" }\ncomponent { name: \"feature-tracker\" }\n"
          "component { name: \"manifold-learner\" }\ncomponent { name: \"predictor\" }\n";
 }
 
-TEST(VideoSourceTest, OpenLoopOnAGeneratedVideoPredictsAsWellAsThroughCameraSim) {
+SimulationConfig WorldOf(const std::string& world) {
+  auto compose = config::ParseCompose(std::string(kRun) + world, "world.pbtxt");
+  EXPECT_TRUE(compose.ok()) << compose.status().ToString();
+  if (!compose.ok()) return {};
+  auto sim = config::ToSimulationConfig(*compose);
+  EXPECT_TRUE(sim.ok()) << sim.status().ToString();
+  return sim.ok() ? *sim : SimulationConfig{};
+}
+
+// `world`'s frames as a video (camera-sim's render at the reference pose),
+// through the graph open loop; its one-frame prediction error against the same
+// world through camera-sim (the same compose and seed, in process: == the graph,
+// tests/integration).
+void OpenLoopAgainstCameraSim(const std::string& world, const std::string& tracker, unsigned domain,
+                              const char* what) {
   TempDir tmp("nrmc-video-source");
   ASSERT_TRUE(tmp.ok());
-  const Intrinsics k = TestCamera();
-  WriteBlobVideo(tmp / "oscillatory.mkv", k, 800, 100);
-  WriteCalibration(tmp / "camera.yaml", k);
-  WriteFile(tmp / "video.pbtxt", VideoCompose(tmp / "oscillatory.mkv", tmp / "camera.yaml"));
-  const LaunchResult run = Launch(tmp / "video.pbtxt", kDomainRun, tmp / "out", 120, {"--quiet"});
+  const SimulationConfig sim = WorldOf(world);
+  ASSERT_EQ(WriteWorldVideo(tmp / "world.mkv", sim, 800).size(), 800u);
+  WriteCalibration(tmp / "camera.yaml", sim.camera);
+  WriteFile(tmp / "video.pbtxt", VideoCompose(tmp / "world.mkv", tmp / "camera.yaml", tracker));
+  const LaunchResult run = Launch(tmp / "video.pbtxt", domain, tmp / "out", 120, {"--quiet"});
   ASSERT_EQ(run.run.exit_code, 0) << Tail(run.lines);
   ASSERT_FALSE(run.summary.empty()) << Tail(run.lines);
-  std::printf("[video-source] graph summary:\n%s\n", run.summary.c_str());
+  std::printf("[video-source] %s: graph summary:\n%s\n", what, run.summary.c_str());
   EXPECT_NE(run.summary.find("\"ended\": \"the cancelling frames are done (300)\""), std::string::npos) << run.summary;
   EXPECT_EQ(JsonNumber(run.summary, "frames").value_or(-1), 700);
   EXPECT_EQ(JsonNumber(run.summary, "cancel_start").value_or(-1), 400);
@@ -63,28 +80,32 @@ TEST(VideoSourceTest, OpenLoopOnAGeneratedVideoPredictsAsWellAsThroughCameraSim)
   EXPECT_EQ(JsonNumber(run.summary, "prediction_error_frames").value_or(-1), 199);  // frames 501..699 predicted from 500..698
   ASSERT_TRUE(std::isfinite(video_error)) << run.summary;
 
-  // The same motion through camera-sim: the same camera and run, in process (== the graph, tests/integration).
-  auto compose = config::ParseCompose(std::string(kRun) +
-                                          "camera_sim { camera { fx: 400 fy: 400 cx: 160 cy: 120 width: 320 height: 240 } }\n",
-                                      "camera-sim.pbtxt");
-  ASSERT_TRUE(compose.ok()) << compose.status().ToString();
-  auto sim = config::ToSimulationConfig(*compose);
-  ASSERT_TRUE(sim.ok()) << sim.status().ToString();
-  auto through_sim = RunSimulation(*sim);
+  auto through_sim = RunSimulation(sim);
   ASSERT_TRUE(through_sim.ok()) << through_sim.status().ToString();
   const double sim_error = through_sim->prediction_rms_px;
-  std::printf("[video-source] one-frame prediction error: video open loop %.4f px, camera-sim closed loop %.4f px (%.2fx)\n",
-              video_error, sim_error, video_error / sim_error);
+  std::printf("[video-source] %s: one-frame prediction error: video open loop %.4f px, camera-sim closed loop %.4f px "
+              "(%.2fx)\n",
+              what, video_error, sim_error, video_error / sim_error);
   EXPECT_LE(video_error, 1.5 * sim_error);
+}
+
+TEST(VideoSourceTest, OpenLoopOnAGeneratedTexturedVideoTrackedByLkPredictsAsWellAsThroughCameraSim) {
+  OpenLoopAgainstCameraSim(kTextured, kLkTracker, kDomainTextured,
+                           "textured, 50 LK features");
+}
+
+TEST(VideoSourceTest, OpenLoopOnAGeneratedBlobVideoPredictsAsWellAsThroughCameraSim) {
+  OpenLoopAgainstCameraSim(kBlobs, "", kDomainRun, "blobs");
 }
 
 TEST(VideoSourceTest, AVideoThatEndsStopsTheGraphWithItsSummary) {
   TempDir tmp("nrmc-video-source");
   ASSERT_TRUE(tmp.ok());
-  const Intrinsics k = TestCamera();
-  WriteBlobVideo(tmp / "short.mkv", k, 550, 100);  // 400 learning, 150 of the 300 cancelling frames
-  WriteCalibration(tmp / "camera.yaml", k);
-  WriteFile(tmp / "video.pbtxt", VideoCompose(tmp / "short.mkv", tmp / "camera.yaml"));
+  const SimulationConfig sim = WorldOf(kTextured);
+  WriteWorldVideo(tmp / "short.mkv", sim, 550);  // 400 learning, 150 of the 300 cancelling frames
+  WriteCalibration(tmp / "camera.yaml", sim.camera);
+  WriteFile(tmp / "video.pbtxt",
+            VideoCompose(tmp / "short.mkv", tmp / "camera.yaml", kLkTracker));
   const LaunchResult run = Launch(tmp / "video.pbtxt", kDomainEnds, tmp / "out", 120, {"--quiet"});
   ASSERT_EQ(run.run.exit_code, 0) << Tail(run.lines);
   EXPECT_NE(run.summary.find("\"ended\": \"the video ended after 550 frames\""), std::string::npos) << run.summary;
@@ -95,9 +116,9 @@ TEST(VideoSourceTest, AVideoThatEndsStopsTheGraphWithItsSummary) {
 TEST(VideoSourceTest, BadIntrinsicsOrCameraFailTheRunNamingIt) {
   TempDir tmp("nrmc-video-source");
   ASSERT_TRUE(tmp.ok());
-  const Intrinsics k = TestCamera();
-  WriteBlobVideo(tmp / "v.mkv", k, 20, 100);
-  WriteCalibration(tmp / "camera.yaml", k);
+  const SimulationConfig sim = WorldOf(kBlobs);
+  WriteWorldVideo(tmp / "v.mkv", sim, 20);
+  WriteCalibration(tmp / "camera.yaml", sim.camera);
   WriteFile(tmp / "malformed.yaml", "%YAML:1.0\nimage_width: 320\ncamera_matrix: [ 1, 2\n");
   const auto fails = [&](const std::string& name, const std::string& source, const std::string& intrinsics,
                          const std::string& says) {
