@@ -179,7 +179,8 @@ std::string FormatBody(const nrmc_control_Prediction& m) {
                 Bool(m.usable).c_str(), m.phase, m.rate_hz) +
          Line("feedforward", Doubles(m.feedforward)) + Line("object_lead", Doubles(m.object_lead)) +
          Line("predicted_reference", Doubles(m.predicted_reference)) +
-         Printf("  rejected_observations: %u  reacquisitions: %u\n", m.rejected_observations, m.reacquisitions);
+         Printf("  rejected_observations: %u  reacquisitions: %u\n", m.rejected_observations, m.reacquisitions) +
+         Line("predicted_ahead", Doubles(m.predicted_ahead));
 }
 
 std::string FormatBody(const nrmc_control_Twist& m) {

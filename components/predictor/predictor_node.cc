@@ -189,6 +189,8 @@ Status PredictorNode::Publish(const Prediction& p) {
   runtime::Borrow(&out.feedforward, out_ff_);
   runtime::Borrow(&out.object_lead, out_lead_);
   runtime::Borrow(&out.predicted_reference, out_ref_);
+  out_ahead_.assign(p.predicted_ahead.data(), p.predicted_ahead.data() + p.predicted_ahead.size());
+  runtime::Borrow(&out.predicted_ahead, out_ahead_);
   out.rejected_observations = p.rejected_observations;
   out.reacquisitions = p.reacquisitions;
   out.stamps.predictor_out_ns = dds_time();

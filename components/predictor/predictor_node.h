@@ -67,7 +67,7 @@ class PredictorNode : public runtime::Component {
   runtime::FrameOrder features_order_{run_qos().realtime, run_qos().rate_hz};
   nrmc_common_Stamps last_stamps_{};               // of the last answer (a resend repeats it)
   // The outgoing message's buffers.
-  std::vector<double> out_ff_, out_lead_, out_ref_;
+  std::vector<double> out_ff_, out_lead_, out_ref_, out_ahead_;
 };
 
 }  // namespace nrmc::predictor

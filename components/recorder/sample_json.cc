@@ -222,6 +222,7 @@ std::string ToJson(const nrmc_control_Prediction& m) {
   j.Key("feedforward").DoubleSeq(m.feedforward).Key("object_lead").DoubleSeq(m.object_lead);
   j.Key("predicted_reference").DoubleSeq(m.predicted_reference);
   j.Key("rejected_observations").Int(m.rejected_observations).Key("reacquisitions").Int(m.reacquisitions);
+  j.Key("predicted_ahead").DoubleSeq(m.predicted_ahead);
   return j.Close().Take();
 }
 std::string ToJson(const nrmc_control_Twist& m) {

@@ -10,6 +10,7 @@
 #include "core/detect.h"
 #include "core/json.h"
 #include "core/lk_tracker.h"
+#include "core/stages/predictor_stage.h"
 
 namespace nrmc::video_source {
 namespace {
@@ -95,6 +96,8 @@ VideoSourceNode::VideoSourceNode(const Config& config, const runtime::Participan
       model_(std::move(model)), start_timer_(loop_.NewTimer()), resend_timer_(loop_.NewTimer()),
       tick_timer_(loop_.NewTimer()) {
   learn_frames_ = std::llround(config_.run().learn_seconds() * config_.run().rate_hz());
+  horizons_.emplace_back();  // one frame: the prediction's predicted_reference
+  for (int m : AheadFrames(config_.run().rate_hz())) horizons_.emplace_back().frames = m;
   cancel_frames_ = std::llround(config_.run().cancel_seconds() * config_.run().rate_hz());
 }
 
@@ -217,58 +220,78 @@ Status VideoSourceNode::OnFeatures() {
     if (cancel_start_ >= 0 && static_cast<int64_t>(frame) > cancel_start_) {
       const Eigen::Matrix2Xd xy = f.Normalized();
       features_[frame] = Eigen::Map<const Eigen::VectorXd>(xy.data(), xy.size());
-      Judge(frame);
+      while (features_.size() > 256) features_.erase(features_.begin());
+      for (size_t h = 0; h < horizons_.size(); ++h) Judge(h, frame);
     }
   }
   return Lockstep() ? TryAdvance() : Status::Ok();
 }
 
 Status VideoSourceNode::OnPrediction() {
-  std::vector<nrmc_control_Prediction> got;
-  std::vector<std::vector<double>> reference;
+  // Per prediction: its frame, and its appearances per horizon (one frame ahead, then predicted_ahead's).
+  std::vector<std::pair<uint64_t, std::vector<Eigen::VectorXd>>> got;
   NRMC_RETURN_IF_ERROR(prediction_r_
                            .Take([&](const nrmc_control_Prediction& p, const dds_sample_info_t&) {
-                             got.push_back(p);
-                             reference.emplace_back(p.predicted_reference._buffer,
-                                                    p.predicted_reference._buffer + p.predicted_reference._length);
+                             if (static_cast<int64_t>(p.frame) == k_) answered_prediction_ = true;
+                             const Eigen::Index n2 = p.predicted_reference._length;
+                             if (!p.usable || n2 == 0) return;
+                             std::vector<Eigen::VectorXd> a{Eigen::Map<const Eigen::VectorXd>(p.predicted_reference._buffer, n2)};
+                             // A predictor that sends other horizons (or none) is judged at one frame only.
+                             if (p.predicted_ahead._length == n2 * (horizons_.size() - 1))
+                               for (size_t h = 1; h < horizons_.size(); ++h)
+                                 a.push_back(Eigen::Map<const Eigen::VectorXd>(p.predicted_ahead._buffer + (h - 1) * n2, n2));
+                             got.emplace_back(p.frame, std::move(a));
                            })
                            .status());
-  for (size_t i = 0; i < got.size(); ++i) {
-    const nrmc_control_Prediction& p = got[i];
-    if (static_cast<int64_t>(p.frame) == k_) answered_prediction_ = true;
-    if (!p.usable || reference[i].empty() || predicted_.count(p.frame + 1) != 0) continue;
+  for (const auto& [frame, a] : got) {
+    if (horizons_[0].predicted.count(frame + 1) != 0) continue;  // a resend
     ++predictions_;
-    // a_hat(t + dt): the appearance of the next frame (docs/design.md, "Prediction").
-    predicted_[p.frame + 1] = Eigen::Map<const Eigen::VectorXd>(reference[i].data(), static_cast<Eigen::Index>(reference[i].size()));
-    Judge(p.frame + 1);
+    for (size_t h = 0; h < a.size(); ++h) {
+      Horizon& z = horizons_[h];
+      // a_hat(t + h): the appearance of the frame that far ahead (docs/design.md, "Prediction").
+      z.predicted[frame + z.frames] = a[h];
+      while (z.predicted.size() > 256) z.predicted.erase(z.predicted.begin());
+      Judge(h, frame + z.frames);
+    }
   }
   return Lockstep() ? TryAdvance() : Status::Ok();
 }
 
-void VideoSourceNode::Judge(uint64_t frame) {
-  const auto f = features_.find(frame), p = predicted_.find(frame);
-  if (f == features_.end() || p == predicted_.end()) {
-    while (features_.size() > 256) features_.erase(features_.begin());
-    while (predicted_.size() > 256) predicted_.erase(predicted_.begin());
-    return;
-  }
-  // The metric window (docs/design.md, "Metric"): settle_seconds into cancelling.
-  const double since = (static_cast<double>(frame) - 1 - static_cast<double>(cancel_start_)) * Dt();
-  if (f->second.size() == p->second.size() && since >= config_.run().settle_seconds() - 1e-9) {
+double VideoSourceNode::Horizon::Rms() const { return count > 0 ? std::sqrt(sum2 / static_cast<double>(count)) : NAN; }
+double VideoSourceNode::Horizon::HoldRms() const {
+  return hold_count > 0 ? std::sqrt(hold_sum2 / static_cast<double>(hold_count)) : NAN;
+}
+
+void VideoSourceNode::Judge(size_t h, uint64_t frame) {
+  Horizon& z = horizons_[h];
+  const auto f = features_.find(frame);
+  const auto p = z.predicted.find(frame);
+  if (f == features_.end() || p == z.predicted.end() || p->second.size() == 0) return;
+  // The metric window (docs/design.md, "Metric"): predictions made from settle_seconds into cancelling.
+  const double since = (static_cast<double>(frame) - z.frames - static_cast<double>(cancel_start_)) * Dt();
+  // RMS over points, pixels of the calibrated K, of two normalised appearances.
+  const auto rms_px = [&](const Eigen::VectorXd& a, const Eigen::VectorXd& b) {
     double sum2 = 0;
-    const Eigen::Index n = f->second.size() / 2;
+    const Eigen::Index n = a.size() / 2;
     for (Eigen::Index i = 0; i < n; ++i) {
-      const double du = (p->second[2 * i] - f->second[2 * i]) * calibration_.intrinsics.fx;
-      const double dv = (p->second[2 * i + 1] - f->second[2 * i + 1]) * calibration_.intrinsics.fy;
+      const double du = (a[2 * i] - b[2 * i]) * calibration_.intrinsics.fx;
+      const double dv = (a[2 * i + 1] - b[2 * i + 1]) * calibration_.intrinsics.fy;
       sum2 += du * du + dv * dv;
     }
-    const double rms = std::sqrt(sum2 / static_cast<double>(n));
-    error_sum2_ += rms * rms;
-    error_max_ = std::max(error_max_, rms);
-    ++error_frames_;
+    return std::sqrt(sum2 / static_cast<double>(n));
+  };
+  if (f->second.size() == p->second.size() && since >= config_.run().settle_seconds() - 1e-9) {
+    const double rms = rms_px(p->second, f->second);
+    z.sum2 += rms * rms;
+    z.max = std::max(z.max, rms);
+    ++z.count;
+    if (const auto from = features_.find(frame - z.frames); from != features_.end() && from->second.size() == f->second.size()) {
+      const double hold = rms_px(from->second, f->second);
+      z.hold_sum2 += hold * hold;
+      ++z.hold_count;
+    }
   }
-  features_.erase(f);
-  predicted_.erase(p);
+  p->second.resize(0);  // judged: kept (empty) so that a resend is not judged again
 }
 
 Status VideoSourceNode::OnModel() {
@@ -321,24 +344,40 @@ Status VideoSourceNode::OnTick() {
 }
 
 Status VideoSourceNode::Finish(const std::string& why) {
-  const double rms = error_frames_ > 0 ? std::sqrt(error_sum2_ / static_cast<double>(error_frames_)) : NAN;
+  const Horizon& one = horizons_[0];
   JsonObject j;
   j.Add("source", config_.source()).Add("intrinsics", config_.intrinsics()).Add("ended", why);
   j.Add("clock", Lockstep() ? "lockstep" : "realtime").Add("rate_hz", config_.run().rate_hz());
   j.Add("frames", static_cast<double>(k_ + 1)).Add("learn_frames", static_cast<double>(learn_frames_));
   j.Add("cancel_start", static_cast<double>(cancel_start_)).Add("model_version", static_cast<double>(model_version_));
-  j.Add("predictions", static_cast<double>(predictions_)).Add("prediction_error_frames", static_cast<double>(error_frames_));
-  j.Add("prediction_error_px", rms).Add("prediction_error_max_px", error_max_);
+  j.Add("predictions", static_cast<double>(predictions_)).Add("prediction_error_frames", static_cast<double>(one.count));
+  j.Add("prediction_error_px", one.Rms()).Add("prediction_error_max_px", one.max);
+  // Per horizon, against the tracked features (no ground truth): "1_frame", "50_ms", "150_ms", "200_ms".
+  JsonObject by;
+  char text[1024];
+  int at = std::snprintf(text, sizeof(text),
+                         "video-source summary: %s\n  %lld frames of %s (%s at %g Hz, open loop); %lld learning, model "
+                         "v%u, predicting from frame %lld; %lld predictions\n  prediction error against the tracked "
+                         "features (no ground truth), px RMS (max) over the predictions from settle_seconds %g on:\n",
+                         why.c_str(), static_cast<long long>(k_ + 1), config_.source().c_str(),
+                         Lockstep() ? "lockstep" : "realtime", config_.run().rate_hz(),
+                         static_cast<long long>(learn_frames_), model_version_, static_cast<long long>(cancel_start_),
+                         static_cast<long long>(predictions_), config_.run().settle_seconds());
+  for (size_t h = 0; h < horizons_.size(); ++h) {
+    const Horizon& z = horizons_[h];
+    const double seconds = z.frames * Dt();
+    const std::string name = h == 0 ? "1_frame" : std::to_string(std::lround(kAheadHorizonsS[h - 1] * 1e3)) + "_ms";
+    JsonObject e;
+    e.Add("frames_ahead", z.frames).Add("horizon_s", seconds).Add("rms_px", z.Rms()).Add("max_px", z.max);
+    e.Add("count", static_cast<double>(z.count)).Add("hold_rms_px", z.HoldRms());
+    by.Add(name, e);
+    if (at >= 0 && at < static_cast<int>(sizeof(text)))
+      at += std::snprintf(text + at, sizeof(text) - at,
+                          "    %-8s (%2d frames, %.3f s)  %.4f px  (max %.4f)  over %lld; holding the features %.4f px\n",
+                          name.c_str(), z.frames, seconds, z.Rms(), z.max, static_cast<long long>(z.count), z.HoldRms());
+  }
+  j.Add("prediction_error_by_horizon", by);
   j.Add("lockstep_resends", static_cast<double>(resends_));
-  char text[640];
-  std::snprintf(text, sizeof(text),
-                "video-source summary: %s\n  %lld frames of %s (%s at %g Hz, open loop); %lld learning, model v%u, "
-                "predicting from frame %lld\n  one-frame prediction error %.4f px RMS (max %.4f) over %lld frames "
-                "from settle_seconds %g on; %lld predictions\n",
-                why.c_str(), static_cast<long long>(k_ + 1), config_.source().c_str(), Lockstep() ? "lockstep" : "realtime",
-                config_.run().rate_hz(), static_cast<long long>(learn_frames_), model_version_,
-                static_cast<long long>(cancel_start_), rms, error_max_, static_cast<long long>(error_frames_),
-                config_.run().settle_seconds(), static_cast<long long>(predictions_));
   std::fputs(text, stdout);
   std::fflush(stdout);
   if (!config_.summary_path().empty()) {

@@ -7,11 +7,12 @@
 // the table's writer of those topics (Writer identity). The graph runs open
 // loop: LEARNING for learn_seconds, WAITING until the model is on the model
 // topic, then CANCELLING (the predictor predicts; no servo, no twist) for
-// cancel_seconds or until the video ends. It judges the predictions: the
-// one-frame prediction error, the predicted reference appearance a_hat(t + dt)
-// against the next frame's tracked features (the reference view: the camera
-// never moves), in pixels of the calibrated K, RMS over the cancelling frames
-// from settle_seconds on (Metric).
+// cancel_seconds or until the video ends. It judges the predictions per
+// horizon (one frame, 50, 150, 200 ms): with no ground truth, the predicted
+// reference appearance a_hat(t + h) against the tracked features of the frame
+// at t + h (the reference view: the camera never moves), in pixels of the
+// calibrated K, RMS over the predictions made from settle_seconds into
+// cancelling on (Metric).
 //
 // Clocks: lockstep (frame k+1 once the tracker's features of frame k and, when
 // cancelling, the predictor's prediction of it have come; a frame without them
@@ -70,7 +71,8 @@ class VideoSourceNode : public runtime::Component {
   Status OnResend();            // lockstep timer
   Status OnTick();              // realtime timer
   Status TryAdvance();          // lockstep: frame k_ answered?
-  void Judge(uint64_t frame);   // the prediction for `frame` against its features, once both came
+  // Horizon h's prediction for `frame` against the frame's features, once both came (once each).
+  void Judge(size_t h, uint64_t frame);
   Status Finish(const std::string& why);
 
   Config config_;
@@ -94,10 +96,22 @@ class VideoSourceNode : public runtime::Component {
        answered_prediction_ = false, fresh_ = true;  // fresh_: frame k_ not sent yet
   uint32_t model_version_ = 0;
   int64_t sent_ns_ = 0, waiting_since_ns_ = 0, resends_ = 0, predictions_ = 0;
-  // The judge: features (normalised) and predicted reference appearances by frame.
-  std::map<uint64_t, Eigen::VectorXd> features_, predicted_;
-  double error_sum2_ = 0, error_max_ = 0;
-  int64_t error_frames_ = 0;
+  // The judge: features (normalised) by frame, and per horizon (one frame, then
+  // AheadFrames: 50, 150, 200 ms) the predicted reference appearances by the
+  // frame they are for (emptied once judged) and the error over the metric window.
+  struct Horizon {
+    int frames = 1;  // ahead of the frame predicted from
+    std::map<uint64_t, Eigen::VectorXd> predicted;
+    double sum2 = 0, max = 0;
+    int64_t count = 0;
+    // The baseline: the features of the frame predicted from, held (no prediction).
+    double hold_sum2 = 0;
+    int64_t hold_count = 0;
+    double Rms() const;
+    double HoldRms() const;
+  };
+  std::map<uint64_t, Eigen::VectorXd> features_;
+  std::vector<Horizon> horizons_;
 };
 
 }  // namespace nrmc::video_source

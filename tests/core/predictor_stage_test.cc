@@ -6,6 +6,7 @@
 #include "core/stages/predictor_stage.h"
 
 #include <cmath>
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
@@ -113,6 +114,30 @@ std::unique_ptr<PredictorStage> Running(const MotionModel& motion, PredictorStag
   auto p = Feed(stage.get(), motion, kCancelStart, kCancelStart + frames);
   if (out != nullptr) *out = std::move(p);
   return stage;
+}
+
+// The open-loop judge's horizons (docs/design.md, "Real video in"): 50, 150 and 200 ms
+// ahead of every frame, each the motion's reference-view appearance that many frames on.
+TEST(PredictorStageTest, TheAppearancesAheadAreTheMotionsAtTheJudgesHorizons) {
+  EXPECT_EQ(AheadFrames(100), (std::vector<int>{5, 15, 20}));
+  EXPECT_EQ(AheadFrames(30), (std::vector<int>{2, 5, 6}));
+  EXPECT_EQ(AheadFrames(4), (std::vector<int>{1, 1, 1}));  // at least one frame
+  const auto motion = Motion();
+  std::vector<Prediction> p;
+  Running(*motion, Options(), 400, &p);
+  ASSERT_EQ(p.size(), 400u);
+  const std::vector<int> ahead = AheadFrames(100);
+  double worst[3] = {0, 0, 0};
+  for (const Prediction& q : p) {
+    ASSERT_EQ(q.predicted_ahead.rows(), q.predicted_reference.size()) << "frame " << q.frame;
+    ASSERT_EQ(q.predicted_ahead.cols(), 3) << "frame " << q.frame;
+    if (q.t < kCancelStart * kDt + 1) continue;  // the phase filter settles
+    for (int h = 0; h < 3; ++h)
+      worst[h] = std::max(worst[h], (q.predicted_ahead.col(h) - Appearance(*motion, q.t + ahead[h] * kDt)).norm() * 800);
+  }
+  std::printf("[predictor-stage] ahead 50, 150, 200 ms: worst |a_hat - a| %.3f, %.3f, %.3f px\n", worst[0], worst[1],
+              worst[2]);
+  for (int h = 0; h < 3; ++h) EXPECT_LT(worst[h], 0.1) << ahead[h] << " frames ahead";
 }
 
 TEST(PredictorStageTest, TheFeedforwardIsTheFeaturesVelocity) {

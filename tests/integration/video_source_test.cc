@@ -79,6 +79,20 @@ void OpenLoopAgainstCameraSim(const std::string& world, const std::string& track
   const double video_error = JsonNumber(run.summary, "prediction_error_px").value_or(NAN);
   EXPECT_EQ(JsonNumber(run.summary, "prediction_error_frames").value_or(-1), 199);  // frames 501..699 predicted from 500..698
   ASSERT_TRUE(std::isfinite(video_error)) << run.summary;
+  // Per horizon, against the tracked features of the frame predicted (no ground truth): each
+  // counted over the predictions from settle_seconds on, and better than holding the features still.
+  const struct {
+    const char* name;
+    int count;
+  } horizons[] = {{"1_frame", 199}, {"50_ms", 195}, {"150_ms", 185}, {"200_ms", 180}};
+  for (const auto& h : horizons) {
+    const double e = JsonNested(run.summary, h.name, "rms_px").value_or(NAN);
+    const double hold = JsonNested(run.summary, h.name, "hold_rms_px").value_or(NAN);
+    std::printf("[video-source] %s: %-7s prediction error %.4f px, holding the features %.4f px\n", what, h.name, e, hold);
+    EXPECT_EQ(JsonNested(run.summary, h.name, "count").value_or(-1), h.count) << h.name;
+    EXPECT_LT(e, hold) << h.name;
+  }
+  EXPECT_DOUBLE_EQ(JsonNested(run.summary, "1_frame", "rms_px").value_or(NAN), video_error);
 
   auto through_sim = RunSimulation(sim);
   ASSERT_TRUE(through_sim.ok()) << through_sim.status().ToString();

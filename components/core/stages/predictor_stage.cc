@@ -22,6 +22,12 @@ struct PredictorStage::Active {
   ViewPredictor predictor;
 };
 
+std::vector<int> AheadFrames(double rate_hz) {
+  std::vector<int> frames;
+  for (double h : kAheadHorizonsS) frames.push_back(std::max(1, static_cast<int>(std::lround(h * rate_hz))));
+  return frames;
+}
+
 PredictorStage::PredictorStage(PredictorStageOptions options) : options_(std::move(options)) {}
 PredictorStage::~PredictorStage() = default;
 
@@ -163,6 +169,10 @@ Result<std::optional<Prediction>> PredictorStage::Process(const FeatureFrame& f)
   p.rate_hz = tracker.rate();
   if (vp.predictor().ready()) {
     p.predicted_reference = vp.predictor().PredictAppearance(t + dt);
+    const std::vector<int> ahead = AheadFrames(options_.rate_hz);
+    p.predicted_ahead.resize(p.predicted_reference.size(), static_cast<Eigen::Index>(ahead.size()));
+    for (size_t h = 0; h < ahead.size(); ++h)
+      p.predicted_ahead.col(static_cast<Eigen::Index>(h)) = vp.predictor().PredictAppearance(t + ahead[h] * dt);
     // The interval the twist acts on ends at t + h; before it, the object's lead.
     const double t1 = t + h, t0 = t1 - dt;
     auto ff = vp.FeatureVelocity(t0, t1, T);

@@ -53,6 +53,13 @@ struct PredictorStageOptions {
   bool hold_for_update = true;   // lockstep: frames wait for an update's outcome
 };
 
+// The open-loop judge's longer horizons (docs/design.md, "Real video in"):
+// 50, 150 and 200 ms, each as a whole number of frames at rate_hz (rounded,
+// at least one). The predictor predicts the reference-view appearance that
+// far ahead of every frame, the judge compares it with that frame's features.
+inline constexpr double kAheadHorizonsS[] = {0.05, 0.15, 0.2};
+std::vector<int> AheadFrames(double rate_hz);
+
 // A model as received: its version and the pose it was learned from.
 struct VersionedModel {
   uint32_t version = 0;
@@ -69,6 +76,7 @@ struct Prediction {
   Eigen::VectorXd feedforward;          // 2N; empty: not usable
   Eigen::VectorXd lead;                 // 2N or empty
   Eigen::VectorXd predicted_reference;  // 2N, one frame ahead, reference view; empty before the predictor is ready
+  Eigen::MatrixXd predicted_ahead;      // 2N x AheadFrames: column h, AheadFrames(rate)[h] frames ahead (as above)
   uint32_t rejected_observations = 0, reacquisitions = 0;  // running counts
   bool resend = false;
   bool usable() const { return feedforward.size() > 0; }
