@@ -4,13 +4,13 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
-#include <fstream>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "config/config.h"
 #include "core/control.h"
+#include "runtime/run_source.h"
 
 namespace nrmc::camera_sim {
 namespace {
@@ -250,8 +250,7 @@ Status CameraSimNode::Advance(const Vector6d& twist) {
         waiting_since_ns_ = dds_time();
         NRMC_RETURN_IF_ERROR(status().Set(nrmc_system_STATE_RUNNING, "learning done; waiting for the model"));
       } else if ((dds_time() - waiting_since_ns_) * 1e-9 > config_.run().model_timeout_s()) {
-        return Status::FailedPrecondition("no model on " + std::string(runtime::topics::kModel) + " after " +
-                                          std::to_string(config_.run().model_timeout_s()) + " s");
+        return runtime::NoModelWithin(config_.run().model_timeout_s());
       }
       break;
     case CameraWorld::Step::kFrame:
@@ -292,8 +291,7 @@ Status CameraSimNode::OnResend() {
     }
   }
   if (waiting_for_model_ && (dds_time() - waiting_since_ns_) * 1e-9 > config_.run().model_timeout_s())
-    return Status::FailedPrecondition("no model on " + std::string(runtime::topics::kModel) + " after " +
-                                      std::to_string(config_.run().model_timeout_s()) + " s");
+    return runtime::NoModelWithin(config_.run().model_timeout_s());
   resend_timer_.Set(dds_time() + static_cast<dds_duration_t>(0.25e9), [this] { return OnResend(); });
   return Status::Ok();
 }
@@ -401,28 +399,14 @@ Status CameraSimNode::WriteSummary() {
                 static_cast<long long>(stale_stops_), static_cast<long long>(resends_),
                 static_cast<long long>(rate_watch_.slips()));
   const std::string text = SummaryText(r) + extra + lat_text + drops_text;
-  std::fputs(text.c_str(), stdout);
-  std::fflush(stdout);
-  if (!config_.summary_path().empty()) {
-    const std::string json_path = config_.summary_path();
-    std::string txt_path = json_path;
-    const size_t dot = txt_path.rfind(".json");
-    txt_path = (dot != std::string::npos ? txt_path.substr(0, dot) : txt_path) + ".txt";
-    std::ofstream(json_path) << j.ToString() << "\n";
-    std::ofstream(txt_path) << text;
-    std::ifstream check(json_path);
-    if (!check) return Status::Io("cannot write the summary to " + json_path);
-  }
+  NRMC_RETURN_IF_ERROR(runtime::WriteRunSummary(config_.summary_path(), j, text));
   // Tell the graph the run is over.
   runtime::CameraFrame frame;
   frame.frame = static_cast<uint64_t>(world_->frame());
   frame.t = world_->t();
-  frame.phase = RunPhase::kDone;
   frame.pose = world_->pose();
   frame.intrinsics = world_->calibrated_camera();
-  runtime::CameraStateMsg state(frame);
-  NRMC_RETURN_IF_ERROR(state_w_.Write(state.msg));
-  NRMC_RETURN_IF_ERROR(status().Set(nrmc_system_STATE_STOPPING, "run complete"));
+  NRMC_RETURN_IF_ERROR(runtime::AnnounceRunDone(frame, state_w_, status(), "run complete"));
   summarized_ = true;
   loop_.Stop();
   return Status::Ok();
@@ -457,26 +441,13 @@ Status CameraSimNode::StartRun() {
 }
 
 Status CameraSimNode::OnReady() {
-  runtime::WhenReady(
-      &loop_, [this] { return GraphReady(); },
-      [this] {
-        start_timer_.Set(dds_time() + static_cast<dds_duration_t>(config_.start_settle_s() * 1e9),
-                         [this] { return StartRun(); });
-        return Status::Ok();
-      });
+  runtime::StartWhenGraphReady(
+      &loop_, &start_timer_, [this] { return GraphReady(); }, config_.start_settle_s(), [this] { return StartRun(); });
   return Status::Ok();
 }
 
 Status CameraSimNode::AfterLoop(Status loop_status) {
-  NRMC_RETURN_IF_ERROR(loop_status);
-  if (summarized_) return Status::Ok();
-  if (runtime::ShutdownSignal() != 0) {
-    // Named: a stop that is not the launcher's (iox-roudi ends its clients on SIGTERM).
-    const std::string why = "stopped by " + runtime::ShutdownSignalDescription() + " before the run ended";
-    std::printf("camera-sim: %s\n", why.c_str());
-    return Status::FailedPrecondition(why);
-  }
-  return Status::FailedPrecondition("stopped before the run ended");
+  return runtime::RunSourceLoopEnd(std::move(loop_status), summarized_, "camera-sim");
 }
 
 }  // namespace nrmc::camera_sim

@@ -5,6 +5,7 @@ add_library(nrmc_runtime STATIC
   frame_order.cc      # which frame can be the next (docs/design.md "Clocks")
   rate_watch.cc       # whether a fixed-rate source keeps its rate (docs/design.md "Real-time scheduling")
   writer_identity.cc  # who may write a topic (user_data identity, docs/design.md "Writer identity")
+  run_source.cc       # camera-sim's and video-source's start gate and end (docs/design.md "Run phases")
   builtin.cc     # discovery: DCPSParticipant/Publication/Subscription snapshots (nrmc-monitor)
   raw_topic.cc)  # serialized samples: take and write CDR (nrmc-record, nrmc-replay)
 target_include_directories(nrmc_runtime PUBLIC ${PROJECT_SOURCE_DIR}/components)

@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <utility>
 
 #include "config/config.h"
@@ -11,6 +10,7 @@
 #include "core/json.h"
 #include "core/lk_tracker.h"
 #include "core/stages/predictor_stage.h"
+#include "runtime/run_source.h"
 
 namespace nrmc::video_source {
 namespace {
@@ -114,9 +114,7 @@ Status VideoSourceNode::Init() {
   NRMC_RETURN_IF_ERROR(In(&prediction_r_, topics::kPrediction, [this] { return OnPrediction(); }));
   NRMC_RETURN_IF_ERROR(In(&model_r_, topics::kModel, [this] { return OnModel(); }));
   NRMC_RETURN_IF_ERROR(In(&status_r_, topics::kStatus, [this] {
-    (void)status_r_.Take([&](const nrmc_system_ComponentStatus& s, const dds_sample_info_t&) {
-      if (s.component != nullptr) peers_[s.component] = s.state;
-    });
+    TakeStatuses();
     return Status::Ok();
   }));
   std::vector<double> points(model_.data(), model_.data() + model_.size());
@@ -125,21 +123,20 @@ Status VideoSourceNode::Init() {
   return object_w_.Write(om);
 }
 
-bool VideoSourceNode::GraphReady() {
+void VideoSourceNode::TakeStatuses() {
   (void)status_r_.Take([&](const nrmc_system_ComponentStatus& s, const dds_sample_info_t&) {
     if (s.component != nullptr) peers_[s.component] = s.state;
   });
+}
+
+bool VideoSourceNode::GraphReady() {
+  TakeStatuses();
   return runtime::PeersReady(peers_, config_.await_components()) && image_w_.Matched() > 0;
 }
 
 Status VideoSourceNode::OnReady() {
-  runtime::WhenReady(
-      &loop_, [this] { return GraphReady(); },
-      [this] {
-        start_timer_.Set(dds_time() + static_cast<dds_duration_t>(config_.start_settle_s() * 1e9),
-                         [this] { return StartRun(); });
-        return Status::Ok();
-      });
+  runtime::StartWhenGraphReady(
+      &loop_, &start_timer_, [this] { return GraphReady(); }, config_.start_settle_s(), [this] { return StartRun(); });
   return Status::Ok();
 }
 
@@ -318,8 +315,7 @@ Status VideoSourceNode::OnResend() {
   const double since = (dds_time() - sent_ns_) * 1e-9;
   if (waiting_) {
     if ((dds_time() - waiting_since_ns_) * 1e-9 > config_.run().model_timeout_s())
-      return Status::FailedPrecondition("no model on " + std::string(topics::kModel) + " after " +
-                                        std::to_string(config_.run().model_timeout_s()) + " s (model_timeout_s)");
+      return runtime::NoModelWithin(config_.run().model_timeout_s());
     return Status::Ok();
   }
   if (since > config_.run().lockstep_timeout_s())
@@ -337,8 +333,7 @@ Status VideoSourceNode::OnTick() {
   if (summarized_) return Status::Ok();
   NRMC_RETURN_IF_ERROR(Step());
   if (waiting_ && (dds_time() - waiting_since_ns_) * 1e-9 > config_.run().model_timeout_s())
-    return Status::FailedPrecondition("no model on " + std::string(topics::kModel) + " after " +
-                                      std::to_string(config_.run().model_timeout_s()) + " s (model_timeout_s)");
+    return runtime::NoModelWithin(config_.run().model_timeout_s());
   if (!summarized_) tick_timer_.Set(sent_ns_ + static_cast<dds_duration_t>(Dt() * 1e9), [this] { return OnTick(); });
   return Status::Ok();
 }
@@ -378,34 +373,19 @@ Status VideoSourceNode::Finish(const std::string& why) {
   }
   j.Add("prediction_error_by_horizon", by);
   j.Add("lockstep_resends", static_cast<double>(resends_));
-  std::fputs(text, stdout);
-  std::fflush(stdout);
-  if (!config_.summary_path().empty()) {
-    const std::string json_path = config_.summary_path();
-    std::string txt_path = json_path;
-    const size_t dot = txt_path.rfind(".json");
-    txt_path = (dot != std::string::npos ? txt_path.substr(0, dot) : txt_path) + ".txt";
-    std::ofstream(json_path) << j.ToString() << "\n";
-    std::ofstream(txt_path) << text;
-    if (!std::ifstream(json_path)) return Status::Io("cannot write the summary to " + json_path);
-  }
-  runtime::CameraFrame done;
-  done.frame = static_cast<uint64_t>(k_);
-  done.t = static_cast<double>(k_) * Dt();
-  done.phase = RunPhase::kDone;
-  done.intrinsics = calibration_.intrinsics;
-  runtime::CameraStateMsg state(done);
-  NRMC_RETURN_IF_ERROR(state_w_.Write(state.msg));
-  NRMC_RETURN_IF_ERROR(status().Set(nrmc_system_STATE_STOPPING, "run complete: " + why));
+  NRMC_RETURN_IF_ERROR(runtime::WriteRunSummary(config_.summary_path(), j, text));
+  runtime::CameraFrame last;
+  last.frame = static_cast<uint64_t>(k_);
+  last.t = static_cast<double>(k_) * Dt();
+  last.intrinsics = calibration_.intrinsics;
+  NRMC_RETURN_IF_ERROR(runtime::AnnounceRunDone(last, state_w_, status(), "run complete: " + why));
   summarized_ = true;
   loop_.Stop();
   return Status::Ok();
 }
 
 Status VideoSourceNode::AfterLoop(Status loop_status) {
-  NRMC_RETURN_IF_ERROR(loop_status);
-  if (summarized_) return Status::Ok();
-  return Status::FailedPrecondition("stopped before the run ended");
+  return runtime::RunSourceLoopEnd(std::move(loop_status), summarized_, "video-source");
 }
 
 }  // namespace nrmc::video_source

@@ -61,6 +61,7 @@ class VideoSourceNode : public runtime::Component {
 
   bool Lockstep() const { return config_.run().clock() != config::REALTIME; }
   double Dt() const { return 1.0 / config_.run().rate_hz(); }
+  void TakeStatuses();          // the peers' latest states (the start gate)
   bool GraphReady();
   Status StartRun();
   Status Publish();             // frame k_ (again, on a resend)
