@@ -4,12 +4,15 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <iterator>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <vector>
 
 #include "config/config.h"
 #include "core/control.h"
+#include "core/stages/predictor_stage.h"
 #include "runtime/run_source.h"
 
 namespace nrmc::camera_sim {
@@ -218,7 +221,8 @@ Status CameraSimNode::OnModel() {
 
 Status CameraSimNode::OnPrediction() {
   const int n = world_->motion().size();
-  using Predicted = std::pair<int64_t, Eigen::VectorXd>;  // frame, reference appearance (empty: none yet)
+  // Frame, reference appearance (empty: none yet), the appearances ahead (2N x horizons; empty: none sent).
+  using Predicted = std::tuple<int64_t, Eigen::VectorXd, Eigen::MatrixXd>;
   NRMC_ASSIGN_OR_RETURN(std::vector<Predicted> preds,
                         runtime::TakeChecked(prediction_r_, status(), "prediction",
                                              [&](const nrmc_control_Prediction& p) -> Result<Predicted> {
@@ -226,11 +230,21 @@ Status CameraSimNode::OnPrediction() {
                                                NRMC_ASSIGN_OR_RETURN(Eigen::VectorXd a,
                                                                      runtime::FromSequence(p.predicted_reference, 2 * n,
                                                                                            "predicted_reference"));
+                                               Eigen::MatrixXd ahead;
+                                               if (p.predicted_ahead._length != 0) {
+                                                 NRMC_ASSIGN_OR_RETURN(
+                                                     Eigen::VectorXd all,
+                                                     runtime::FromSequence(p.predicted_ahead,
+                                                                           2 * n * static_cast<int>(std::size(kAheadHorizonsS)),
+                                                                           "predicted_ahead"));
+                                                 ahead = Eigen::Map<const Eigen::MatrixXd>(
+                                                     all.data(), 2 * n, static_cast<Eigen::Index>(std::size(kAheadHorizonsS)));
+                                               }
                                                counters_.rejected_observations = static_cast<int>(p.rejected_observations);
                                                counters_.reacquisitions = static_cast<int>(p.reacquisitions);
-                                               return Predicted{static_cast<int64_t>(p.frame), std::move(a)};
+                                               return Predicted{static_cast<int64_t>(p.frame), std::move(a), std::move(ahead)};
                                              }));
-  for (const auto& [f, a] : preds) world_->judge().AddPrediction(f, world_->first_cancel(), a);
+  for (const auto& [f, a, ahead] : preds) world_->judge().AddPrediction(f, world_->first_cancel(), a, ahead);
   return Status::Ok();
 }
 

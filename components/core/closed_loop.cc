@@ -90,7 +90,8 @@ Status Driver::Forward(std::vector<Prediction> predictions) {
   for (Prediction& p : predictions) {
     if (p.resend) continue;
     if (p.predicted_reference.size() > 0) {
-      world_->judge().AddPrediction(static_cast<int64_t>(p.frame), world_->first_cancel(), p.predicted_reference);
+      world_->judge().AddPrediction(static_cast<int64_t>(p.frame), world_->first_cancel(), p.predicted_reference,
+                                    p.predicted_ahead);
       trace_prediction_error_ = world_->judge().PredictionError(static_cast<int64_t>(p.frame), p.predicted_reference);
       counters_.rejected_observations = static_cast<int>(p.rejected_observations);
       counters_.reacquisitions = static_cast<int>(p.reacquisitions);

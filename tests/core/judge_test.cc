@@ -1,6 +1,7 @@
 // The judge: the metric window, rho, the prediction error, model versions and
 // the summary, on residuals and predictions with known answers.
 #include "core/stages/judge.h"
+#include "core/stages/predictor_stage.h"
 
 #include <cmath>
 #include <memory>
@@ -137,6 +138,30 @@ TEST_F(JudgeTest, PredictionErrorIsInPixelsOfTheTrueCamera) {
   auto r = j.Summary("m", 150, 100, 50, {});
   ASSERT_TRUE(r.ok());
   EXPECT_NEAR(r->prediction_rms_px, 1.0, 1e-9);
+}
+
+// The longer horizons (AheadFrames: 5, 15, 20 frames at 100 Hz), against the truth that far ahead.
+TEST_F(JudgeTest, PredictionsAheadAreJudgedAtTheirHorizons) {
+  Judge j = MakeJudge();
+  const std::vector<int> ahead = AheadFrames(kRate);
+  for (int64_t f = 100; f < 150; ++f) {
+    Eigen::MatrixXd a(2 * motion_->size(), 3);
+    for (int h = 0; h < 3; ++h) {
+      a.col(h) = Truth(f + ahead[h] - 1);  // Truth(f) is frame f + 1's
+      for (int i = 0; i < a.rows(); i += 2) a(i, h) += (h + 1) / camera_.fx;  // h + 1 px off in u
+    }
+    j.AddPrediction(f, 100, Truth(f), a);
+  }
+  j.AddPrediction(120, 100, Truth(120), Eigen::MatrixXd::Zero(2 * motion_->size(), 2));  // other horizons: one frame only
+  j.AddFrame(120, 100, 50, 1.0, 1.0);
+  auto r = j.Summary("m", 150, 100, 50, {});
+  ASSERT_TRUE(r.ok());
+  EXPECT_LT(r->prediction_rms_px, 1e-9);
+  ASSERT_EQ(r->prediction_ahead_rms_px.size(), 3u);
+  for (int h = 0; h < 3; ++h) EXPECT_NEAR(r->prediction_ahead_rms_px[h], h + 1.0, 1e-9) << ahead[h] << " frames";
+  EXPECT_NE(SummaryText(*r).find("prediction error ahead: 50 ms 1.0000 px, 150 ms 2.0000 px, 200 ms 3.0000 px RMS"),
+            std::string::npos)
+      << SummaryText(*r);
 }
 
 TEST_F(JudgeTest, OnlyANewerModelCountsAndUpdatesAfterTheFirst) {

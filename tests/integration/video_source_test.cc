@@ -101,6 +101,15 @@ void OpenLoopAgainstCameraSim(const std::string& world, const std::string& track
               "(%.2fx)\n",
               what, video_error, sim_error, video_error / sim_error);
   EXPECT_LE(video_error, 1.5 * sim_error);
+  // The longer horizons too (camera-sim's against the truth, the video's against the features).
+  ASSERT_EQ(through_sim->prediction_ahead_rms_px.size(), 3u);
+  for (int h = 1; h < 4; ++h) {
+    const double video = JsonNested(run.summary, horizons[h].name, "rms_px").value_or(NAN);
+    const double sim_h = through_sim->prediction_ahead_rms_px[h - 1];
+    std::printf("[video-source] %s: %s prediction error: video open loop %.4f px, camera-sim closed loop %.4f px (%.2fx)\n",
+                what, horizons[h].name, video, sim_h, video / sim_h);
+    EXPECT_LE(video, 1.5 * sim_h) << horizons[h].name;
+  }
 }
 
 TEST(VideoSourceTest, OpenLoopOnAGeneratedTexturedVideoTrackedByLkPredictsAsWellAsThroughCameraSim) {

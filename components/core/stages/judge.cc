@@ -3,7 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <iterator>
 #include <limits>
+
+#include "core/stages/predictor_stage.h"
 
 namespace nrmc {
 
@@ -63,7 +66,10 @@ Judge::Judge(const MotionModel* motion, const Intrinsics& true_camera, const Pos
       dt_(1.0 / rate_hz),
       settle_s_(settle_s),
       late_window_s_(late_window_s),
-      change_(change) {}
+      change_(change),
+      ahead_frames_(AheadFrames(rate_hz)),
+      ahead_e2_(ahead_frames_.size(), 0.0),
+      ahead_count_(ahead_frames_.size(), 0) {}
 
 void Judge::AddFrame(int64_t k, int64_t first_cancel, int64_t cancel_frames, double residual_px, double passive_px) {
   if (first_cancel < 0 || k < first_cancel) return;
@@ -81,19 +87,30 @@ void Judge::AddFrame(int64_t k, int64_t first_cancel, int64_t cancel_frames, dou
 }
 
 double Judge::PredictionError(int64_t frame, const Eigen::VectorXd& predicted_reference) const {
-  if (predicted_reference.size() == 0 || predicted_reference.size() != 2 * motion_->size())
-    return std::numeric_limits<double>::quiet_NaN();
-  auto truth_next = ProjectPixels(true_k_, reference_pose_, motion_->Points((frame + 1) * dt_));
-  if (!truth_next.ok()) return std::numeric_limits<double>::quiet_NaN();
-  return RmsDistance(NormalizedToPixels(true_k_, Unflatten(predicted_reference)), *truth_next);
+  return PredictionError(frame, predicted_reference, 1);
 }
 
-void Judge::AddPrediction(int64_t frame, int64_t first_cancel, const Eigen::VectorXd& predicted_reference) {
+double Judge::PredictionError(int64_t frame, const Eigen::VectorXd& predicted, int ahead) const {
+  if (predicted.size() == 0 || predicted.size() != 2 * motion_->size()) return std::numeric_limits<double>::quiet_NaN();
+  auto truth = ProjectPixels(true_k_, reference_pose_, motion_->Points((frame + ahead) * dt_));
+  if (!truth.ok()) return std::numeric_limits<double>::quiet_NaN();
+  return RmsDistance(NormalizedToPixels(true_k_, Unflatten(predicted)), *truth);
+}
+
+void Judge::AddPrediction(int64_t frame, int64_t first_cancel, const Eigen::VectorXd& predicted_reference,
+                          const Eigen::MatrixXd& predicted_ahead) {
   if (first_cancel < 0 || frame < first_cancel || (frame - first_cancel) * dt_ < settle_s_) return;
   const double e = PredictionError(frame, predicted_reference);
   if (!std::isfinite(e)) return;
   sum_e2_ += e * e;
   ++predicted_frames_;
+  if (predicted_ahead.cols() != static_cast<Eigen::Index>(ahead_frames_.size())) return;
+  for (size_t h = 0; h < ahead_frames_.size(); ++h) {
+    const double eh = PredictionError(frame, predicted_ahead.col(static_cast<Eigen::Index>(h)), ahead_frames_[h]);
+    if (!std::isfinite(eh)) continue;
+    ahead_e2_[h] += eh * eh;
+    ++ahead_count_[h];
+  }
 }
 
 void Judge::SetModel(const AppearanceModel& model, uint32_t version, double t) {
@@ -125,6 +142,8 @@ Result<SimulationResult> Judge::Summary(const std::string& mode, int64_t frames,
   r.residual_rms_px = std::sqrt(sum_r2_ / metric_frames_);
   r.passive_rms_px = std::sqrt(sum_p2_ / metric_frames_);
   r.prediction_rms_px = predicted_frames_ ? std::sqrt(sum_e2_ / predicted_frames_) : 0.0;
+  for (size_t h = 0; h < ahead_frames_.size(); ++h)
+    r.prediction_ahead_rms_px.push_back(ahead_count_[h] ? std::sqrt(ahead_e2_[h] / ahead_count_[h]) : 0.0);
   r.ratio = r.passive_rms_px > 0 ? r.residual_rms_px / r.passive_rms_px : 0.0;
   r.ratio_db = 20 * std::log10(std::max(r.ratio, 1e-12));
   r.max_residual_px = max_residual_;
@@ -147,6 +166,7 @@ JsonObject SummaryJson(const SimulationResult& r) {
   j.Add("manifold_fit_rms", r.manifold_fit_rms);
   j.Add("residual_rms_px", r.residual_rms_px).Add("passive_rms_px", r.passive_rms_px);
   j.Add("ratio", r.ratio).Add("ratio_db", r.ratio_db).Add("prediction_rms_px", r.prediction_rms_px);
+  j.Add("prediction_ahead_rms_px", r.prediction_ahead_rms_px);  // 50, 150, 200 ms
   j.Add("max_residual_px", r.max_residual_px).Add("limited_frames", r.limited_frames);
   j.Add("lost_feature_frames", r.lost_feature_frames).Add("reacquisitions", r.reacquisitions);
   j.Add("rejected_observations", r.rejected_observations).Add("feedforward_skipped", r.feedforward_skipped);
@@ -166,6 +186,12 @@ std::string SummaryText(const SimulationResult& r) {
                 r.energy_kept, r.period_estimated_s, r.period_true_s, r.residual_rms_px, r.passive_rms_px, r.ratio,
                 r.ratio_db, r.prediction_rms_px, r.max_residual_px);
   std::string text = buf;
+  for (size_t h = 0; h < r.prediction_ahead_rms_px.size() && h < std::size(kAheadHorizonsS); ++h) {
+    std::snprintf(buf, sizeof(buf), "%s%.0f ms %.4f px", h == 0 ? "  prediction error ahead: " : ", ",
+                  kAheadHorizonsS[h] * 1e3, r.prediction_ahead_rms_px[h]);
+    text += buf;
+    if (h + 1 == r.prediction_ahead_rms_px.size()) text += " RMS\n";
+  }
   if (r.motion_changes) {
     std::snprintf(buf, sizeof(buf), "  motion change: rho %.4f before, %.4f after the change; %.4f in the late window\n",
                   r.rho_before_change, r.rho_after_change, r.rho_late);

@@ -38,6 +38,8 @@ struct SimulationResult {
   double manifold_fit_rms = 0;            // normalised units
   double residual_rms_px = 0, passive_rms_px = 0, ratio = 0, ratio_db = 0;
   double prediction_rms_px = 0;           // one frame ahead, reference view, cancelling window
+  // At AheadFrames (50, 150, 200 ms; core/stages/predictor_stage.h), the same way (0 where none came).
+  std::vector<double> prediction_ahead_rms_px;
   double max_residual_px = 0;
   int limited_frames = 0, lost_feature_frames = 0, reacquisitions = 0;
   int rejected_observations = 0;          // frames the predictor could not use (mapping failed)
@@ -92,11 +94,15 @@ class Judge {
         double settle_s, double late_window_s, const MotionChange& change);
   // Frame k's residuals (the world calls it once per frame).
   void AddFrame(int64_t k, int64_t first_cancel, int64_t cancel_frames, double residual_px, double passive_px);
-  // The prediction for frame `frame`: its reference-view appearance one frame ahead (normalised, 2N).
-  void AddPrediction(int64_t frame, int64_t first_cancel, const Eigen::VectorXd& predicted_reference);
+  // The prediction for frame `frame`: its reference-view appearance one frame ahead (normalised, 2N)
+  // and, when given, AheadFrames(rate) frames ahead (2N x 3: the predictor's predicted_ahead).
+  void AddPrediction(int64_t frame, int64_t first_cancel, const Eigen::VectorXd& predicted_reference,
+                     const Eigen::MatrixXd& predicted_ahead = Eigen::MatrixXd());
   // The one-frame prediction error (pixels) of a prediction for `frame`,
   // counted or not (NaN when the truth cannot be projected).
   double PredictionError(int64_t frame, const Eigen::VectorXd& predicted_reference) const;
+  // The same for an appearance `ahead` frames after `frame`.
+  double PredictionError(int64_t frame, const Eigen::VectorXd& predicted, int ahead) const;
   // The model the predictor uses (k, energy, period); `version` > the last one counts an update.
   void SetModel(const AppearanceModel& model, uint32_t version, double t);
   uint32_t model_version() const { return model_version_; }
@@ -116,6 +122,9 @@ class Judge {
   SimulationResult model_part_;  // k, energies, period, fit
   double sum_r2_ = 0, sum_p2_ = 0, sum_e2_ = 0, max_residual_ = 0;
   int metric_frames_ = 0, predicted_frames_ = 0;
+  std::vector<int> ahead_frames_;                  // AheadFrames(rate)
+  std::vector<double> ahead_e2_;                   // per horizon
+  std::vector<int> ahead_count_;
   std::optional<RhoWindows> windows_;
   uint32_t model_version_ = 0;
   int model_updates_ = 0;
