@@ -119,21 +119,42 @@ Result<double> EstimatePeriod(const Eigen::MatrixXd& coeffs, double dt, double m
     return Status::FailedPrecondition("period estimate: autocorrelation never drops below zero (no periodicity "
                                       "within " + std::to_string(max_lag * dt) + " s)");
   const int start = std::max(first_negative, min_lag);
+  // Under noise a lobe's raw maximum is the highest of its noise wiggles: a
+  // moving average over +-first_negative / 4 (about T / 16) takes them out
+  // of the comparison of lobes and of their centres; every lobe of a
+  // periodic signal is smoothed alike (docs/design.md, "Period estimation").
+  const int half = std::max(1, first_negative / 4);
+  const int top = std::min(max_lag + 1, m - 1);
+  Eigen::VectorXd smooth = Eigen::VectorXd::Zero(max_lag + 1);
+  for (int lag = 1; lag <= max_lag; ++lag) {
+    const int lo = std::max(1, lag - half), hi = std::min(top, lag + half);
+    smooth(lag) = r.segment(lo, hi - lo + 1).mean();
+  }
   double best = -1;
-  for (int lag = start; lag <= max_lag; ++lag) best = std::max(best, r(lag));
+  for (int lag = start; lag <= max_lag; ++lag) best = std::max(best, smooth(lag));
   // 0.1: throbbing at 0 dB SNR (noise power = signal power) peaks at 0.16 (docs/design.md, "Period estimation").
   if (best < 0.1)
     return Status::FailedPrecondition("period estimate: no autocorrelation peak (best " + std::to_string(best) + ")");
   // The first local maximum close to the best avoids picking a multiple of T.
   int peak = -1;
-  for (int lag = std::max(start, 1); lag <= max_lag; ++lag) {
-    if (r(lag) >= 0.9 * best && r(lag) >= r(lag - 1) && r(lag) >= r(lag + 1)) { peak = lag; break; }
+  for (int lag = start; lag <= max_lag; ++lag) {
+    const double prev = smooth(lag - 1), next = lag < max_lag ? smooth(lag + 1) : -1;
+    if (smooth(lag) >= 0.9 * best && smooth(lag) >= prev && smooth(lag) >= next) { peak = lag; break; }
   }
   if (peak < 0) return Status::Internal("period estimate: peak search failed");
-  const double y0 = r(peak - 1), y1 = r(peak), y2 = r(peak + 1);
-  const double denom = y0 - 2 * y1 + y2;
-  const double offset = std::abs(denom) > 1e-15 ? std::clamp(0.5 * (y0 - y2) / denom, -0.5, 0.5) : 0.0;
-  return (peak + offset) * dt;
+  // The period is the centroid of the peak's lobe above half its height: a
+  // lobe of a periodic signal is symmetric about T, and the centroid weighs
+  // every lag of it, where a parabola through three would follow the noise.
+  const double floor = 0.5 * smooth(peak);
+  int a = peak, b = peak;
+  while (a - 1 >= start && smooth(a - 1) > floor) --a;
+  while (b + 1 <= max_lag && smooth(b + 1) > floor) ++b;
+  double weight = 0, moment = 0;
+  for (int lag = a; lag <= b; ++lag) {
+    weight += smooth(lag) - floor;
+    moment += (smooth(lag) - floor) * lag;
+  }
+  return (weight > 0 ? moment / weight : peak) * dt;
 }
 
 Result<Manifold> Manifold::Fit(const Eigen::MatrixXd& coeffs, double dt, const ManifoldOptions& options,

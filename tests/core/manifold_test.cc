@@ -9,6 +9,7 @@
 #include "core/appearance_model.h"
 #include "core/camera.h"
 #include "core/motion.h"
+#include "core/random.h"
 
 namespace nrmc {
 namespace {
@@ -46,6 +47,42 @@ TEST(ManifoldTest, EstimatesThePeriod) {
   ASSERT_FALSE(short_series.ok());
   EXPECT_NE(short_series.status().message().find("too few"), std::string::npos) << short_series.status().message();
   EXPECT_FALSE(EstimatePeriod(Eigen::MatrixXd::Ones(2, 500), kDt, 0.05, 20).ok());
+}
+
+// A 1-D sinusoid of amplitude 1 plus white Gaussian noise at 0 dB SNR (noise
+// power = signal power = 1/2, as the throbbing at 0 dB), seeded; frame 0 at
+// phase `phase0`.
+Eigen::MatrixXd NoisySinusoid(double period, int frames, uint64_t seed, double phase0 = 0, double snr_db = 0) {
+  const double sigma = std::sqrt(0.5 / std::pow(10.0, snr_db / 10));
+  Eigen::MatrixXd c(1, frames);
+  for (int j = 0; j < frames; ++j)
+    c(0, j) = std::sin(2 * M_PI * (phase0 + j * kDt / period)) + sigma * GaussianAt(seed, static_cast<uint64_t>(j));
+  return c;
+}
+
+// 10 s of a 2 s period at 0 dB SNR (docs/design.md, "Period estimation"):
+// the autocorrelation's lobes are flat to within their noise, so the first
+// raw local maximum near the best sat early on its rising flank (1.87 s, 6.6 %
+// short, on the throbbing's seed 2) or a multiple won; the smoothed lobe's
+// centroid is within 1.5 % on every seed, and the refined period too (the
+// Cramer-Rao bound for 1000 frames at 0 dB is about 0.35 %).
+TEST(ManifoldTest, EstimatesThePeriodAtZeroDecibels) {
+  double sum2 = 0, worst = 0;
+  const int seeds = 20;
+  for (uint64_t seed = 1; seed <= seeds; ++seed) {
+    const Eigen::MatrixXd c = NoisySinusoid(2.0, 1000, seed);
+    auto coarse = EstimatePeriod(c, kDt, 0.05, 20);
+    ASSERT_TRUE(coarse.ok()) << coarse.status().ToString();
+    EXPECT_NEAR(*coarse, 2.0, 0.03) << "seed " << seed << ": autocorrelation";
+    auto m = Manifold::Fit(c, kDt, ManifoldOptions{});
+    ASSERT_TRUE(m.ok()) << m.status().ToString();
+    EXPECT_NEAR(m->period(), 2.0, 0.03) << "seed " << seed << ": refined";
+    sum2 += std::pow(m->period() / 2.0 - 1, 2);
+    worst = std::max(worst, std::abs(m->period() / 2.0 - 1));
+  }
+  std::printf("0 dB: refined period error RMS %.2f %%, worst %.2f %% over %d seeds\n", 100 * std::sqrt(sum2 / seeds),
+              100 * worst, seeds);
+  EXPECT_LT(std::sqrt(sum2 / seeds), 0.01);
 }
 
 TEST(ManifoldTest, PeriodicSplineFitsAndDifferentiates) {
