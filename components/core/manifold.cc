@@ -262,17 +262,35 @@ Projection Manifold::ProjectNear(const Eigen::VectorXd& c, double center, double
 
 Projection Manifold::ProjectGlobal(const Eigen::VectorXd& c) const { return ProjectNear(c, 0.5, 0.5); }
 
+namespace {
+// The acquisition cost: how far the window is from g(phase - rate * age).
+double WindowCost(const Manifold& m, const Eigen::MatrixXd& window, const Eigen::VectorXd& ages_s, double rate,
+                  double phase) {
+  double sum = 0;
+  for (Eigen::Index j = 0; j < window.cols(); ++j) sum += (window.col(j) - m.Eval(phase - rate * ages_s(j))).squaredNorm();
+  return sum;
+}
+}  // namespace
+
 Projection Manifold::AcquireFromWindow(const Eigen::MatrixXd& window, const Eigen::VectorXd& ages_s,
                                        double rate) const {
-  auto cost = [&](double p) {
-    double sum = 0;
-    for (Eigen::Index j = 0; j < window.cols(); ++j) sum += (window.col(j) - Eval(p - rate * ages_s(j))).squaredNorm();
-    return sum;
-  };
+  auto cost = [&](double p) { return WindowCost(*this, window, ages_s, rate, p); };
   const int samples = knots() * 8;
   const double phase = GridThenGolden(cost, 0.0, 1.0 / samples, samples, 40, 0.0,
                                       std::numeric_limits<double>::infinity());
   return {WrapPhase(phase), std::sqrt(cost(phase) / std::max<Eigen::Index>(window.cols(), 1))};
+}
+
+double Manifold::AcquisitionMargin(const Eigen::MatrixXd& window, const Eigen::VectorXd& ages_s, double rate,
+                                   double phase, double half_width) const {
+  const double at = WindowCost(*this, window, ages_s, rate, phase);
+  const int samples = knots() * 8;
+  double other = std::numeric_limits<double>::infinity();
+  for (int s = 0; s < samples; ++s) {
+    const double p = static_cast<double>(s) / samples;
+    if (std::abs(WrapPhaseDelta(p - phase)) > half_width) other = std::min(other, WindowCost(*this, window, ages_s, rate, p));
+  }
+  return other - at;
 }
 
 PhaseTracker::PhaseTracker(const Manifold* manifold, PhaseTrackerOptions options)
@@ -290,6 +308,11 @@ void PhaseTracker::Acquire(double t) {
   }
   rate_ = 1.0 / manifold_->period();
   phase_ = manifold_->AcquireFromWindow(w, ages, rate_).phase;
+  // Decisive when every phase farther than the gate explains the window
+  // worse by acquisition_margin sigma_c^2 (docs/design.md, "Phase tracking").
+  decisive_ = static_cast<int>(window_.size()) >= options_.window_frames &&
+              manifold_->AcquisitionMargin(w, ages, rate_, phase_, options_.gate_cycles) >=
+                  options_.acquisition_margin * sigma2_;
   last_t_ = t;
   far_frames_ = 0;
   const double phase_sd = 0.01, rate_sd = 0.05 * rate_;
@@ -298,12 +321,22 @@ void PhaseTracker::Acquire(double t) {
 
 Projection PhaseTracker::Update(const Eigen::VectorXd& c, double t) {
   window_.push_back({c, t});
-  while (static_cast<int>(window_.size()) > std::max(options_.window_frames, 1)) window_.pop_front();
   if (!acquired_) {
+    // Acquiring, the window grows beyond window_frames, up to half a period,
+    // until the phase is decisive (docs/design.md, "Phase tracking"): in
+    // noise, 10 frames do not tell the strokes apart.
+    const double half_period = 0.5 * manifold_->period();
+    while (static_cast<int>(window_.size()) > std::max(options_.window_frames, 1) &&
+           window_.back().t - window_.front().t > half_period)
+      window_.pop_front();
     Acquire(t);
-    acquired_ = static_cast<int>(window_.size()) >= options_.window_frames;
+    acquired_ = static_cast<int>(window_.size()) >= options_.window_frames &&
+                (decisive_ || window_.back().t - window_.front().t >= half_period - 1e-9);
+    if (!acquired_ && !decisive_ && static_cast<int>(window_.size()) >= options_.window_frames) ++acquisition_extensions_;
+    while (acquired_ && static_cast<int>(window_.size()) > std::max(options_.window_frames, 1)) window_.pop_front();
     return {phase(), (c - manifold_->Eval(phase_)).norm()};
   }
+  while (static_cast<int>(window_.size()) > std::max(options_.window_frames, 1)) window_.pop_front();
   // Predict.
   const double dt = std::max(t - last_t_, 0.0);
   const double nominal = 1.0 / manifold_->period();

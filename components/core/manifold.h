@@ -72,6 +72,11 @@ class Manifold {
   // The distance returned is the RMS over the window.
   Projection AcquireFromWindow(const Eigen::MatrixXd& window, const Eigen::VectorXd& ages_s,
                                double rate) const;
+  // How much worse (in the acquisition's squared distance summed over the
+  // window) the best phase farther than half_width cycles from `phase`
+  // explains the window: small when the window cannot tell them apart.
+  double AcquisitionMargin(const Eigen::MatrixXd& window, const Eigen::VectorXd& ages_s, double rate, double phase,
+                           double half_width) const;
 
   // Builds a manifold directly from control points (for tests and persistence).
   static Result<Manifold> FromControlPoints(Eigen::MatrixXd control, double period_s, double fit_rms = 0);
@@ -124,6 +129,10 @@ struct PhaseTrackerOptions {
   int window_frames = 10;            // history used for acquisition
   double rate_tolerance = 0.3;       // rate kept within (1 +- tol) / T
   double huber_delta = 3.0;          // the data term is Huber beyond this many sigma_c (0: quadratic)
+  // Acquisition is decisive when every phase beyond the gate explains the
+  // window worse by this many sigma_c^2; until then the window grows (up to
+  // one period).
+  double acquisition_margin = 25.0;
 };
 
 // Kalman filter on (unwrapped phase, rate = cycles/s). Each frame's
@@ -147,6 +156,8 @@ class PhaseTracker {
   // Phase at time t (extrapolated with the rate).
   double PhaseAt(double t) const { return WrapPhase(phase_ + rate_ * (t - last_t_)); }
   int reacquisitions() const { return reacquisitions_; }
+  // Frames the acquisition waited for beyond window_frames (not decisive yet).
+  int acquisition_extensions() const { return acquisition_extensions_; }
 
  private:
   struct Sample {
@@ -157,11 +168,11 @@ class PhaseTracker {
   const Manifold* manifold_;
   PhaseTrackerOptions options_;
   std::deque<Sample> window_;
-  bool acquired_ = false;
+  bool acquired_ = false, decisive_ = false;
   double phase_ = 0, rate_ = 0, last_t_ = 0;
   Eigen::Matrix2d cov_ = Eigen::Matrix2d::Identity();
   double sigma2_ = 0;  // coefficient noise variance (smoothed)
-  int far_frames_ = 0, reacquisitions_ = 0;
+  int far_frames_ = 0, reacquisitions_ = 0, acquisition_extensions_ = 0;
 };
 
 }  // namespace nrmc

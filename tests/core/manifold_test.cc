@@ -171,6 +171,46 @@ TEST(ManifoldTest, PhaseTellsOutwardFromReturnStroke) {
   EXPECT_GT(worst_nearest, 10 * worst_tracked);
 }
 
+// Acquisition at 0 dB SNR (docs/design.md, "Phase tracking"): 10 frames (a
+// twentieth of a period) do not tell the rising from the falling stroke of a
+// noisy sinusoid, and a tracker acquired on the wrong one slid for seconds
+// (the throbbing's seeds 1, 2 and 5 started 0.35-0.48 cycles off). The
+// window grows until the phase is decisive; then the tracked phase stays
+// within 0.15 cycles of the truth on every seed. Noise-free, acquisition is
+// decisive at window_frames.
+TEST(ManifoldTest, AcquisitionWaitsUntilTheNoisyPhaseIsDecisive) {
+  const double period = 2.0;
+  for (uint64_t seed = 1; seed <= 10; ++seed) {
+    auto m = Manifold::Fit(NoisySinusoid(period, 1000, seed), kDt, ManifoldOptions{});
+    ASSERT_TRUE(m.ok()) << m.status().ToString();
+    // Unseen frames from t0 (their noise drawn with another seed).
+    const double t0 = 10.0 + 0.37 * period;
+    const Eigen::MatrixXd c = NoisySinusoid(period, 600, seed + 1000, t0 / period);
+    PhaseTracker tracker(&*m, PhaseTrackerOptions{});
+    double worst = 0;
+    for (int j = 0; j < c.cols(); ++j) {
+      const double t = t0 + j * kDt;
+      tracker.Update(c.col(j), t);
+      if (j < 150) continue;  // acquisition (up to half a period) and settling
+      ASSERT_TRUE(tracker.acquired()) << "seed " << seed;
+      // The curve is the training frames folded at the learned period T':
+      // frame j at phase j dt / T' holds the true phase j dt / T, so phase
+      // psi on it is the truth t / T plus the mean of that offset, 5 s (1 / T' - 1 / T).
+      const double expected = t / period + 4.995 * (1 / m->period() - 1 / period);
+      worst = std::max(worst, std::abs(WrapPhaseDelta(tracker.phase() - expected)));
+    }
+    EXPECT_LT(worst, 0.15) << "seed " << seed << " (period " << m->period() << ")";
+    EXPECT_GT(tracker.acquisition_extensions(), 0) << "seed " << seed << ": 10 frames were enough?";
+  }
+  auto clean = Manifold::Fit(Series(2.0, 1000), kDt, ManifoldOptions{});
+  ASSERT_TRUE(clean.ok());
+  PhaseTracker tracker(&*clean, PhaseTrackerOptions{});
+  const Eigen::MatrixXd c = Series(2.0, 20);
+  for (int j = 0; j < 10; ++j) tracker.Update(c.col(j), j * kDt);
+  EXPECT_TRUE(tracker.acquired());
+  EXPECT_EQ(tracker.acquisition_extensions(), 0);
+}
+
 TEST(ManifoldTest, OneFrameAheadPredictionErrorIsTiny) {
   Learned l = LearnOscillatory();
   AppearancePredictor predictor(&l.model, PhaseTrackerOptions{});
