@@ -315,7 +315,9 @@ void PhaseTracker::Acquire(double t) {
                   options_.acquisition_margin * sigma2_;
   last_t_ = t;
   far_frames_ = 0;
-  const double phase_sd = 0.01, rate_sd = 0.05 * rate_;
+  // The rate's prior: 2 % of 1 / T, the learned period's accuracy at 0 dB SNR
+  // (docs/design.md, "Phase tracking"); 5 % let the first noisy frames throw it.
+  const double phase_sd = 0.01, rate_sd = 0.02 * rate_;
   cov_ << phase_sd * phase_sd, 0, 0, rate_sd * rate_sd;
 }
 
