@@ -7,22 +7,25 @@
 //    partial 3-D model, the image and the robot's pose; no truth).
 //  - Two parameter sets no compose file uses: rho <= 0.012.
 //  - Throbbing at 0 dB SNR: no feature lost for good in 10 seeds (a run that
-//    loses one ends with an error); predictive within 5 % of feedback on each
-//    seed and below it on the mean (not yet below it on every seed).
+//    loses one ends with an error); predictive <= feedback on every seed.
 //  - Throbbing at 10 dB: within 1.2x of the unpredictable-noise floor
 //    1/sqrt(1 + SNR).
 //  - Cardiac with variability (heart rate +-8 %, respiration modulating the
 //    beat, a twist, an occluded point; docs/design.md, "Two rhythms"): the
 //    two-rhythm manifold reaches rho <= 0.1 and beats the Fourier-EKF
 //    baseline of the heart-motion literature in the same loop, on 5 seeds.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "config/config.h"
 #include "core/closed_loop.h"
+#include "experiment/parallel.h"
 
 namespace nrmc {
 namespace {
@@ -79,26 +82,32 @@ SimulationConfig Throbbing(double snr_db, uint64_t seed, ControlMode mode) {
   return c;
 }
 
-// Measured (seeds 1-10): every run completes (before: 8 of 10 lost a feature
-// with the fixed gate); predictive <= feedback on 8 seeds, 0.5 % and 4.6 %
-// above it on seeds 2 and 5, and below it on the mean (0.651 against 0.663).
-// The "predictive <= feedback on every seed" is not reached: asserted
-// is what is, per seed within 5 % and on the mean.
-TEST(CancellationTest, ThrobbingAtZeroDecibelsLosesNoFeatureAndPredictionDoesNotHurt) {
+// Measured (seeds 1-10): every run completes (before the covariance gate: 8
+// of 10 lost a feature with the fixed gate) and predictive is below feedback
+// on every seed, by 1.7 % (seeds 6 and 8) to 4.1 % (seed 9); mean 0.644
+// against 0.663. Before the period estimate's smoothed lobes, the decisive
+// acquisition and the 2 % rate prior (docs/design.md, "Period estimation",
+// "Phase tracking") it was above feedback on seeds 2 and 5 (0.5 %, 4.6 %).
+// The 20 runs go in parallel (experiment/parallel.h): about a minute of CPU.
+TEST(CancellationTest, ThrobbingAtZeroDecibelsLosesNoFeatureAndPredictionNeverHurts) {
+  const int seeds = 10;
+  const std::vector<double> rho =
+      ParallelMap(2 * seeds, static_cast<int>(std::max(1u, std::thread::hardware_concurrency())), [](int i) {
+        const uint64_t seed = static_cast<uint64_t>(i / 2 + 1);
+        const ControlMode mode = i % 2 ? ControlMode::kPredictive : ControlMode::kFeedback;
+        // A feature lost for good ends the run with an error (Rho fails the test).
+        return Rho(Throbbing(0, seed, mode),
+                   std::string(i % 2 ? "predictive" : "feedback") + " 0 dB seed " + std::to_string(seed));
+      });
   double sum_feedback = 0, sum_predictive = 0;
-  int worse = 0;
-  for (uint64_t seed = 1; seed <= 10; ++seed) {
-    const std::string s = " 0 dB seed " + std::to_string(seed);
-    // A feature lost for good ends the run with an error (Rho fails the test).
-    const double feedback = Rho(Throbbing(0, seed, ControlMode::kFeedback), "feedback" + s);
-    const double predictive = Rho(Throbbing(0, seed, ControlMode::kPredictive), "predictive" + s);
-    EXPECT_LE(predictive, 1.05 * feedback) << s;
-    if (predictive > feedback) ++worse;
+  for (int s = 0; s < seeds; ++s) {
+    const double feedback = rho[2 * s], predictive = rho[2 * s + 1];
+    EXPECT_LE(predictive, feedback) << "seed " << s + 1;
     sum_feedback += feedback;
     sum_predictive += predictive;
   }
-  EXPECT_LE(sum_predictive, sum_feedback);
-  EXPECT_LE(worse, 2);
+  std::printf("[cancellation] throbbing 0 dB mean rho over %d seeds: predictive %.4f, feedback %.4f\n", seeds,
+              sum_predictive / seeds, sum_feedback / seeds);
 }
 
 TEST(CancellationTest, ThrobbingAtTenDecibelsNearTheNoiseFloor) {
