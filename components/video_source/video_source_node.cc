@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <optional>
 #include <utility>
 
 #include "config/config.h"
@@ -10,7 +11,9 @@
 #include "core/json.h"
 #include "core/lk_tracker.h"
 #include "core/stages/predictor_stage.h"
+#include "runtime/messages.h"
 #include "runtime/run_source.h"
+#include "runtime/status_reporter.h"
 
 namespace nrmc::video_source {
 namespace {
@@ -226,20 +229,30 @@ Status VideoSourceNode::OnFeatures() {
 
 Status VideoSourceNode::OnPrediction() {
   // Per prediction: its frame, and its appearances per horizon (one frame ahead, then predicted_ahead's).
-  std::vector<std::pair<uint64_t, std::vector<Eigen::VectorXd>>> got;
-  NRMC_RETURN_IF_ERROR(prediction_r_
-                           .Take([&](const nrmc_control_Prediction& p, const dds_sample_info_t&) {
+  // A prediction with a non-finite entry is refused and counted (kMalformed), never judged.
+  using Got = std::pair<uint64_t, std::vector<Eigen::VectorXd>>;
+  NRMC_ASSIGN_OR_RETURN(
+      std::vector<std::optional<Got>> taken,
+      runtime::TakeChecked(prediction_r_, status(), "prediction",
+                           [&](const nrmc_control_Prediction& p) -> Result<std::optional<Got>> {
                              if (static_cast<int64_t>(p.frame) == k_) answered_prediction_ = true;
-                             const Eigen::Index n2 = p.predicted_reference._length;
-                             if (!p.usable || n2 == 0) return;
-                             std::vector<Eigen::VectorXd> a{Eigen::Map<const Eigen::VectorXd>(p.predicted_reference._buffer, n2)};
+                             if (!p.usable || p.predicted_reference._length == 0) return std::optional<Got>();
+                             NRMC_ASSIGN_OR_RETURN(Eigen::VectorXd ref,
+                                                   runtime::FromSequence(p.predicted_reference, -1, "predicted_reference"));
+                             const Eigen::Index n2 = ref.size();
+                             std::vector<Eigen::VectorXd> a{std::move(ref)};
                              // A predictor that sends other horizons (or none) is judged at one frame only.
-                             if (p.predicted_ahead._length == n2 * (horizons_.size() - 1))
+                             if (p.predicted_ahead._length == n2 * (horizons_.size() - 1)) {
+                               NRMC_ASSIGN_OR_RETURN(Eigen::VectorXd all,
+                                                     runtime::FromSequence(p.predicted_ahead, -1, "predicted_ahead"));
                                for (size_t h = 1; h < horizons_.size(); ++h)
-                                 a.push_back(Eigen::Map<const Eigen::VectorXd>(p.predicted_ahead._buffer + (h - 1) * n2, n2));
-                             got.emplace_back(p.frame, std::move(a));
-                           })
-                           .status());
+                                 a.push_back(all.segment(static_cast<Eigen::Index>(h - 1) * n2, n2));
+                             }
+                             return std::optional<Got>(Got{p.frame, std::move(a)});
+                           }));
+  std::vector<Got> got;
+  for (auto& t : taken)
+    if (t) got.push_back(std::move(*t));
   for (const auto& [frame, a] : got) {
     if (horizons_[0].predicted.count(frame + 1) != 0) continue;  // a resend
     ++predictions_;
