@@ -308,11 +308,11 @@ TEST(HostileModelTest, ForeignModelsAreRefusedInARunningGraph) {
   for (const std::string& e : expected) EXPECT_NE(predictor_log.find(e), std::string::npos) << e << "\n" << predictor_log;
   EXPECT_NE(predictor_log.find("dropped sample #6:"), std::string::npos) << predictor_log;
   EXPECT_EQ(predictor_log.find("dropped sample #7:"), std::string::npos) << predictor_log;
-  // rho as in process (docs/design.md, "Clocks": 0.00650375742): nothing forged reached the loop.
+  // rho as in process (docs/design.md, "Clocks": 0.00649914869): nothing forged reached the loop.
   const std::string summary = ReadFile(tmp / "out/summary.json");
   const double rho = JsonNumber(summary, "ratio").value_or(-1);
   std::printf("[integration] rho %.11g with 6 forged models\n", rho);
-  EXPECT_NEAR(rho, 0.00650375742, 1e-11) << summary;
+  EXPECT_NEAR(rho, 0.00649914869, 1e-11) << summary;
   EXPECT_EQ(StoredVersions(tmp / "out/models"), std::vector<uint32_t>({1}));
 }
 

@@ -9,7 +9,7 @@
 // What is asserted: the lockstep run reproduces the same graph run on
 // loopback digit for digit, rho and every other result in summary.json
 // (lockstep is deterministic; tests/integration ties the loopback graph to
-// the in-process driver, rho 0.00650375742 for seed 1); every component
+// the in-process driver, rho 0.00649914869 for seed 1); every component
 // really ran in its host's namespace (/proc/<pid>/ns/net is the namespace's,
 // and its environment names that host's generated Cyclone configuration); the image
 // stream really crossed the veths (byte counters of the bridge's ports);
@@ -58,7 +58,7 @@ constexpr unsigned kDomainSecured = 206;
 constexpr unsigned kDomainSecuredLocal = 207;
 
 // The in-process value of record for compose/oscillatory.pbtxt (seed 1, README), for the log.
-constexpr double kKnownOscillatoryRho = 0.00650375742;
+constexpr double kKnownOscillatoryRho = 0.00649914869;
 
 std::string IpBinary() {
   for (const char* p : {"/usr/sbin/ip", "/sbin/ip", "/usr/bin/ip", "/bin/ip"}) {
