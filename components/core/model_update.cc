@@ -16,6 +16,8 @@ namespace {
 
 // Fewer frames cannot say anything about a period's worth of appearances.
 constexpr int kMinFrames = 10;
+// An update's frames: at most this many frame periods apart on average (lost frames).
+constexpr double kMaxPeriodsPerFrame = 16;
 
 Status Invalid(const std::string& what) { return Status::InvalidArgument("model update: " + what); }
 
@@ -119,6 +121,16 @@ Status ValidateUpdate(const AppearanceModel& current, const IncrementalPca* pca,
       return Invalid("times must increase: t[" + std::to_string(j) + "] = " + std::to_string(times(j)) +
                      " after " + std::to_string(times(j - 1)));
   }
+  // The period estimate resamples the frames onto t_0 + i dt: times spread far
+  // beyond the frames (a hostile request: 10^8 frame periods between two
+  // frames) once had the learner allocate gigabytes and loop for minutes.
+  // Lost frames are fine: up to kMaxPeriodsPerFrame periods per frame on average.
+  const double span_periods = (times(times.size() - 1) - times(0)) / dt;
+  if (!(span_periods <= kMaxPeriodsPerFrame * static_cast<double>(times.size() - 1)))
+    return Invalid("times span " + std::to_string(times(times.size() - 1) - times(0)) + " s, " +
+                   std::to_string(span_periods) + " frame periods for " + std::to_string(times.size()) +
+                   " frames (at most " + std::to_string(static_cast<int>(kMaxPeriodsPerFrame)) +
+                   " per frame: these are not one stretch of the run's frames)");
   NRMC_RETURN_IF_ERROR(CheckFinite(appearances, "model update appearances"));
   if (options.manifold.knots != current.manifold.knots())
     return Invalid("manifold.knots = " + std::to_string(options.manifold.knots) + " differs from the model's " +

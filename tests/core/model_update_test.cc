@@ -327,6 +327,11 @@ TEST(ModelUpdateTest, ErrorsLeaveThePcaAndTheModelUntouched) {
   Eigen::VectorXd nan_time = times;
   nan_time(5) = std::nan("");
   cases.push_back({"non-finite time", frames, nan_time, kDt, {}, "not finite"});
+  // Found by update_request_fuzz: one frame 10^8 periods after the others had the period
+  // estimate resample 10^8 columns (gigabytes, minutes).
+  Eigen::VectorXd spread = times;
+  spread(599) = times(598) + 1e8 * kDt;
+  cases.push_back({"times spread beyond the frames", frames, spread, kDt, {}, "frame periods for 600 frames (at most 16"});
   Eigen::MatrixXd nan_frames = frames;
   nan_frames(3, 100) = std::nan("");
   cases.push_back({"non-finite appearance", nan_frames, times, kDt, {}, "appearances"});
