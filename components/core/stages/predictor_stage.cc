@@ -28,7 +28,8 @@ std::vector<int> AheadFrames(double rate_hz) {
   return frames;
 }
 
-PredictorStage::PredictorStage(PredictorStageOptions options) : options_(std::move(options)) {}
+PredictorStage::PredictorStage(PredictorStageOptions options)
+    : options_(std::move(options)), ahead_frames_(AheadFrames(options_.rate_hz)) {}
 PredictorStage::~PredictorStage() = default;
 
 void PredictorStage::Log(bool trigger, std::string text) { log_.push_back({trigger, std::move(text)}); }
@@ -169,7 +170,7 @@ Result<std::optional<Prediction>> PredictorStage::Process(const FeatureFrame& f)
   p.rate_hz = tracker.rate();
   if (vp.predictor().ready()) {
     p.predicted_reference = vp.predictor().PredictAppearance(t + dt);
-    const std::vector<int> ahead = AheadFrames(options_.rate_hz);
+    const std::vector<int>& ahead = ahead_frames_;
     p.predicted_ahead.resize(p.predicted_reference.size(), static_cast<Eigen::Index>(ahead.size()));
     for (size_t h = 0; h < ahead.size(); ++h)
       p.predicted_ahead.col(static_cast<Eigen::Index>(h)) = vp.predictor().PredictAppearance(t + ahead[h] * dt);

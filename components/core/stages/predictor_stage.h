@@ -141,6 +141,7 @@ class PredictorStage {
   void Log(bool trigger, std::string text);
 
   PredictorStageOptions options_;
+  std::vector<int> ahead_frames_;  // AheadFrames(options_.rate_hz), once
   std::unique_ptr<Active> active_;
   uint32_t model_version_ = 0;
   int points_ = -1;
