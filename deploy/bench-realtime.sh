@@ -25,6 +25,8 @@
 #   pin      each process pinned to a CPU: camera-sim and servo-controller on CPU 0,
 #            feature-tracker, predictor and manifold-learner on CPU 1 (2-core layout;
 #            CPU n modulo the machine's count)
+#   awake    the four loop nodes keep their CPUs awake (scheduling.keep_awake: a SCHED_IDLE
+#            spinner per CPU, so an idle vCPU never halts; docs/design.md, "Real-time scheduling")
 # e.g. VARIANTS="plain rt rt+pin". SECURITY=on|both (the old switch) means
 # VARIANTS=secured | "plain secured". RUNS=N repeats each variant and prints the
 # medians over the runs of the per-hop p50/p99 and of the discovery time:
@@ -54,9 +56,9 @@ case ${SECURITY:-} in '') read -r -a modes <<<"${VARIANTS:-plain}" ;; off) modes
 ncpu=$(nproc)
 for mode in "${modes[@]}"; do
   for token in ${mode//+/ }; do
-    case $token in plain|secured|pin|shm) ;;
+    case $token in plain|secured|pin|shm|awake) ;;
       rt) [ "$(id -u)" -eq 0 ] || { echo "bench-realtime: variant $mode needs root (SCHED_FIFO)" >&2; exit 2; } ;;
-      *) echo "bench-realtime: unknown variant token '$token' in '$mode' (plain, secured, rt, pin, shm)" >&2; exit 2 ;;
+      *) echo "bench-realtime: unknown variant token '$token' in '$mode' (plain, secured, rt, pin, shm, awake)" >&2; exit 2 ;;
     esac
   done
 done
@@ -71,6 +73,7 @@ variant_compose() {
     local sched=""
     has "$mode" rt && [ "${prio[$c]}" -gt 0 ] && sched+="rt_priority: ${prio[$c]} "
     has "$mode" pin && sched+="cpus: $(( ${cpu[$c]} % ncpu )) "
+    has "$mode" awake && [ "${prio[$c]}" -gt 0 ] && sched+="keep_awake: true "
     [ -n "$sched" ] && sed -i "s/^component { name: \"$c\"/component { name: \"$c\" scheduling { $sched}/" "$out"
   done
   return 0
@@ -91,6 +94,8 @@ for rate in "${rates[@]}"; do
       -e "s/learn_seconds: 10/learn_seconds: $learn_s/" -e "s/cancel_seconds: 20/cancel_seconds: $cancel_s/" \
       -e "s/name: \"oscillatory\"/name: \"bench-${rate}hz\"/" compose/oscillatory.pbtxt > "$compose"
   # POINTS: the object's number of points (blobs), camera_sim.object.num_points.
+  # Every run writes its per-frame trace (frames.csv in the run's directory: where each dropped frame was lost).
+  sed -i 's/^camera_sim {/camera_sim {\n  frame_trace_path: "frames.csv"/' "$compose"
   [ -n "${POINTS:-}" ] && sed -i "s/^camera_sim {/camera_sim {\n  object { num_points: $POINTS }/" "$compose"
   # WINDOW_PX > 0: the tracker detects in windows around the features (detect.window_px).
   [ "$window" -gt 0 ] && printf 'feature_tracker { detect { window_px: %d } }\n' "$window" >> "$compose"
@@ -164,6 +169,9 @@ for rate in "${rates[@]}"; do
   for mode in "${modes[@]}"; do
     chrt=()
     has "$mode" rt && chrt=(chrt -f 84)
+    # awake: the baselines with every CPU kept awake too (like for like).
+    awake_pid=""
+    if has "$mode" awake; then build/tests/nrmc-keep-awake 2>/dev/null & awake_pid=$!; fi
     echo "  transport baseline at ${rate} Hz, variant $mode, same configuration: ddsperf one-way (p50 / p99, us)"
     printf "    %-22s %8s   %-20s %-20s %s\n" "hop" "bytes" "listener" "waitset" "hop p50 / waitset p50"
     declare -A base50=()
@@ -198,6 +206,7 @@ for rate in "${rates[@]}"; do
       ratio=$(hop_ratio "$hop50" "${w50:-}")
       printf "    %-22s %8s   %7s / %-10s %7s / %-10s %s\n" "$hop" "$size" "${l50:-n/a}" "${l99:-n/a}" "${w50:-n/a}" "${w99:-n/a}" "$ratio"
     done
+    [ -n "$awake_pid" ] && { kill "$awake_pid"; wait "$awake_pid" 2>/dev/null || true; }
   done
   rm -f "$out"/*.txt.$$
 done

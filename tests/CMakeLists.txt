@@ -153,6 +153,8 @@ target_include_directories(shm_shared_memory_test PRIVATE ${CMAKE_CURRENT_SOURCE
 # Domain 66; it starts its own RouDi (RESOURCE_LOCK iceoryx).
 add_executable(nrmc-bench-image-hop bench/image_hop.cc)
 target_link_libraries(nrmc-bench-image-hop PRIVATE nrmc_launcher nrmc_runtime)
+add_executable(nrmc-keep-awake bench/keep_awake.cc)
+target_link_libraries(nrmc-keep-awake PRIVATE nrmc_runtime)
 add_test(NAME ImageHopBench.PrintsOneWayLatencyOverSharedMemory
   COMMAND nrmc-bench-image-hop --seconds 1 --rate 100 --shared-memory --domain 66)
 set_tests_properties(ImageHopBench.PrintsOneWayLatencyOverSharedMemory PROPERTIES

@@ -1,9 +1,11 @@
 #include "camera_sim/camera_sim_node.h"
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <iterator>
 #include <string>
 #include <tuple>
@@ -76,6 +78,10 @@ Result<std::unique_ptr<CameraSimNode>> CameraSimNode::Create(const Config& confi
 }
 
 Status CameraSimNode::Init() {
+  // Reserved up front: a growing trace must not copy megabytes inside a 1 ms frame.
+  if (!config_.frame_trace_path().empty())
+    trace_.reserve(static_cast<size_t>(world_->learn_frames() + world_->cancel_frames()) +
+                   static_cast<size_t>(30 * config_.run().rate_hz()));
   NRMC_RETURN_IF_ERROR(Out(&image_w_, topics::kImage));
   NRMC_RETURN_IF_ERROR(Out(&state_w_, topics::kCameraState));
   NRMC_RETURN_IF_ERROR(Out(&truth_w_, topics::kGroundTruth));
@@ -126,6 +132,17 @@ Status CameraSimNode::PublishFrame() {
   }
   img->stamps.capture_ns = dds_time();
   last_send_ns_ = img->stamps.capture_ns;
+  if (!config_.frame_trace_path().empty() && f.first_render) {
+    const auto k = static_cast<size_t>(f.camera.frame);
+    if (trace_.size() <= k) trace_.resize(k + 1);
+    TraceRow& row = trace_[k];
+    row.due_ns = due_ns_;
+    row.capture_ns = img->stamps.capture_ns;
+    row.residual_px = f.residual_px;
+    row.passive_px = f.passive_px;
+    row.applied_frame = applied_frame_;
+    row.applied_age_ns = applied_age_ns_;
+  }
   if (f.first_render) published_ns_ = img->stamps.capture_ns;
   return Emit(image_w_, *img, !f.first_render);  // a lockstep resend is not counted twice
 }
@@ -181,6 +198,10 @@ Status CameraSimNode::OnTwist() {
     counters_.feedforward_skipped = static_cast<int>(t.feedforward_skipped);
     counters_.lost_feature_frames = static_cast<int>(t.lost_feature_frames);
     if (t.mode != 0) mode_ = runtime::TwistModeName(t.mode);
+    if (!config_.frame_trace_path().empty() && static_cast<size_t>(f) < trace_.size()) {
+      trace_[static_cast<size_t>(f)].twist_rx_ns = now;
+      trace_[static_cast<size_t>(f)].stamps = t.stamps;
+    }
     if (world_->PhaseOf(f) == RunPhase::kCancelling) {
       latency_.Add(t.stamps, now);
       ++cancel_twists_;
@@ -316,8 +337,12 @@ Status CameraSimNode::OnTick() {
   const int64_t k = world_->frame();
   const bool cancelling = world_->phase() == RunPhase::kCancelling;
   Vector6d v = Vector6d::Zero();
+  due_ns_ = next_tick_ns_;
+  applied_frame_ = applied_age_ns_ = -1;
   if (latest_twist_ && (now - latest_twist_rx_ns_) * 1e-9 <= config_.run().stale_twist_s()) {
     for (int i = 0; i < 6; ++i) v[i] = latest_twist_->velocity[i];
+    applied_frame_ = static_cast<int64_t>(std::min<uint64_t>(latest_twist_->frame, INT64_MAX));
+    applied_age_ns_ = now - latest_twist_rx_ns_;
     if (cancelling) max_applied_age_ms_ = std::max(max_applied_age_ms_, (now - latest_twist_rx_ns_) * 1e-6);
     if (stopped_since_k_ >= 0) {
       std::printf("camera-sim: twists again at frame %lld after %lld stopped frames: camera moving\n",
@@ -414,6 +439,7 @@ Status CameraSimNode::WriteSummary() {
                 static_cast<long long>(rate_watch_.slips()));
   const std::string text = SummaryText(r) + extra + lat_text + drops_text;
   NRMC_RETURN_IF_ERROR(runtime::WriteRunSummary(config_.summary_path(), j, text));
+  NRMC_RETURN_IF_ERROR(WriteTrace());
   // Tell the graph the run is over.
   runtime::CameraFrame frame;
   frame.frame = static_cast<uint64_t>(world_->frame());
@@ -423,6 +449,33 @@ Status CameraSimNode::WriteSummary() {
   NRMC_RETURN_IF_ERROR(runtime::AnnounceRunDone(frame, state_w_, status(), "run complete"));
   summarized_ = true;
   loop_.Stop();
+  return Status::Ok();
+}
+
+Status CameraSimNode::WriteTrace() const {
+  const std::string& path = config_.frame_trace_path();
+  if (path.empty()) return Status::Ok();
+  std::FILE* out = std::fopen(path.c_str(), "w");
+  if (out == nullptr) return Status::Io("cannot write the frame trace to " + path + ": " + std::strerror(errno));
+  // Times in ns on this host's CLOCK_REALTIME; 0: never (a frame whose twist never came).
+  std::fprintf(out,
+               "frame,phase,due_ns,capture_ns,residual_px,passive_px,applied_frame,applied_age_ns,twist_rx_ns,"
+               "tracker_in_ns,tracker_out_ns,predictor_in_ns,predictor_out_ns,servo_in_ns,servo_out_ns\n");
+  for (size_t k = 0; k < trace_.size(); ++k) {
+    const TraceRow& r = trace_[k];
+    if (r.capture_ns == 0) continue;  // never rendered
+    const nrmc_common_Stamps& s = r.stamps;
+    std::fprintf(out, "%zu,%s,%lld,%lld,%.6f,%.6f,%lld,%lld,%lld,%lld,%lld,%lld,%lld,%lld,%lld\n", k,
+                 RunPhaseName(world_->PhaseOf(static_cast<int64_t>(k))), static_cast<long long>(r.due_ns),
+                 static_cast<long long>(r.capture_ns), r.residual_px, r.passive_px,
+                 static_cast<long long>(r.applied_frame), static_cast<long long>(r.applied_age_ns),
+                 static_cast<long long>(r.twist_rx_ns), static_cast<long long>(s.tracker_in_ns),
+                 static_cast<long long>(s.tracker_out_ns), static_cast<long long>(s.predictor_in_ns),
+                 static_cast<long long>(s.predictor_out_ns), static_cast<long long>(s.servo_in_ns),
+                 static_cast<long long>(s.servo_out_ns));
+  }
+  const bool ok = std::fflush(out) == 0 && !std::ferror(out);
+  if (std::fclose(out) != 0 || !ok) return Status::Io("cannot write the frame trace to " + path);
   return Status::Ok();
 }
 

@@ -117,6 +117,17 @@ class CameraSimNode : public runtime::Component {
   double max_applied_age_ms_ = 0;  // realtime: the oldest command ever applied
   HopLatencies latency_;
   std::string mode_ = "unknown";
+  // The per-frame trace (camera_sim.frame_trace_path): one row per rendered frame.
+  struct TraceRow {
+    int64_t due_ns = 0, capture_ns = 0;  // the tick's schedule (realtime) and the image's stamp
+    double residual_px = 0, passive_px = 0;
+    int64_t applied_frame = -1, applied_age_ns = -1;  // the twist applied when this frame was rendered
+    int64_t twist_rx_ns = 0;                          // this frame's own twist: when it came, its stamps
+    nrmc_common_Stamps stamps{};
+  };
+  std::vector<TraceRow> trace_;
+  int64_t due_ns_ = 0, applied_frame_ = -1, applied_age_ns_ = -1;  // of the tick being rendered
+  Status WriteTrace() const;
 };
 
 }  // namespace nrmc::camera_sim

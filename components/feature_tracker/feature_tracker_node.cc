@@ -34,6 +34,7 @@ Result<std::unique_ptr<FeatureTrackerNode>> FeatureTrackerNode::Create(const Con
 }
 
 Status FeatureTrackerNode::Init() {
+  SaySkippedAtEnd("images", &image_order_);
   NRMC_RETURN_IF_ERROR(Out(&features_w_, topics::kFeatures));
   NRMC_RETURN_IF_ERROR(Out(&desired_w_, topics::kDesiredFeatures));
   NRMC_RETURN_IF_ERROR(In(&object_r_, topics::kObjectModel, [this] { return OnObjectModel(); }));

@@ -49,6 +49,7 @@ std::vector<std::string> SchedulingFlags(const config::Scheduling& s) {
   if (s.cpus_size() > 0)
     flags.insert(flags.end(), {"--cpus", runtime::FormatCpuList({s.cpus().begin(), s.cpus().end()})});
   if (s.rt_priority() > 0) flags.insert(flags.end(), {"--rt-priority", std::to_string(s.rt_priority())});
+  if (s.keep_awake()) flags.push_back("--keep-awake");
   return flags;
 }
 
@@ -340,6 +341,10 @@ Result<Plan> MakePlan(const LaunchOptions& options, const config::Compose& loade
   plan.summary_txt = (out / "summary.txt").string();
   compose.mutable_camera_sim()->set_summary_path(plan.summary_json);
   compose.mutable_video_source()->set_summary_path(plan.summary_json);
+  // camera_sim.frame_trace_path: a relative path is in the output directory.
+  const std::string trace = compose.camera_sim().frame_trace_path();
+  const bool trace_relative = !trace.empty() && fs::path(trace).is_relative();
+  if (trace_relative) compose.mutable_camera_sim()->set_frame_trace_path((out / trace).string());
   // The learner's model store lives with the run: a restarted learner re-publishes from it.
   if (compose.manifold_learner().store_dir().empty())
     compose.mutable_manifold_learner()->set_store_dir((out / "models").string());
@@ -347,7 +352,12 @@ Result<Plan> MakePlan(const LaunchOptions& options, const config::Compose& loade
     // camera-sim writes its summary there; it is fetched after the run.
     const std::string remote = RemoteDir(*sim, out);
     compose.mutable_camera_sim()->set_summary_path(remote + "/summary.json");
-    for (const std::string file : {"summary.json", "summary.txt"}) {
+    std::vector<std::string> files = {"summary.json", "summary.txt"};
+    if (trace_relative) {
+      compose.mutable_camera_sim()->set_frame_trace_path(remote + "/" + trace);
+      files.push_back(trace);
+    }
+    for (const std::string& file : files) {
       plan.after.push_back({"fetching " + file + " from " + sim->ssh(),
                             ScpFromArgv(hosts.scp, sim->ssh(), remote + "/" + file, (out / file).string())});
     }

@@ -25,10 +25,8 @@ std::vector<MemPool> SharedMemoryPools(const runtime::RunQos& run) {
   for (const runtime::TopicInfo& t : runtime::KnownTopics()) {
     if (!runtime::SharedMemoryTopic(t.name)) continue;
     const Result<runtime::Port> port = runtime::PortFor(t.name, run);
-    const uint32_t depth = port.ok() ? static_cast<uint32_t>(std::max(1, port->qos == runtime::QosProfile::kStream
-                                                                              ? port->params.depth
-                                                                              : 1))
-                                     : 1;
+    const uint32_t depth =
+        port.ok() ? static_cast<uint32_t>(std::max(1, runtime::HistoryDepth(port->qos, port->params))) : 1;
     MemPool p;
     p.size = RoundUp(t.descriptor->m_size + kChunkOverheadBytes, 1024);
     p.count = TableReaders(t) * 2 * depth + 2 * kToolReaderDepth + kChunksPerWriter;

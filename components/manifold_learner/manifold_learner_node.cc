@@ -38,6 +38,7 @@ Result<std::unique_ptr<ManifoldLearnerNode>> ManifoldLearnerNode::Create(const C
 }
 
 Status ManifoldLearnerNode::Init() {
+  SaySkippedAtEnd("features", &features_order_);
   NRMC_RETURN_IF_ERROR(Out(&model_w_, topics::kModel));
   NRMC_RETURN_IF_ERROR(In(&features_r_, topics::kFeatures, [this] { return OnFeatures(); }));
   if (config_.update().enabled()) {

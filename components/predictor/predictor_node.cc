@@ -40,6 +40,7 @@ Result<std::unique_ptr<PredictorNode>> PredictorNode::Create(const Config& confi
 }
 
 Status PredictorNode::Init() {
+  SaySkippedAtEnd("features", &features_order_);
   NRMC_RETURN_IF_ERROR(Out(&prediction_w_, topics::kPrediction));
   NRMC_RETURN_IF_ERROR(In(&model_r_, topics::kModel, [this] { return OnModel(); }));
   NRMC_RETURN_IF_ERROR(In(&features_r_, topics::kFeatures, [this] { return OnFeatures(); }));

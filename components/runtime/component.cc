@@ -33,7 +33,24 @@ Status Component::Run() {
         NRMC_RETURN_IF_ERROR(status().Set(nrmc_system_STATE_READY, ReadyDetail(), ReadyProgress()));
         return OnReady();
       });
-  return AfterLoop(loop_.Run());
+  Status loop_status = loop_.Run();
+  SaySkipped();
+  return AfterLoop(std::move(loop_status));
+}
+
+void Component::SaySkipped() const {
+  if (!run_.realtime) return;
+  for (const auto& [input, order] : skip_reports_) {
+    const uint64_t seen = order->accepted(), skipped = order->skipped();
+    char line[320];
+    std::snprintf(line, sizeof(line),
+                  "%s: %s: %llu frames taken, %llu never came between them (%.3f %%: a newer frame came before "
+                  "the last was taken, or the sender skipped them)",
+                  name_.c_str(), input.c_str(), static_cast<unsigned long long>(seen),
+                  static_cast<unsigned long long>(skipped),
+                  seen + skipped > 0 ? 100.0 * static_cast<double>(skipped) / static_cast<double>(seen + skipped) : 0.0);
+    Say(line);
+  }
 }
 
 void Component::Say(const std::string& line) const {

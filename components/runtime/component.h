@@ -11,9 +11,11 @@
 #include <optional>
 #include <string>
 #include <utility>
+#include <vector>
 
 #include "config.pb.h"
 #include "core/status.h"
+#include "runtime/frame_order.h"
 #include "runtime/loop.h"
 #include "runtime/node_main.h"
 #include "runtime/status_reporter.h"
@@ -79,6 +81,9 @@ class Component {
   }
   // A line on stdout, flushed (the launcher shows it as [name] ...).
   void Say(const std::string& line) const;
+  // Realtime: at the end of the run, say how many frames of this periodic input
+  // never came (`order`'s skipped frames: where a frame was lost on its way).
+  void SaySkippedAtEnd(std::string input, const FrameOrder* order) { skip_reports_.emplace_back(std::move(input), order); }
 
   StatusReporter& status() { return *status_; }
   const std::string& name() const { return name_; }
@@ -92,6 +97,8 @@ class Component {
   std::string name_;
   RunQos run_;
   std::optional<StatusReporter> status_;
+  std::vector<std::pair<std::string, const FrameOrder*>> skip_reports_;
+  void SaySkipped() const;
 };
 
 // The run's QoS choices from a configuration's `run` section.

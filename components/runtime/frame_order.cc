@@ -8,6 +8,7 @@ namespace nrmc::runtime {
 
 std::optional<std::string> FrameOrder::Check(uint64_t frame, int64_t now_ns) {
   if (!last_) {
+    accepted_ = 1;
     last_ = anchor_frame_ = frame;
     anchor_ns_ = now_ns;
     return std::nullopt;
@@ -18,7 +19,7 @@ std::optional<std::string> FrameOrder::Check(uint64_t frame, int64_t now_ns) {
            " (replayed or out of order)";
   if (!realtime_) {
     if (frame == *last_ + 1) {
-      last_ = frame;
+      Accept(frame);
       return std::nullopt;
     }
     return "frame " + std::to_string(frame) + " cannot be the next after frame " + std::to_string(*last_) +
@@ -40,7 +41,7 @@ std::optional<std::string> FrameOrder::Check(uint64_t frame, int64_t now_ns) {
       anchor_ns_ = ahead_->first_ns;
       ahead_.reset();
       behind_since_ns_.reset();
-      last_ = frame;
+      Accept(frame);
       return std::nullopt;
     }
     char why[200];
@@ -67,8 +68,14 @@ std::optional<std::string> FrameOrder::Check(uint64_t frame, int64_t now_ns) {
   } else {
     behind_since_ns_.reset();
   }
-  last_ = frame;
+  Accept(frame);
   return std::nullopt;
+}
+
+void FrameOrder::Accept(uint64_t frame) {
+  skipped_ += frame - *last_ - 1;
+  ++accepted_;
+  last_ = frame;
 }
 
 double FrameOrder::Reachable(uint64_t from_frame, int64_t from_ns, int64_t now_ns) const {

@@ -36,11 +36,17 @@ class FrameOrder {
   std::optional<std::string> Check(uint64_t frame, int64_t now_ns);
   // The newest frame accepted, if any.
   std::optional<uint64_t> last() const { return last_; }
+  // Realtime: the frames between accepted ones that never came (a keep-last
+  // reader kept a newer one, or the sender skipped them), and the frames accepted.
+  uint64_t skipped() const { return skipped_; }
+  uint64_t accepted() const { return accepted_; }
 
  private:
   bool realtime_;
   double rate_hz_;
   std::optional<uint64_t> last_;
+  uint64_t skipped_ = 0, accepted_ = 0;
+  void Accept(uint64_t frame);  // a newer frame becomes the last
   static constexpr int64_t kBehindHoldNs = 500'000'000;
   uint64_t anchor_frame_ = 0;  // realtime: a frame and when it came
   int64_t anchor_ns_ = 0;

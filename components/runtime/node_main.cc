@@ -6,8 +6,8 @@ namespace nrmc::runtime {
 namespace {
 
 void PrintHelp(const NodeInfo& info) {
-  std::printf("usage: nrmc-%s [--config FILE] [--domain N] [--shared-memory] [--cpus LIST] [--rt-priority N] [--print-config]\n"
-              "       [--help]\n\n%s\n\n",
+  std::printf("usage: nrmc-%s [--config FILE] [--domain N] [--shared-memory] [--cpus LIST] [--rt-priority N] [--keep-awake]\n"
+              "       [--print-config] [--help]\n\n%s\n\n",
               info.name, info.summary);
   std::printf("  --config FILE   configuration, protobuf text format (message nrmc.config.%s,\n"
               "                  idl/config.proto); every field has a default\n"
@@ -17,6 +17,8 @@ void PrintHelp(const NodeInfo& info) {
               "  --cpus LIST     pin the process (and every thread it starts) to these CPUs, e.g. 1 or 0,2-3\n"
               "  --rt-priority N SCHED_FIFO priority 1..99 for the process and its threads (root or\n"
               "                  CAP_SYS_NICE; docs/design.md, \"Real-time scheduling\")\n"
+              "  --keep-awake    a SCHED_IDLE thread spins on each of the process's CPUs while it runs, so\n"
+              "                  an idle CPU never halts (a halted vCPU took 1-3 ms to wake here)\n"
               "  --print-config  print the effective configuration and exit\n\n",
               info.config_type, kMaxDomainId);
   std::printf("DDS: loopback only unless CYCLONEDDS_URI names another Cyclone configuration.\nPorts:\n");
@@ -78,6 +80,8 @@ int ParseNodeArgs(int argc, char** argv, const NodeInfo& info, NodeArgs* args, b
         return 2;
       }
       args->scheduling.rt_priority = static_cast<int>(p);
+    } else if (a == "--keep-awake") {
+      args->scheduling.keep_awake = true;
     } else if (a == "--print-config") {
       *print_config = true;
     } else {

@@ -96,6 +96,17 @@ int NodeMain(int argc, char** argv, const NodeInfo& info,
                      ? (" (the DDS threads; the loop at " + std::to_string(args.scheduling.rt_priority) + ")").c_str()
                      : "");
   }
+  std::unique_ptr<KeepAwake> awake;  // for the whole run: the spinners stop when it ends
+  if (args.scheduling.keep_awake) {
+    auto k = KeepAwake::Start(args.scheduling.cpus);
+    if (!k.ok()) {
+      std::fprintf(stderr, "%s: %s\n", info.name, k.status().message().c_str());
+      return kExitUsage;
+    }
+    awake = std::move(k).value();
+    std::fprintf(stderr, "%s: keeping CPUs %s awake (a SCHED_IDLE spinner on each: docs/design.md, \"Real-time scheduling\")\n",
+                 info.name, FormatCpuList(awake->cpus()).c_str());
+  }
   if (args.shared_memory) UseSharedMemory();
   auto participant = Participant::Create(args.domain, info.name);
   if (!participant.ok()) {

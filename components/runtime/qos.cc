@@ -6,6 +6,10 @@
 
 namespace nrmc::runtime {
 
+int HistoryDepth(QosProfile profile, const QosParams& params) {
+  return profile == QosProfile::kStream || profile == QosProfile::kStreamLatest ? params.depth : 1;
+}
+
 Qos MakeQos(QosProfile profile, const QosParams& p) {
   Qos q(dds_create_qos());
   dds_qos_t* qos = q.get();
@@ -18,7 +22,7 @@ Qos MakeQos(QosProfile profile, const QosParams& p) {
       break;
     case QosProfile::kStreamLatest:
       dds_qset_reliability(qos, DDS_RELIABILITY_BEST_EFFORT, 0);
-      dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, 1);
+      dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, p.depth);
       break;
     case QosProfile::kState:
       dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE, max_block);
@@ -83,7 +87,7 @@ std::string DescribeQos(QosProfile profile, const QosParams& p) {
   if (p.deadline_s > 0) std::snprintf(deadline, sizeof(deadline), ", deadline %g s", p.deadline_s);
   switch (profile) {
     case QosProfile::kStream: return "reliable, keep-last " + std::to_string(p.depth) + deadline;
-    case QosProfile::kStreamLatest: return "best-effort, keep-last 1";
+    case QosProfile::kStreamLatest: return "best-effort, keep-last " + std::to_string(p.depth);
     case QosProfile::kState: return "reliable, keep-last 1";
     case QosProfile::kLatched: return "reliable, transient-local, keep-last 1";
     case QosProfile::kCommand: return std::string("reliable, keep-last 1") + deadline;

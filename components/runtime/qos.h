@@ -11,7 +11,7 @@ namespace nrmc::runtime {
 
 enum class QosProfile {
   kStream,          // reliable, keep-last `depth`: lockstep frames, features, predictions
-  kStreamLatest,    // best-effort, keep-last 1: realtime images (a late frame is worthless)
+  kStreamLatest,    // best-effort, keep-last `depth`: realtime images (the table's: 2; an older frame is worthless)
   kState,           // reliable, keep-last 1: latest state (camera state, ground truth)
   kLatched,         // reliable, transient-local, keep-last 1: the model (late joiners get it)
   kCommand,         // reliable, keep-last 1, deadline: the twist (a stale command stops the camera)
@@ -30,6 +30,8 @@ struct QosDeleter {
 using Qos = std::unique_ptr<dds_qos_t, QosDeleter>;
 
 Qos MakeQos(QosProfile profile, const QosParams& params = {});
+// The history depth MakeQos sets (`depth` for the streams, 1 for the others).
+int HistoryDepth(QosProfile profile, const QosParams& params);
 // Keeps an endpoint off shared memory (iceoryx) when the domain has it on:
 // Cyclone 0.10.2 would otherwise put every endpoint of a keep-last QoS
 // without a deadline on it, serialising variable-size types into chunks the

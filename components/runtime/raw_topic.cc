@@ -119,9 +119,7 @@ Result<RawWriter> RawWriter::Create(const Participant& p, const TopicInfo& topic
   if (history == History::kKeepAll) dds_qset_history(qos.get(), DDS_HISTORY_KEEP_ALL, 0);
   const dds_entity_t w = dds_create_writer(p.get(), t.get(), internal::EndpointQos(qos.get(), topic.name).get(), nullptr);
   if (w < 0) return DdsCheck(w, (std::string("dds_create_writer(") + topic.name + ")").c_str());
-  const int depth = history == History::kKeepAll        ? 0
-                    : port.qos == QosProfile::kStream ? port.params.depth
-                                                      : 1;  // as MakeQos sets it
+  const int depth = history == History::kKeepAll ? 0 : HistoryDepth(port.qos, port.params);
   return RawWriter(&topic, std::move(t), Entity(w), IsReliable(port), depth);
 }
 

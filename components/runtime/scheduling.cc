@@ -5,7 +5,11 @@
 #include <string.h>
 #include <unistd.h>
 
+#include <pthread.h>
+#include <sys/syscall.h>
+
 #include <algorithm>
+#include <chrono>
 #include <cstdlib>
 
 namespace nrmc::runtime {
@@ -91,6 +95,66 @@ Status EnterLoopScheduling() {
     return Status::Internal("the loop's SCHED_FIFO " + std::to_string(loop_priority) + ": sched_setscheduler: " +
                             strerror(errno));
   return Status::Ok();
+}
+
+namespace {
+inline void CpuRelax() {
+#if defined(__x86_64__) || defined(__i386__)
+  __builtin_ia32_pause();
+#elif defined(__aarch64__)
+  asm volatile("yield");
+#endif
+}
+}  // namespace
+
+Result<std::unique_ptr<KeepAwake>> KeepAwake::Start(std::vector<unsigned> cpus) {
+  if (cpus.empty()) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    if (sched_getaffinity(0, sizeof(set), &set) != 0)
+      return Status::Internal(std::string("keep_awake: sched_getaffinity: ") + strerror(errno));
+    for (unsigned c = 0; c < CPU_SETSIZE; ++c)
+      if (CPU_ISSET(c, &set)) cpus.push_back(c);
+  }
+  std::unique_ptr<KeepAwake> k(new KeepAwake());
+  k->cpus_ = std::move(cpus);
+  k->tids_ = std::make_unique<std::atomic<int>[]>(k->cpus_.size());
+  std::atomic<int> started{0}, failed_errno{0};
+  for (size_t i = 0; i < k->cpus_.size(); ++i) {
+    const unsigned cpu = k->cpus_[i];
+    std::atomic<int>* tid = &k->tids_[i];
+    tid->store(0);
+    k->threads_.emplace_back([stop = &k->stop_, cpu, tid, &started, &failed_errno] {
+      // First the class: the thread inherited the caller's (SCHED_FIFO in a node with a priority).
+      sched_param p{};
+      int err = sched_setscheduler(0, SCHED_IDLE, &p) == 0 ? 0 : errno;
+      cpu_set_t one;
+      CPU_ZERO(&one);
+      CPU_SET(cpu, &one);
+      if (err == 0 && sched_setaffinity(0, sizeof(one), &one) != 0) err = errno;
+      tid->store(static_cast<int>(syscall(SYS_gettid)));
+      if (err != 0) failed_errno.store(err);
+      started.fetch_add(1);
+      if (err != 0) return;
+      pthread_setname_np(pthread_self(), "nrmc-awake");
+      while (!stop->load(std::memory_order_relaxed)) CpuRelax();
+    });
+  }
+  while (started.load() < static_cast<int>(k->cpus_.size())) std::this_thread::sleep_for(std::chrono::microseconds(100));
+  if (const int e = failed_errno.load(); e != 0)
+    return Status::InvalidArgument("keep_awake on CPUs " + FormatCpuList(k->cpus_) + ": " + strerror(e));
+  return k;
+}
+
+KeepAwake::~KeepAwake() {
+  stop_.store(true);
+  for (std::thread& t : threads_) t.join();
+}
+
+std::vector<int> KeepAwake::thread_ids() const {
+  std::vector<int> out;
+  for (size_t i = 0; i < cpus_.size(); ++i) out.push_back(tids_[i].load());
+  return out;
 }
 
 std::string DescribeScheduling() {

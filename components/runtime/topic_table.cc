@@ -12,13 +12,15 @@ const dds_topic_descriptor_t* Desc() {
   return TypeSupport<T>::descriptor();
 }
 
-// Lockstep and realtime differ only where the clock decides: the image (a
-// late frame is worthless in realtime: best-effort, keep-last 1) and the
+// Lockstep and realtime differ only where the clock decides: the image (in
+// realtime best-effort, keep-last 2: a frame that comes while the tracker is
+// still taking or working on the one before is kept, so one late tick or one
+// late wake-up costs no frame; anything older is worthless) and the
 // twist (realtime: a deadline, the stale-command watchdog; PortFor sets it
 // to the run's stale_twist_s). Readers use the writers' ports.
 std::vector<TopicInfo> MakeTopics() {
   const Port image_lockstep{topics::kImage, QosProfile::kStream, QosParams{16}};
-  const Port image_realtime{topics::kImage, QosProfile::kStreamLatest};
+  const Port image_realtime{topics::kImage, QosProfile::kStreamLatest, QosParams{2}};
   const Port state{topics::kCameraState, QosProfile::kState};
   const Port truth{topics::kGroundTruth, QosProfile::kStream, QosParams{64}};
   const Port object{topics::kObjectModel, QosProfile::kLatched};

@@ -42,6 +42,7 @@ Result<std::unique_ptr<ServoControllerNode>> ServoControllerNode::Create(const C
 }
 
 Status ServoControllerNode::Init() {
+  SaySkippedAtEnd("features", &features_order_);
   NRMC_RETURN_IF_ERROR(Out(&twist_w_, topics::kTwist));
   NRMC_RETURN_IF_ERROR(In(&desired_r_, topics::kDesiredFeatures, [this] { return OnDesired(); }));
   NRMC_RETURN_IF_ERROR(In(&features_r_, topics::kFeatures, [this] { return OnFeatures(); }));

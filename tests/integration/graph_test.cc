@@ -18,7 +18,10 @@
 //   107 oscillatory-delay  106 oscillatory-windowed  170 oscillatory-change
 //   200 oscillatory with --security (the security tests' range)
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
+#include <fstream>
+#include <sstream>
 #include <functional>
 #include <string>
 #include <vector>
@@ -83,6 +86,48 @@ void TwoRhythmsOverDds(const LaunchResult& r, const TempDir& tmp) {
   EXPECT_NE(learner_log.find("two rhythms"), std::string::npos) << learner_log;
 }
 
+// camera_sim.frame_trace_path: one row per frame; in lockstep every cancelling
+// frame's twist came back with every stage's stamp in order, and the residuals
+// of the metric window (after settle_seconds) are the summary's RMS.
+void FrameTraceIsTheRun(const LaunchResult& r, const TempDir& tmp) {
+  std::ifstream in(tmp / "out/frames.csv");
+  ASSERT_TRUE(in) << "no frames.csv";
+  std::string header;
+  std::getline(in, header);
+  EXPECT_EQ(header,
+            "frame,phase,due_ns,capture_ns,residual_px,passive_px,applied_frame,applied_age_ns,twist_rx_ns,"
+            "tracker_in_ns,tracker_out_ns,predictor_in_ns,predictor_out_ns,servo_in_ns,servo_out_ns");
+  int rows = 0, cancelling = 0;
+  long long first_cancel = -1;
+  double sum_r2 = 0;
+  int metric = 0;
+  const double rate = 100, settle_s = 2;
+  for (std::string line; std::getline(in, line);) {
+    std::vector<std::string> f;
+    std::stringstream ss(line);
+    for (std::string v; std::getline(ss, v, ',');) f.push_back(v);
+    ASSERT_EQ(f.size(), 15u) << line;
+    EXPECT_EQ(std::stoll(f[0]), rows) << line;  // every frame, in order
+    ++rows;
+    if (f[1] != "cancelling") continue;
+    ++cancelling;
+    const long long k = std::stoll(f[0]);
+    if (first_cancel < 0) first_cancel = k;
+    std::vector<long long> t;  // capture, twist, tracker in/out, predictor in/out, servo in/out
+    for (int i : {3, 8, 9, 10, 11, 12, 13, 14}) t.push_back(std::stoll(f[static_cast<size_t>(i)]));
+    EXPECT_GT(t[1], 0) << "no twist for frame " << k;
+    EXPECT_TRUE(t[0] <= t[2] && t[2] <= t[3] && t[3] <= t[4] && t[4] <= t[5] && t[6] <= t[7] && t[7] <= t[1]) << line;
+    if ((k - first_cancel) / rate >= settle_s) {
+      sum_r2 += std::stod(f[4]) * std::stod(f[4]);
+      ++metric;
+    }
+  }
+  EXPECT_EQ(rows, static_cast<int>(JsonNumber(r.summary, "frames").value_or(-1)));
+  EXPECT_EQ(cancelling, static_cast<int>(JsonNumber(r.summary, "cancel_frames").value_or(-1)));
+  ASSERT_GT(metric, 0);
+  EXPECT_NEAR(std::sqrt(sum_r2 / metric), JsonNumber(r.summary, "residual_rms_px").value_or(-1), 1e-5);
+}
+
 std::ostream& operator<<(std::ostream& os, const Case& c) { return os << c.name; }
 
 class GraphEqualsInProcessTest : public testing::TestWithParam<Case> {};
@@ -128,7 +173,7 @@ INSTANTIATE_TEST_SUITE_P(
                     Case{"cardiac_fourier_ekf", ComposeFile("cardiac-fourier-ekf.pbtxt"), 105, 150},
                     Case{"working_pose", ComposeFile("working-pose.pbtxt"), 103, 120},
                     Case{"oracle", ComposeFile("oscillatory-oracle.pbtxt"), 104, 120},
-                    Case{"windowed", DataFile("oscillatory-windowed.pbtxt"), 106, 120},
+                    Case{"windowed", DataFile("oscillatory-windowed.pbtxt"), 106, 120, FrameTraceIsTheRun},
                     Case{"delay", ComposeFile("oscillatory-delay.pbtxt"), 107, 120},
                     // The textured surface and 50 natural features (docs/design.md, "Natural features").
                     Case{"textured", ComposeFile("textured.pbtxt"), 80, 240},

@@ -366,14 +366,31 @@ TEST_F(LaunchTest, SchedulingBecomesTheNodesFlags) {
   std::string compose = ReadFile(root_ / "compose.pbtxt");
   const std::string predictor = "component { name: \"predictor\" ";
   compose.replace(compose.find(predictor), predictor.size(),
-                  predictor + "scheduling { cpus: 1 cpus: 0 rt_priority: 20 } ");
+                  predictor + "scheduling { cpus: 1 cpus: 0 rt_priority: 20 keep_awake: true } ");
   WriteFile(root_ / "compose.pbtxt", compose);
   const Launched r = Launch(Args());
   ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
   const std::string args = ReadFile(out() / "predictor.args");
-  EXPECT_NE(args.find("--domain 3 --cpus 1,0 --rt-priority 20\n"), std::string::npos) << args;
+  EXPECT_NE(args.find("--domain 3 --cpus 1,0 --rt-priority 20 --keep-awake\n"), std::string::npos) << args;
+  EXPECT_EQ(ReadFile(out() / "servo-controller.args").find("--keep-awake"), std::string::npos);
   EXPECT_EQ(ReadFile(out() / "servo-controller.args").find("--cpus"), std::string::npos);
   EXPECT_EQ(ReadFile(out() / "servo-controller.args").find("--rt-priority"), std::string::npos);
+}
+
+// camera_sim.frame_trace_path: a relative path lands in the run's output directory; an
+// absolute one is left alone.
+TEST_F(LaunchTest, ARelativeFrameTraceIsInTheOutputDirectory) {
+  const std::string compose = ReadFile(root_ / "compose.pbtxt");
+  for (const std::string& given : {std::string("frames.csv"), (root_ / "elsewhere.csv").string()}) {
+    WriteFile(root_ / "compose.pbtxt", compose + "camera_sim { frame_trace_path: \"" + given + "\" }\n");
+    fs::remove_all(out());
+    const Launched r = Launch(Args());
+    ASSERT_EQ(r.exit_code, 0) << r.out << r.err;
+    const std::string expected =
+        given == "frames.csv" ? fs::absolute(out() / "frames.csv").lexically_normal().string() : given;
+    const std::string config = ReadFile(out() / "camera-sim.pbtxt");
+    EXPECT_NE(config.find("frame_trace_path: \"" + expected + "\""), std::string::npos) << config;
+  }
 }
 
 TEST_F(LaunchTest, SchedulingOutOfRangeIsRefusedWithItsField) {

@@ -1,5 +1,5 @@
 // A real incompatible pair: camera-sim configured for a realtime run (the
-// image best-effort, keep-last 1) and feature-tracker left at lockstep (it
+// image best-effort, keep-last 2) and feature-tracker left at lockstep (it
 // reads the image reliable). They never match; `topics` and `watch` say why.
 //
 // DDS domains (tests/monitor: 180..189, one per test):

@@ -46,6 +46,22 @@ TEST(FrameOrderTest, RealtimeFramesMaySkipButNotOutrunTheClock) {
   EXPECT_EQ(order.last(), k);
 }
 
+// The frames that never came between accepted ones are counted (the node says so at the
+// end of a realtime run: where in the graph a dropped frame was lost); refused and repeated
+// frames are not.
+TEST(FrameOrderTest, RealtimeCountsTheFramesThatNeverCame) {
+  FrameOrder order(true, 100);
+  EXPECT_FALSE(order.Check(5, 0));  // the first: nothing before it counts
+  EXPECT_FALSE(order.Check(6, 10 * kMs));
+  EXPECT_FALSE(order.Check(9, 40 * kMs));  // 7 and 8 never came
+  EXPECT_FALSE(order.Check(9, 41 * kMs));  // a repeat
+  EXPECT_TRUE(order.Check(8, 42 * kMs));   // older: refused
+  EXPECT_TRUE(order.Check(100000, 50 * kMs));  // ahead of the clock: refused
+  EXPECT_FALSE(order.Check(10, 50 * kMs));
+  EXPECT_EQ(order.skipped(), 2u);
+  EXPECT_EQ(order.accepted(), 4u);
+}
+
 // This node stalled 1 s: the 16 frames its reader kept come at once, late, then the frames
 // come on time again. None is refused (the reference stays: the first late frame of the
 // burst once became the reference, and the on-time frames after it looked ahead).

@@ -1,6 +1,7 @@
 // runtime/qos: each named profile, read back from the dds_qos_t MakeQos
 // builds, means what qos.h documents, and DescribeQos says so.
 #include "runtime/qos.h"
+#include "runtime/topic_table.h"
 
 #include <string>
 
@@ -65,18 +66,32 @@ TEST(QosTest, StreamIsReliableKeepLastDepth) {
   EXPECT_TRUE(Contains(desc, "deadline 0.25 s")) << desc;
 }
 
-TEST(QosTest, StreamLatestIsBestEffortKeepLastOne) {
-  const Read r = ReadBack(QosProfile::kStreamLatest, QosParams{.depth = 32});  // depth ignored
+TEST(QosTest, StreamLatestIsBestEffortKeepLastDepth) {
+  const Read r = ReadBack(QosProfile::kStreamLatest, QosParams{.depth = 2});
   ASSERT_TRUE(r.has_reliability);
   EXPECT_EQ(r.reliability, DDS_RELIABILITY_BEST_EFFORT);
   ASSERT_TRUE(r.has_history);
   EXPECT_EQ(r.history, DDS_HISTORY_KEEP_LAST);
-  EXPECT_EQ(r.depth, 1);
+  EXPECT_EQ(r.depth, 2);
+  EXPECT_EQ(HistoryDepth(QosProfile::kStreamLatest, QosParams{.depth = 2}), 2);
   EXPECT_TRUE(IsVolatile(r));
   EXPECT_FALSE(r.has_deadline);
-  const std::string desc = DescribeQos(QosProfile::kStreamLatest);
+  const std::string desc = DescribeQos(QosProfile::kStreamLatest, QosParams{.depth = 2});
   EXPECT_TRUE(Contains(desc, "best-effort")) << desc;
-  EXPECT_TRUE(Contains(desc, "keep-last 1")) << desc;
+  EXPECT_TRUE(Contains(desc, "keep-last 2")) << desc;
+}
+
+// The realtime image keeps two frames: one late tick (the next frame right
+// behind it) or one late wake-up of the tracker costs no frame.
+TEST(QosTest, TheRealtimeImageKeepsTwoFrames) {
+  RunQos run;
+  run.realtime = true;
+  const Result<Port> p = PortFor(topics::kImage, run);
+  ASSERT_TRUE(p.ok()) << p.status().message();
+  EXPECT_EQ(p->qos, QosProfile::kStreamLatest);
+  EXPECT_EQ(HistoryDepth(p->qos, p->params), 2);
+  EXPECT_EQ(DescribeTopicQos(*FindTopic(topics::kImage)),
+            "lockstep: reliable, keep-last 16; realtime: best-effort, keep-last 2");
 }
 
 TEST(QosTest, StateIsReliableKeepLastOneVolatile) {

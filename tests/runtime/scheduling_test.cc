@@ -7,7 +7,12 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <sys/syscall.h>
+
+#include <atomic>
+#include <chrono>
 #include <condition_variable>
+#include <cstdio>
 #include <functional>
 #include <mutex>
 #include <thread>
@@ -139,6 +144,91 @@ TEST(ApplySchedulingTest, RefusesACpuTheMachineDoesNotHave) {
     return s.ok() ? std::string("applied") : s.message();
   });
   EXPECT_NE(out.find("--cpus 1000: this machine has CPUs 0.."), std::string::npos) << out;
+}
+
+// The policy and the CPUs of thread `tid` of this process.
+std::pair<int, std::vector<unsigned>> ThreadScheduling(int tid) {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  std::vector<unsigned> cpus;
+  if (sched_getaffinity(tid, sizeof(set), &set) == 0)
+    for (unsigned c = 0; c < CPU_SETSIZE; ++c)
+      if (CPU_ISSET(c, &set)) cpus.push_back(c);
+  return {sched_getscheduler(tid), cpus};
+}
+
+double ThreadCpuSeconds(int tid) {
+  // utime + stime of /proc/self/task/TID/stat, in clock ticks.
+  FILE* f = std::fopen(("/proc/self/task/" + std::to_string(tid) + "/stat").c_str(), "r");
+  if (f == nullptr) return -1;
+  char buf[1024] = {};
+  const size_t n = std::fread(buf, 1, sizeof(buf) - 1, f);
+  std::fclose(f);
+  const std::string s(buf, n);
+  const size_t close = s.rfind(')');
+  if (close == std::string::npos) return -1;
+  std::vector<std::string> fields;
+  size_t pos = close + 2;
+  while (pos < s.size()) {
+    const size_t sp = s.find(' ', pos);
+    fields.push_back(s.substr(pos, sp == std::string::npos ? std::string::npos : sp - pos));
+    if (sp == std::string::npos) break;
+    pos = sp + 1;
+  }
+  if (fields.size() < 13) return -1;  // fields[11], [12]: utime, stime (the 14th and 15th of the line)
+  return (std::stod(fields[11]) + std::stod(fields[12])) / static_cast<double>(sysconf(_SC_CLK_TCK));
+}
+
+TEST(KeepAwakeTest, OneIdleSpinnerPinnedToEachCpuUntilItIsGone) {
+  auto awake = KeepAwake::Start({0});
+  ASSERT_TRUE(awake.ok()) << awake.status().message();
+  ASSERT_EQ((*awake)->thread_ids().size(), 1u);
+  const int tid = (*awake)->thread_ids()[0];
+  ASSERT_GT(tid, 0);
+  const auto [policy, cpus] = ThreadScheduling(tid);
+  EXPECT_EQ(policy, SCHED_IDLE);
+  EXPECT_EQ(cpus, std::vector<unsigned>{0});
+  awake->reset();  // joins: the thread is gone
+  EXPECT_NE(access(("/proc/self/task/" + std::to_string(tid)).c_str(), F_OK), 0);
+}
+
+TEST(KeepAwakeTest, WithoutCpusEveryCpuTheCallerMayUse) {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  ASSERT_EQ(sched_getaffinity(0, sizeof(set), &set), 0);
+  auto awake = KeepAwake::Start({});
+  ASSERT_TRUE(awake.ok()) << awake.status().message();
+  EXPECT_EQ(static_cast<int>((*awake)->cpus().size()), CPU_COUNT(&set));
+}
+
+// It takes only idle time: a busy normal thread on the same CPU keeps nearly all of it.
+TEST(KeepAwakeTest, ABusyThreadOnTheSameCpuKeepsTheCpu) {
+  auto awake = KeepAwake::Start({0});
+  ASSERT_TRUE(awake.ok()) << awake.status().message();
+  const int spinner = (*awake)->thread_ids()[0];
+  std::atomic<int> busy_tid{0};
+  std::atomic<bool> stop{false};
+  std::thread busy([&] {
+    cpu_set_t one;
+    CPU_ZERO(&one);
+    CPU_SET(0, &one);
+    sched_setaffinity(0, sizeof(one), &one);
+    busy_tid = static_cast<int>(syscall(SYS_gettid));
+    while (!stop.load(std::memory_order_relaxed)) {
+    }
+  });
+  while (busy_tid == 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  const double spin0 = ThreadCpuSeconds(spinner), busy0 = ThreadCpuSeconds(busy_tid);
+  std::this_thread::sleep_for(std::chrono::milliseconds(600));
+  const double spin1 = ThreadCpuSeconds(spinner), busy1 = ThreadCpuSeconds(busy_tid);
+  stop = true;
+  busy.join();
+  ASSERT_GE(spin0, 0);
+  ASSERT_GE(busy0, 0);
+  // SCHED_IDLE's weight is 3 against a normal thread's 1024: about 0.3 % of the CPU.
+  EXPECT_GT(busy1 - busy0, 0.05) << "the busy thread never ran";
+  EXPECT_LT(spin1 - spin0, 0.05 * (busy1 - busy0)) << "spinner " << spin1 - spin0 << " s, busy " << busy1 - busy0 << " s";
 }
 
 TEST(ApplySchedulingTest, RefusesAnOutOfRangePriority) {
