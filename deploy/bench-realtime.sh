@@ -122,6 +122,18 @@ for rate in "${rates[@]}"; do
       echo "  frames dropped (their twist never came): $dropped of $frames cancelling frames"
       rho_db=$(grep -o '"ratio_db": [-0-9.e+]*' "$run/summary.json" | grep -o '[-0-9.e+]*$')
       echo "$rho_db" >>"$out/rho-${rate}hz-$mode.txt.$$"
+      # The same run in lockstep from the same first cancelling frame (in process): rho depends on
+      # where in the cycle cancelling starts (s_d is that frame's appearance), and a realtime run
+      # starts when the model reaches camera-sim (frames.csv: its first cancelling frame).
+      first_cancel=$(awk -F, '$2 == "cancelling" { print $1; exit }' "$run/frames.csv" 2>/dev/null || true)
+      if [ -n "$first_cancel" ]; then
+        sed "s/learn_seconds: $learn_s\b/learn_seconds: $(awk -v f="$first_cancel" -v r="$rate" 'BEGIN { printf "%.6f", f / r }')/" \
+          "$run.pbtxt" >"$run-lockstep.pbtxt"
+        same_db=$(build/bin/nrmc-simulate --compose "$run-lockstep.pbtxt" --json "$run-lockstep.json" >/dev/null 2>&1 &&
+          grep -o '"ratio_db": [-0-9.e+]*' "$run-lockstep.json" | grep -o '[-0-9.e+]*$' || echo n/a)
+        echo "  rho $rho_db dB; the same run in lockstep from its first cancelling frame $first_cancel: $same_db dB"
+        [ "$same_db" != n/a ] && awk -v a="$rho_db" -v b="$same_db" 'BEGIN { printf "%+.2f\n", a - b }' >>"$out/samestart-${rate}hz-$mode.txt.$$"
+      fi
       awk -v d="$dropped" -v f="$frames" 'BEGIN { if (f > 0) printf "%.4f\n", 100 * d / f }' >>"$out/dropped-${rate}hz-$mode.txt.$$"
       settle=$(grep -o 'start_settle_s: [0-9.]*' "$run/camera-sim.pbtxt" | grep -o '[0-9.]*$' || true)
       discovery=$(awk -v settle="${settle:-0.3}" '/launcher: started camera-sim/ && !s {s=$1} /camera-sim: graph ready/ && !r {r=$1} END {if (s && r) printf "%.3f", r-s-settle}' "$run.log")
@@ -164,6 +176,9 @@ for rate in "${rates[@]}"; do
     printf "  %-22s" "$(cat "$out/rho-${rate}hz-$mode.txt.$$" 2>/dev/null | median | awk -v l="$lockstep_db" '{ if (l == "n/a" || $1 == "n/a") print "n/a"; else printf "%+.2f", $1 - l }')"
   done
   echo "   (lockstep, in process: $lockstep_db dB)"
+  printf "    %-22s" "rho dB - same start"
+  for mode in "${modes[@]}"; do printf "  %-22s" "$(cat "$out/samestart-${rate}hz-$mode.txt.$$" 2>/dev/null | median)"; done
+  echo "   (each run against the lockstep run from its own first cancelling frame)"
   # The transport baseline per variant (rt: ddsperf at the servo's priority too), and each
   # hop's p50 over the waitset baseline of its payload.
   for mode in "${modes[@]}"; do

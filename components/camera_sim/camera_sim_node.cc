@@ -36,6 +36,7 @@ runtime::NodeInfo CameraSimNode::Info() {
            {"in", topics::kTwist},
            {"in", topics::kModel},
            {"in", topics::kPrediction},
+           {"in", topics::kDesiredFeatures, "(s_d's frame: the judge's reference)"},
            {"in", topics::kStatus, "(start gate)"},
            {"out", topics::kStatus}}};
 }
@@ -89,6 +90,7 @@ Status CameraSimNode::Init() {
   NRMC_RETURN_IF_ERROR(In(&twist_r_, topics::kTwist, [this] { return OnTwist(); }));
   NRMC_RETURN_IF_ERROR(In(&model_r_, topics::kModel, [this] { return OnModel(); }));
   NRMC_RETURN_IF_ERROR(In(&prediction_r_, topics::kPrediction, [this] { return OnPrediction(); }));
+  NRMC_RETURN_IF_ERROR(In(&desired_r_, topics::kDesiredFeatures, [this] { return OnDesired(); }));
   // The start gate's, and every component's counts for the summary: taken as they come, so a
   // burst of refused samples cannot push a component's latest status out of the history.
   NRMC_RETURN_IF_ERROR(In(&status_r_, topics::kStatus, [this] {
@@ -266,6 +268,47 @@ Status CameraSimNode::OnPrediction() {
                                                return Predicted{static_cast<int64_t>(p.frame), std::move(a), std::move(ahead)};
                                              }));
   for (const auto& [f, a, ahead] : preds) world_->judge().AddPrediction(f, world_->first_cancel(), a, ahead);
+  return Status::Ok();
+}
+
+// s_d is the tracker's latched reference: the first cancelling frame it saw. In
+// realtime that need not be the first cancelling frame (its image came while the
+// tracker was busy), and the servo then holds the picture of a later frame: the
+// judge measures from the same frame, or it would count the object's motion
+// between the two as a residual for the whole run (docs/design.md, "Metric").
+// Lockstep: the tracker sees every frame, so s_d is always the first cancelling
+// frame and nothing else is taken. Realtime: the first well-formed s_d only (as the
+// servo keeps the first it gets).
+Status CameraSimNode::OnDesired() {
+  const int n = world_->motion().size();
+  NRMC_ASSIGN_OR_RETURN(std::vector<uint64_t> frames,
+                        runtime::TakeChecked(desired_r_, status(), "desired features",
+                                             [n](const nrmc_vision_Features& m) -> Result<uint64_t> {
+                                               NRMC_RETURN_IF_ERROR(runtime::FromMsg(m, n).status().WithContext(
+                                                   "frame " + std::to_string(m.state.frame)));
+                                               return static_cast<uint64_t>(m.state.frame);
+                                             }));
+  for (uint64_t f : frames) {
+    const int64_t frame = static_cast<int64_t>(std::min<uint64_t>(f, INT64_MAX));
+    const int64_t before = world_->reference_frame();
+    const char* refused = nullptr;
+    if (reference_taken_ && frame != before) refused = "s_d was taken already";
+    if (Lockstep() && frame != world_->first_cancel()) refused = "lockstep: s_d is the first cancelling frame";
+    if (refused != nullptr) {
+      (void)status().Refuse(runtime::Refusal::kFrame, topics::kDesiredFeatures,
+                            "desired features: frame " + std::to_string(frame) + ": " + refused + " (frame " +
+                                std::to_string(before) + ")");
+      continue;
+    }
+    if (Status s = world_->UseReferenceFrame(frame); !s.ok()) {
+      (void)status().Refuse(runtime::Refusal::kFrame, topics::kDesiredFeatures, "desired features: " + s.message());
+      continue;
+    }
+    reference_taken_ = true;
+    if (world_->reference_frame() != before)
+      Say("camera-sim: s_d is frame " + std::to_string(frame) + " (the tracker's latched reference; cancelling began at frame " +
+          std::to_string(world_->first_cancel()) + "): the judge measures from it");
+  }
   return Status::Ok();
 }
 

@@ -74,6 +74,7 @@ class CameraSimNode : public runtime::Component {
   std::optional<TwistRefusal> CheckTwist(const nrmc_control_Twist& t, int64_t f) const;
   Status OnModel();
   Status OnPrediction();
+  Status OnDesired();
   Status OnTick();              // realtime timer
   Status OnResend();            // lockstep timer
   Status Advance(const Vector6d& twist);  // the stage moves to the next frame (or waits / finishes)
@@ -90,6 +91,8 @@ class CameraSimNode : public runtime::Component {
   runtime::Reader<nrmc_control_Twist> twist_r_;
   runtime::Reader<nrmc_model_AppearanceModel> model_r_;
   runtime::Reader<nrmc_control_Prediction> prediction_r_;
+  runtime::Reader<nrmc_vision_Features> desired_r_;  // s_d's frame: the judge's reference (OnDesired)
+  bool reference_taken_ = false;
   runtime::Reader<nrmc_system_ComponentStatus> status_r_;  // the start gate's, the summary's counts
   std::map<std::string, nrmc_system_ComponentState> peers_;
   std::map<std::string, runtime::ComponentDrops> peer_drops_;  // the other components' latest counts

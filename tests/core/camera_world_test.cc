@@ -240,5 +240,59 @@ TEST(CameraWorldTest, RejectsABadRate) {
   EXPECT_FALSE(CameraWorld::Make(o).ok());
 }
 
+// s_d from a later cancelling frame (realtime: the tracker did not see the first one): the
+// residual is then measured from that frame's true projections and pose, and passive from
+// that pose; a frame that cannot be s_d, or a change once the metric window has begun, is
+// refused and changes nothing.
+TEST(CameraWorldTest, TheReferenceFrameIsTheTrackersLatchedOne) {
+  WorldOptions o = Short();
+  o.settle_seconds = 0.1;  // 10 frames before the metric window
+  auto w = MakeWorld(o);
+  ASSERT_TRUE(w);
+  Vector6d v = Vector6d::Zero();
+  v[0] = 0.05;  // the camera moves: the reference pose matters
+  Eigen::Matrix2Xd ref_px;
+  Pose ref_pose;
+  int64_t first = -1;
+  for (;;) {
+    auto f = w->Render();
+    ASSERT_TRUE(f.ok()) << f.status().ToString();
+    if (w->phase() == RunPhase::kCancelling) {
+      if (first < 0) {
+        first = w->frame();
+        EXPECT_EQ(w->reference_frame(), first);
+        EXPECT_TRUE(w->UseReferenceFrame(first).ok());  // the first cancelling frame: nothing changes
+        EXPECT_FALSE(w->UseReferenceFrame(first + 1).ok());  // not rendered yet
+        EXPECT_FALSE(w->UseReferenceFrame(first - 1).ok());  // not cancelling
+      }
+      if (w->frame() == first + 3) {
+        ref_px = f->true_px;
+        ref_pose = w->pose();
+      }
+      if (w->frame() == first + 5) {
+        ASSERT_TRUE(w->UseReferenceFrame(first + 3).ok());
+        EXPECT_EQ(w->reference_frame(), first + 3);
+      }
+      if (w->frame() > first + 5 && ref_px.cols() > 0) {
+        EXPECT_NEAR(f->residual_px, RmsDistance(f->true_px, ref_px), 1e-12) << w->frame();
+        auto passive = ProjectPixels(w->calibrated_camera(), ref_pose, w->motion().Points(w->t()));
+        ASSERT_TRUE(passive.ok());
+        EXPECT_NEAR(f->passive_px, RmsDistance(*passive, ref_px), 1e-12) << w->frame();
+      }
+      if (w->judge().metric_frames() > 0) {
+        const Status late = w->UseReferenceFrame(first + 4);
+        EXPECT_FALSE(late.ok());
+        EXPECT_NE(late.message().find("the metric window (after settle_seconds) has begun; s_d stays frame " +
+                                      std::to_string(first + 3)),
+                  std::string::npos)
+            << late.message();
+        EXPECT_EQ(w->reference_frame(), first + 3);
+      }
+    }
+    if (w->Advance(v, true) == CameraWorld::Step::kDone) break;
+  }
+  EXPECT_GT(w->judge().metric_frames(), 0);
+}
+
 }  // namespace
 }  // namespace nrmc

@@ -117,6 +117,9 @@ Result<WorldFrame> CameraWorld::Render() {
     // s_d: the true projections at the first cancelling frame (from T_start: the
     // same numbers as that frame's render, also when it was never rendered);
     // passive: the camera left there.
+    if (f.first_render && k_ - first_cancel_ == static_cast<int64_t>(cancel_poses_.size()) &&
+        (k_ - first_cancel_) * dt_ < options_.settle_seconds && cancel_poses_.size() < kMaxReferencePoses)
+      cancel_poses_.push_back(T_);
     if (px_desired_true_.cols() == 0) {
       auto desired = ProjectPixels(true_k_, T_start_, motion_->Points(first_cancel_ * dt_));
       if (!desired.ok()) return desired.status().WithContext(where());
@@ -161,9 +164,30 @@ void CameraWorld::StartCancelling() {
 }
 
 void CameraWorld::BeginCancelling() {
-  first_cancel_ = k_;
+  first_cancel_ = reference_frame_ = k_;
   T_ = options_.working_pose;
   T_start_ = T_;
+}
+
+Status CameraWorld::UseReferenceFrame(int64_t frame) {
+  if (frame == reference_frame_) return Status::Ok();
+  const int64_t last = first_cancel_ + static_cast<int64_t>(cancel_poses_.size()) - 1;
+  if (first_cancel_ < 0 || frame < first_cancel_ || frame > last)
+    return Status::InvalidArgument("frame " + std::to_string(frame) + " is not a cancelling frame rendered before the " +
+                                   "metric window" +
+                                   (first_cancel_ < 0 || last < first_cancel_
+                                        ? std::string(" (none yet)")
+                                        : " (frames " + std::to_string(first_cancel_) + ".." + std::to_string(last) + ")"));
+  if (judge_->metric_frames() > 0)
+    return Status::FailedPrecondition("frame " + std::to_string(frame) +
+                                      ": the metric window (after settle_seconds) has begun; s_d stays frame " +
+                                      std::to_string(reference_frame_));
+  const Pose& pose = cancel_poses_[static_cast<size_t>(frame - first_cancel_)];
+  NRMC_ASSIGN_OR_RETURN(Eigen::Matrix2Xd desired, ProjectPixels(true_k_, pose, motion_->Points(frame * dt_)));
+  px_desired_true_ = std::move(desired);
+  T_start_ = pose;
+  reference_frame_ = frame;
+  return Status::Ok();
 }
 
 }  // namespace nrmc

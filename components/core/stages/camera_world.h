@@ -99,6 +99,14 @@ class CameraWorld {
   Step Advance(const Vector6d& twist, bool have_model);
   // The model came while waiting (lockstep): cancelling starts at the current frame.
   void StartCancelling();
+  // s_d is the appearance of cancelling frame `frame` (the tracker's latched
+  // reference: the first cancelling frame it saw), not necessarily of the first
+  // cancelling frame (realtime: the tracker may not see it). The judge's residual
+  // and passive are then measured from that frame's true projections and camera
+  // pose. Refused (nothing changes) for a frame that is not a cancelling frame
+  // rendered so far, or once the metric window (after settle_seconds) has begun.
+  Status UseReferenceFrame(int64_t frame);
+  int64_t reference_frame() const { return reference_frame_; }
 
   int64_t frame() const { return k_; }
   double t() const { return k_ * dt_; }
@@ -133,6 +141,9 @@ class CameraWorld {
   int64_t k_ = 0, first_cancel_ = -1, last_rendered_ = -1;
   Pose T_, T_start_;
   Eigen::Matrix2Xd px_desired_true_;
+  int64_t reference_frame_ = -1;   // the frame s_d is the appearance of (first_cancel_ until told otherwise)
+  static constexpr size_t kMaxReferencePoses = 100000;  // 10 s at 10 kHz
+  std::vector<Pose> cancel_poses_;  // the pose of each cancelling frame until the metric window (UseReferenceFrame)
   std::deque<Vector6d> in_flight_;
   Vector6d applied_ = Vector6d::Zero();
 };
