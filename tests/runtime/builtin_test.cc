@@ -218,9 +218,9 @@ TEST(BuiltinQosSummaryTest, ProfilesReadBack) {
   EXPECT_EQ(stream.deadline_ns, kInfiniteNs);
   EXPECT_EQ(DescribeQosShort(stream), "reliable, volatile, keep-last 256");
 
-  const QosSummary latest = Profile(QosProfile::kStreamLatest, true);
+  const QosSummary latest = Profile(QosProfile::kStreamLatest, true, QosParams{2});  // the realtime image's
   EXPECT_EQ(latest.reliability, ReliabilityKind::kBestEffort) << "set explicitly, not the writer default";
-  EXPECT_EQ(DescribeQosShort(latest), "best-effort, volatile, keep-last 1");
+  EXPECT_EQ(DescribeQosShort(latest), "best-effort, volatile, keep-last 2");
 
   QosParams command;
   command.deadline_s = 0.05;

@@ -87,7 +87,8 @@ TEST_F(SecurityTest, PkiWritesEveryIdentityAndTheChecksPass) {
             std::string::npos)
       << servo;
   const std::string camera = ReadFile(ours_ + "/camera-sim.permissions.xml");
-  EXPECT_NE(camera.find("<subscribe><topics><topic>nrmc/model/appearance</topic><topic>nrmc/control/prediction</topic>"
+  EXPECT_NE(camera.find("<subscribe><topics><topic>nrmc/vision/desired_features</topic>"
+                        "<topic>nrmc/model/appearance</topic><topic>nrmc/control/prediction</topic>"
                         "<topic>nrmc/control/twist</topic><topic>nrmc/system/status</topic></topics></subscribe>"),
             std::string::npos)
       << camera;
