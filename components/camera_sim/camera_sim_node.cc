@@ -79,10 +79,16 @@ Result<std::unique_ptr<CameraSimNode>> CameraSimNode::Create(const Config& confi
 }
 
 Status CameraSimNode::Init() {
-  // Reserved up front: a growing trace must not copy megabytes inside a 1 ms frame.
-  if (!config_.frame_trace_path().empty())
+  if (const std::string& path = config_.frame_trace_path(); !path.empty()) {
+    // An unwritable path fails now, naming it, not after the run.
+    std::FILE* probe = std::fopen(path.c_str(), "w");
+    if (probe == nullptr)
+      return Status::InvalidArgument("frame_trace_path: cannot write " + path + ": " + std::strerror(errno));
+    std::fclose(probe);
+    // Reserved up front: a growing trace must not copy megabytes inside a 1 ms frame.
     trace_.reserve(static_cast<size_t>(world_->learn_frames() + world_->cancel_frames()) +
                    static_cast<size_t>(30 * config_.run().rate_hz()));
+  }
   NRMC_RETURN_IF_ERROR(Out(&image_w_, topics::kImage));
   NRMC_RETURN_IF_ERROR(Out(&state_w_, topics::kCameraState));
   NRMC_RETURN_IF_ERROR(Out(&truth_w_, topics::kGroundTruth));
